@@ -1,0 +1,191 @@
+"""Bundles: ``design.json`` + meshes (``montage.design/1``), and the ``elements.json`` layout.
+
+The second layout is the one of the real designs in ``shared/designs/``: ``elements.json``
+with ids, poses (``quaternion_wxyz``), ``is_support`` flags and a ``contacts`` list (typed
+joints for timber), and ``meshes/<id>.obj`` in each element's frame.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+from pydantic import ValidationError
+
+from planner.errors import MeshError, SchemaError
+from planner.formats.gltf import read_glb_meshes
+from planner.formats.meshes import mesh_type_of, parse_mesh
+from planner.formats.raw import RawDesign, RawElement
+from planner.formats.schema import DesignSpec, JointSpec
+from planner.geometry import pose_to_matrix
+
+
+def _loc(loc: tuple[Any, ...]) -> str:
+    out = ""
+    for part in loc:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+    return out
+
+
+def parse_design_json(data: bytes) -> DesignSpec:
+    """Validate ``design.json``; a :class:`SchemaError` names the first bad field and element."""
+    try:
+        doc = json.loads(data)
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise SchemaError(
+            f"design.json is not valid JSON ({exc})", field="design.json", code="json-invalid"
+        ) from exc
+    try:
+        return DesignSpec.model_validate(doc)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        loc = tuple(err["loc"])
+        element = None
+        if len(loc) >= 2 and loc[0] == "elements" and isinstance(loc[1], int):
+            items = doc.get("elements") if isinstance(doc, dict) else None
+            if isinstance(items, list) and loc[1] < len(items) and isinstance(items[loc[1]], dict):
+                raw_id = items[loc[1]].get("id")
+                element = str(raw_id) if raw_id is not None else None
+        more = f" (and {exc.error_count() - 1} more)" if exc.error_count() > 1 else ""
+        raise SchemaError(
+            f"{err['msg']}{more}", element=element, field=_loc(loc) or "design.json"
+        ) from exc
+
+
+def _mesh(files: dict[str, bytes], path: str, element: str, field: str) -> tuple[Any, Any]:
+    kind = mesh_type_of(path)
+    if kind is None:
+        raise MeshError(
+            f"{path!r} is not a mesh type we read (OBJ, STL, PLY or GLB)",
+            element=element,
+            field=field,
+            code="mesh-unsupported",
+        )
+    key = path.lstrip("./")
+    if key not in files:
+        raise MeshError(
+            f"the mesh file {path!r} is not in the bundle",
+            element=element,
+            field=field,
+            code="mesh-missing",
+        )
+    if kind == "glb":
+        return read_glb_meshes(files[key], element=element, field=field)
+    return parse_mesh(files[key], kind, element=element, field=field)
+
+
+def from_design_json(files: dict[str, bytes], content_hash: str) -> RawDesign:
+    """A bundle with ``design.json``."""
+    spec = parse_design_json(files["design.json"])
+    elements = []
+    for n, e in enumerate(spec.elements):
+        V, F = _mesh(files, e.mesh, e.id, f"elements[{n}].mesh")
+        T = pose_to_matrix(e.pose.position, e.pose.quaternion_wxyz) if e.pose else None
+        elements.append(
+            RawElement(
+                id=e.id,
+                name=e.name or e.id,
+                vertices=V,
+                faces=F,
+                T_file_element=T,
+                field=f"elements[{n}]",
+                mass=e.mass,
+                density=e.density,
+                material=e.material,
+                support=e.support,
+            )
+        )
+    return RawDesign(
+        name=spec.name,
+        elements=elements,
+        source_format="bundle",
+        units=spec.units,
+        up_axis=spec.up_axis,
+        material=spec.material,
+        density=spec.density,
+        structure=spec.structure,
+        overlaps=spec.overlaps,
+        site=spec.site,
+        robots=spec.robots,
+        joints=list(spec.joints),
+        metadata=dict(spec.metadata),
+        content_hash=content_hash,
+    )
+
+
+def from_elements_json(files: dict[str, bytes], content_hash: str) -> RawDesign:
+    """A folder in the ``elements.json`` + ``meshes/<id>.obj`` layout."""
+    try:
+        doc = json.loads(files["elements.json"])
+        items = doc["elements"]
+        if not isinstance(items, list) or not items:
+            raise TypeError("'elements' must be a non-empty list")
+    except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError) as exc:
+        raise SchemaError(
+            f"elements.json is not readable ({exc})", field="elements.json", code="json-invalid"
+        ) from exc
+    units = doc.get("units", "m")
+    up = str(doc.get("up_axis", "+Z")).lstrip("+").lower()
+    if up not in ("y", "z"):
+        raise SchemaError(f"up axis {up!r} is not y or z", field="elements.json.up_axis")
+    elements = []
+    for n, e in enumerate(items):
+        where = f"elements[{n}]"
+        try:
+            eid = str(e["id"])
+            mesh_path = str(e.get("mesh", f"meshes/{eid}.obj"))
+            pose = e.get("pose")
+            T = (
+                pose_to_matrix(pose["position"], _quat(pose["quaternion_wxyz"], eid, where))
+                if pose
+                else None
+            )
+        except (KeyError, TypeError, ValueError) as exc:
+            raise SchemaError(
+                f"the element entry is not readable ({exc})",
+                element=str(e.get("id")) if isinstance(e, dict) else None,
+                field=where,
+            ) from exc
+        V, F = _mesh(files, mesh_path, eid, f"{where}.mesh")
+        elements.append(
+            RawElement(
+                id=eid,
+                name=str(e.get("name") or eid),
+                vertices=V,
+                faces=F,
+                T_file_element=T,
+                field=where,
+                mass=e.get("mass"),
+                support=bool(e.get("is_support", e.get("support", False))),
+            )
+        )
+    joints = []
+    for c in doc.get("contacts", []):
+        if "joint_type" in c:  # typed joints (timber): their overlaps are the joinery
+            a, b = c["elements"]
+            joints.append(JointSpec(a=str(a), b=str(b), type=str(c["joint_type"])))
+    kind = str(doc.get("element_kind", ""))
+    timber = "timber" in kind or "beam" in kind
+    return RawDesign(
+        name=str(doc.get("design", "design")),
+        elements=elements,
+        source_format="elements-json",
+        units=units if units in ("m", "cm", "mm", "in", "ft") else "m",
+        up_axis="y" if up == "y" else "z",
+        material="timber" if timber else "stone",
+        joints=joints,
+        metadata={k: doc[k] for k in ("source", "origin", "license") if k in doc},
+        content_hash=content_hash,
+    )
+
+
+def _quat(q: Any, element: str, where: str) -> list[float]:
+    vals = [float(v) for v in q]
+    if len(vals) != 4 or sum(v * v for v in vals) < 1e-18:
+        raise SchemaError(
+            "quaternion_wxyz is zero or not 4 numbers; a rotation needs a non-zero quaternion",
+            element=element,
+            field=f"{where}.pose.quaternion_wxyz",
+            code="quaternion-zero",
+        )
+    return vals

@@ -1,0 +1,130 @@
+"""Recognising a design's format and loading it: the single entry of :func:`load_design`."""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Literal
+
+from planner import constants as K
+from planner.design import Design
+from planner.errors import DesignError, SchemaError, UnsupportedFormatError
+from planner.formats.archive import Limits, content_hash, read_folder, read_zip
+from planner.formats.build import build
+from planner.formats.bundle import from_design_json, from_elements_json
+from planner.formats.gltf import GLB_MAGIC, from_gltf
+from planner.formats.raw import RawDesign
+from planner.formats.rhino import from_3dm
+
+ZIP_MAGIC = b"PK\x03\x04"
+RHINO_MAGIC = b"3D Geometry File Format"
+
+
+@dataclass(frozen=True)
+class LoadOptions:
+    """How to read a design.
+
+    Attributes:
+        filename: the upload's file name, to recognise its format when given bytes.
+        up_axis: ``auto`` (the file's declaration, else detected), or ``y`` / ``z`` to force.
+        overlaps: ``file`` (what the file says), ``error`` or ``joints``.
+        max_unpacked_bytes: cap on what an archive may unpack to.
+        max_files: cap on the number of files in an archive.
+        max_elements: cap on the number of elements.
+        supports: ids of elements to mark as supports, beyond those the file marks.
+        ground_z: ground height in metres, overriding the file's.
+    """
+
+    filename: str | None = None
+    up_axis: Literal["auto", "y", "z"] = "auto"
+    overlaps: Literal["file", "error", "joints"] = "file"
+    max_unpacked_bytes: int = K.MAX_UNPACKED_BYTES
+    max_files: int = K.MAX_ARCHIVE_FILES
+    max_elements: int = 20_000
+    supports: tuple[str, ...] = ()
+    ground_z: float | None = None
+
+
+def _from_files(files: dict[str, bytes], opts: LoadOptions) -> RawDesign:
+    digest = content_hash(files)
+    if "design.json" in files:
+        return from_design_json(files, digest)
+    if "elements.json" in files:
+        return from_elements_json(files, digest)
+    glbs = [n for n in files if n.lower().endswith(".glb") and "/" not in n]
+    if len(glbs) == 1:
+        return from_gltf(files[glbs[0]], digest, opts.up_axis)
+    raise UnsupportedFormatError(
+        "the bundle has no design.json (nor elements.json, nor a single .glb at its top level)",
+        field="design.json",
+        code="bundle-no-design",
+    )
+
+
+def read_raw(source: str | Path | bytes, opts: LoadOptions) -> RawDesign:
+    """Recognise the format and read the design without checking its geometry."""
+    limits = Limits(opts.max_unpacked_bytes, opts.max_files)
+    name = opts.filename
+    if isinstance(source, str | Path):
+        path = Path(source)
+        if path.is_dir():
+            return _from_files(read_folder(path, limits), opts)
+        if not path.exists():
+            raise UnsupportedFormatError(f"no such file: {path}", field=str(path), code="no-file")
+        name = name or path.name
+        data = path.read_bytes()
+    else:
+        data = source
+    digest = hashlib.sha256(data).hexdigest()
+    suffix = (name or "").rsplit(".", 1)[-1].lower() if name and "." in name else ""
+    if data[:4] == ZIP_MAGIC or suffix == "zip":
+        return _from_files(read_zip(data, limits), opts)
+    if data[:4] == GLB_MAGIC or suffix in ("glb", "gltf"):
+        return from_gltf(data, digest, opts.up_axis)
+    if data[: len(RHINO_MAGIC)] == RHINO_MAGIC or suffix == "3dm":
+        return from_3dm(data, digest)
+    if suffix == "json":
+        return _from_files({"design.json": data}, opts)
+    raise UnsupportedFormatError(
+        f"{name or 'the upload'} is not a design we read: send a ZIP bundle (design.json + "
+        "meshes), a GLB/glTF file or a Rhino .3dm file",
+        field=name or "file",
+    )
+
+
+def load(source: str | Path | bytes, opts: LoadOptions) -> Design:
+    """Read, convert and check a design."""
+    raw = read_raw(source, opts)
+    if len(raw.elements) > opts.max_elements:
+        raise SchemaError(
+            f"the design has {len(raw.elements)} elements, more than the limit of "
+            f"{opts.max_elements}",
+            field="elements",
+            code="too-many-elements",
+        )
+    if opts.up_axis != "auto":
+        raw = replace(raw, up_axis=opts.up_axis)
+    if opts.overlaps != "file":
+        raw = replace(raw, overlaps=opts.overlaps)
+    if opts.supports:
+        ids = {e.id for e in raw.elements}
+        for s in opts.supports:
+            if s not in ids:
+                raise SchemaError(
+                    f"the element {s!r} to mark as a support is not in the design",
+                    element=s,
+                    field="supports",
+                    code="support-unknown-element",
+                )
+        for e in raw.elements:
+            e.support = e.support or e.id in opts.supports
+    if opts.ground_z is not None:
+        scale = K.UNIT_SCALE[raw.units]
+        raw = replace(raw, site=raw.site.model_copy(update={"ground_z": opts.ground_z / scale}))
+    try:
+        return build(raw)
+    except DesignError:
+        raise
+    except (ValueError, IndexError, RuntimeError) as exc:  # a geometry library gave up
+        raise DesignError(f"the design could not be read ({type(exc).__name__}: {exc})") from exc
