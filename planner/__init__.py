@@ -9,4 +9,13 @@ from planner.design import Site as Site
 from planner.design import load_design as load_design
 from planner.errors import DesignError as DesignError
 
-__all__ = ["GROUND", "Contact", "Design", "DesignError", "Element", "Interface", "Site", "load_design"]
+__all__ = [
+    "GROUND",
+    "Contact",
+    "Design",
+    "DesignError",
+    "Element",
+    "Interface",
+    "Site",
+    "load_design",
+]

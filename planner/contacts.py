@@ -11,7 +11,7 @@ a declared joint (or the design says overlaps are joints), whose joinery the mes
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 
 import manifold3d
@@ -146,19 +146,21 @@ def _manifold(e: Element) -> manifold3d.Manifold | None:
 def overlap(ma: manifold3d.Manifold, mb: manifold3d.Manifold) -> tuple[float, Array, Array]:
     """Depth (m) of the intersection of two solids, its centre (3,) and thinnest axis (3,).
 
-    The depth is the intersection's mean thickness, 2 V / S (volume over half its surface):
-    for two boxes pushed into each other by d over a face of area A it is d·A / (A + sides),
-    close to d; for a sliver along an edge (faces meeting at a kink) it stays near zero.
+    The depth is the intersection's mean thickness across its minimum-volume bounding box:
+    its volume over the area of the box's largest face. For two boxes pushed into each other
+    by d it is d; for slivers along edges where faces meet at a kink it stays near zero.
     """
     inter = ma ^ mb
     if inter.is_empty() or inter.volume() < 1e-12:
         return 0.0, np.zeros(3), np.zeros(3)
-    depth = 2.0 * inter.volume() / max(inter.surface_area(), 1e-12)
     out = inter.to_mesh()
-    pts = np.asarray(out.vert_properties[:, :3], dtype=float)
-    centre = pts.mean(axis=0)
-    _, _, vt = np.linalg.svd(pts - centre, full_matrices=False)
-    return float(depth), centre, vt[-1]
+    solid = trimesh.Trimesh(np.asarray(out.vert_properties[:, :3], dtype=float), out.tri_verts)
+    obb = solid.bounding_box_oriented
+    extents = np.asarray(obb.primitive.extents)
+    k = int(np.argmin(extents))
+    largest_face = float(np.prod(np.delete(extents, k)))
+    T = np.asarray(obb.primitive.transform)
+    return inter.volume() / max(largest_face, 1e-12), T[:3, 3].copy(), T[:3, k].copy()
 
 
 def _joint_interface(ea: Element, centre: Array, axis: Array) -> Interface:
@@ -174,6 +176,7 @@ def detect_contacts(
     default_model: JointModel,
     joints: Mapping[frozenset[str], tuple[str, JointModel | None]],
     overlaps_are_joints: bool,
+    progress: Callable[[str, int, int], None] | None = None,
 ) -> tuple[Contact, ...]:
     """All element–element contacts; raises :class:`GeometryError` for interpenetration.
 
@@ -184,7 +187,9 @@ def detect_contacts(
     facets: dict[int, list[Facet]] = {}
     solids: dict[int, manifold3d.Manifold | None] = {}
     contacts: list[Contact] = []
-    for i, j in pairs:
+    for n, (i, j) in enumerate(pairs):
+        if progress is not None and (n % 50 == 0 or n == len(pairs) - 1):
+            progress("contacts", n + 1, len(pairs))
         ea, eb = elements[i], elements[j]
         if ea.id > eb.id:
             ea, eb, i, j = eb, ea, j, i
@@ -210,7 +215,7 @@ def detect_contacts(
                 f"elements {ea.id!r} and {eb.id!r} interpenetrate by {depth * 1000:.0f} mm "
                 f"(more than {K.PENETRATION_TOLERANCE * 1000:.0f} mm). Move one of them, or, if "
                 "this is a joint whose joinery (lap, notch) the meshes leave out, declare it in "
-                "design.json 'joints' or set \"overlaps\": \"joints\".",
+                'design.json \'joints\' or set "overlaps": "joints".',
                 element=ea.id,
                 others=(eb.id,),
                 field="elements",

@@ -7,7 +7,6 @@ problem document. Planning failures are *not* exceptions: they are statuses with
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from typing import Any
 
 
@@ -95,13 +94,3 @@ class GeometryError(DesignError):
     """Elements that cannot stand together: overlapping, unsupported, outside the site."""
 
     code = "geometry-invalid"
-
-
-@dataclass(frozen=True)
-class DesignErrors(Exception):
-    """Several independent problems found in one design, reported together."""
-
-    errors: tuple[DesignError, ...] = field(default_factory=tuple)
-
-    def __str__(self) -> str:
-        return "\n".join(str(e) for e in self.errors)

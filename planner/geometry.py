@@ -3,19 +3,19 @@
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 Array = NDArray[np.float64]
 
 
-def quat_normalize(q_wxyz: Array) -> Array:
+def quat_normalize(q_wxyz: ArrayLike) -> Array:
     """Unit quaternion with w ≥ 0 (one of the two that mean the same rotation)."""
     q = np.asarray(q_wxyz, dtype=float)
     q = q / np.linalg.norm(q)
     return q if q[0] >= 0 else -q
 
 
-def quat_to_matrix(q_wxyz: Array) -> Array:
+def quat_to_matrix(q_wxyz: ArrayLike) -> Array:
     """Rotation matrix (3, 3) of a quaternion wxyz (normalised first)."""
     w, x, y, z = quat_normalize(q_wxyz)
     return np.array(
@@ -54,12 +54,12 @@ def transform(R: Array, p: Array) -> Array:
     return T
 
 
-def pose_to_matrix(position: Array, q_wxyz: Array) -> Array:
+def pose_to_matrix(position: ArrayLike, q_wxyz: ArrayLike) -> Array:
     """Homogeneous transform (4, 4) of a position (3,) and quaternion wxyz (4,)."""
     return transform(quat_to_matrix(q_wxyz), np.asarray(position, dtype=float))
 
 
-def apply(T_a_b: Array, points_b: Array) -> Array:
+def apply(T_a_b: Array, points_b: ArrayLike) -> Array:
     """Points (n, 3) given in frame b, expressed in frame a."""
     return np.asarray(points_b) @ T_a_b[:3, :3].T + T_a_b[:3, 3]
 

@@ -45,9 +45,7 @@ def read_zip(data: bytes, limits: Limits) -> dict[str, bytes]:
         zf = zipfile.ZipFile(io.BytesIO(data))
         infos = zf.infolist()
     except (zipfile.BadZipFile, ValueError, EOFError, OSError) as exc:
-        raise UnsafeArchiveError(
-            f"the ZIP archive is damaged ({exc})", code="zip-damaged"
-        ) from exc
+        raise UnsafeArchiveError(f"the ZIP archive is damaged ({exc})", code="zip-damaged") from exc
     files = [i for i in infos if not i.is_dir()]
     if len(files) > limits.max_files:
         raise UnsafeArchiveError(

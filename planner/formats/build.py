@@ -8,6 +8,7 @@ places the site, finds the contacts and checks that the design can stand.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
@@ -20,6 +21,8 @@ from planner.errors import GeometryError, MeshError, SchemaError
 from planner.formats.meshes import check_arrays
 from planner.formats.raw import RawDesign, RawElement
 from planner.geometry import T_ZUP_YUP, apply, invert, transform
+
+Progress = Callable[[str, int, int], None]
 
 
 def principal_frame(mesh: trimesh.Trimesh) -> np.ndarray:
@@ -39,11 +42,26 @@ def principal_frame(mesh: trimesh.Trimesh) -> np.ndarray:
     return transform(axes, com)
 
 
+def _check_solid(V: np.ndarray, raw: RawElement) -> None:
+    """Refuse a mesh whose vertices span no volume (a sheet, a line, a point)."""
+    centred = V - V.mean(axis=0)
+    spans = np.linalg.svd(centred, compute_uv=False) / np.sqrt(len(V))
+    if spans.min() < K.MIN_ELEMENT_THICKNESS:
+        raise MeshError(
+            "the mesh is degenerate: its vertices lie in a plane or on a line; an element needs "
+            "a solid body",
+            element=raw.id,
+            field=f"{raw.field}.mesh",
+            code="mesh-degenerate",
+        )
+
+
 def _element(raw: RawElement, design: RawDesign, warnings: list[str]) -> Element:
     scale = K.UNIT_SCALE[design.units]
     T_up = T_ZUP_YUP if design.up_axis == "y" else np.eye(4)
     V, F = check_arrays(raw.vertices, raw.faces, element=raw.id, field=f"{raw.field}.mesh")
     V = V * scale
+    _check_solid(V, raw)
     if raw.T_file_element is not None:
         T = raw.T_file_element.copy()
         if not np.all(np.isfinite(T)):
@@ -117,7 +135,7 @@ def _site(design: RawDesign, elements: list[Element], warnings: list[str]) -> Si
     lo, hi = boxes[:, 0].min(axis=0), boxes[:, 1].max(axis=0)
     spec = design.site
     if spec.ground_z is None:
-        ground_z = float(lo[2])
+        ground_z = float(lo[2]) + 0.0  # + 0.0 turns -0.0 into 0.0
         warnings.append(
             f"no ground height given: the ground is taken at the design's lowest point, "
             f"z = {ground_z:.3f} m"
@@ -142,8 +160,12 @@ def _site(design: RawDesign, elements: list[Element], warnings: list[str]) -> Si
         )
         for k in spec.keep_out
     )
-    radius = spec.radius * scale if spec.radius is not None else K.SITE_RADIUS_FACTOR * max(half, 1.0)
-    return Site(ground_z, stock_center, stock_size, keep_out, (float(centre[0]), float(centre[1])), radius)
+    radius = (
+        spec.radius * scale if spec.radius is not None else K.SITE_RADIUS_FACTOR * max(half, 1.0)
+    )
+    return Site(
+        ground_z, stock_center, stock_size, keep_out, (float(centre[0]), float(centre[1])), radius
+    )
 
 
 def _check_far(elements: list[Element], site: Site) -> None:
@@ -163,7 +185,7 @@ def _check_far(elements: list[Element], site: Site) -> None:
             )
 
 
-def build(design: RawDesign) -> Design:
+def build(design: RawDesign, progress: Progress | None = None) -> Design:
     """Check and convert a raw design; raises a :class:`~planner.errors.DesignError`."""
     warnings = list(design.warnings)
     seen: dict[str, str] = {}
@@ -176,7 +198,11 @@ def build(design: RawDesign) -> Design:
                 code="duplicate-id",
             )
         seen[raw.id] = raw.field
-    elements = [_element(raw, design, warnings) for raw in design.elements]
+    elements = []
+    for n, raw in enumerate(design.elements):
+        elements.append(_element(raw, design, warnings))
+        if progress is not None and (n % 25 == 0 or n == len(design.elements) - 1):
+            progress("elements", n + 1, len(design.elements))
     site = _site(design, elements, warnings)
     _check_far(elements, site)
     model: JointModel = design.structure.joint_model
@@ -210,6 +236,7 @@ def build(design: RawDesign) -> Design:
         default_model=model,
         joints=joints,
         overlaps_are_joints=design.overlaps == "joints",
+        progress=progress,
     )
     found = {frozenset((c.a, c.b)) for c in contacts}
     missing = [tuple(sorted(k)) for k in joints if k not in found]
@@ -223,7 +250,7 @@ def build(design: RawDesign) -> Design:
         lowest = sorted(elements, key=lambda e: e.aabb_world[0, 2])[:3]
         raise GeometryError(
             f"no element is a support and none rests on the ground (z = {site.ground_z:.3f} m) "
-            "with a face; mark the foundations as supports (\"support\": true, or "
+            'with a face; mark the foundations as supports ("support": true, or '
             f"--support ID), or set the ground height. The lowest elements are "
             + ", ".join(f"{e.id!r} (z = {e.aabb_world[0, 2]:.3f} m)" for e in lowest),
             field="elements",

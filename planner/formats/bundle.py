@@ -16,7 +16,7 @@ from planner.errors import MeshError, SchemaError
 from planner.formats.gltf import read_glb_meshes
 from planner.formats.meshes import mesh_type_of, parse_mesh
 from planner.formats.raw import RawDesign, RawElement
-from planner.formats.schema import DesignSpec, JointSpec
+from planner.formats.schema import DesignSpec, JointSpec, StructureSpec
 from planner.geometry import pose_to_matrix
 
 
@@ -173,6 +173,7 @@ def from_elements_json(files: dict[str, bytes], content_hash: str) -> RawDesign:
         units=units if units in ("m", "cm", "mm", "in", "ft") else "m",
         up_axis="y" if up == "y" else "z",
         material="timber" if timber else "stone",
+        structure=StructureSpec(joint_model="connected" if timber else "dry"),
         joints=joints,
         metadata={k: doc[k] for k in ("source", "origin", "license") if k in doc},
         content_hash=content_hash,

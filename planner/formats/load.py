@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Literal
@@ -34,6 +35,7 @@ class LoadOptions:
         max_elements: cap on the number of elements.
         supports: ids of elements to mark as supports, beyond those the file marks.
         ground_z: ground height in metres, overriding the file's.
+        progress: called as ``progress(stage, done, total)`` during slow stages.
     """
 
     filename: str | None = None
@@ -44,6 +46,7 @@ class LoadOptions:
     max_elements: int = 20_000
     supports: tuple[str, ...] = ()
     ground_z: float | None = None
+    progress: Callable[[str, int, int], None] | None = None
 
 
 def _from_files(files: dict[str, bytes], opts: LoadOptions) -> RawDesign:
@@ -123,7 +126,7 @@ def load(source: str | Path | bytes, opts: LoadOptions) -> Design:
         scale = K.UNIT_SCALE[raw.units]
         raw = replace(raw, site=raw.site.model_copy(update={"ground_z": opts.ground_z / scale}))
     try:
-        return build(raw)
+        return build(raw, progress=opts.progress)
     except DesignError:
         raise
     except (ValueError, IndexError, RuntimeError) as exc:  # a geometry library gave up

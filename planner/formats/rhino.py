@@ -48,8 +48,9 @@ def _render_meshes(geom: Any) -> list[Any]:
         return [m] if m is not None else []
     if isinstance(geom, rhino3dm.Brep):
         out = []
-        for i in range(len(geom.Faces)):
-            m = geom.Faces[i].GetMesh(rhino3dm.MeshType.Any)
+        faces: Any = geom.Faces
+        for i in range(len(faces)):
+            m = faces[i].GetMesh(rhino3dm.MeshType.Any)
             if m is not None:
                 out.append(m)
         return out
@@ -63,11 +64,12 @@ def _user(attrs: Any, key: str) -> str | None:
 
 def from_3dm(data: bytes, content_hash: str) -> RawDesign:
     """A design from a Rhino file's mesh objects and render meshes."""
-    model = rhino3dm.File3dm.FromByteArray(data)
+    # rhino3dm's type stubs miss the sequence protocols its tables have: treat them as Any.
+    model: Any = rhino3dm.File3dm.FromByteArray(data)  # type: ignore[arg-type]
     if model is None:
         raise SchemaError("the 3DM file does not parse", field="design.3dm", code="3dm-damaged")
     layers = {model.Layers[i].Index: model.Layers[i].FullPath for i in range(len(model.Layers))}
-    units = _UNITS.get(str(model.Settings.ModelUnitSystem).split(".")[-1], None)
+    units = _UNITS.get(str(model.Settings.ModelUnitSystem).split(".")[-1])
     if units is None:
         raise SchemaError(
             f"the model unit {model.Settings.ModelUnitSystem} is not one we convert "

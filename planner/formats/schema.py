@@ -40,10 +40,12 @@ class _Model(BaseModel):
 class PoseSpec(_Model):
     """Target pose of an element: where its local frame ends up in the world."""
 
-    position: Vec3 = Field(description="Origin of the element frame in world coordinates (file units).")
+    position: Vec3 = Field(
+        description="Origin of the element frame in world coordinates (file units)."
+    )
     quaternion_wxyz: Annotated[list[float], Field(min_length=4, max_length=4)] = Field(
         default=[1.0, 0.0, 0.0, 0.0],
-        description="Orientation of the element frame, unit quaternion w, x, y, z (normalised at load).",
+        description="Orientation of the element frame, unit quaternion w, x, y, z (normalised).",
     )
 
     @field_validator("position")
@@ -176,7 +178,9 @@ class RobotsSpec(_Model):
 class DesignSpec(_Model):
     """`design.json` of a `montage.design/1` bundle."""
 
-    format: Literal["montage.design/1"] = Field(default=FORMAT_ID, description="Format id.")
+    format: Literal["montage.design/1"] = Field(
+        default="montage.design/1", description="Format id."
+    )
     name: str = Field(default="design", min_length=1, max_length=200, description="Design name.")
     units: Units = Field(default="m", description="Length unit of every coordinate in the bundle.")
     up_axis: UpAxis = Field(default="z", description="Axis that points up in the files.")
@@ -197,7 +201,7 @@ class DesignSpec(_Model):
     elements: list[ElementSpec] = Field(min_length=1, description="The elements to build.")
     joints: list[JointSpec] = Field(
         default_factory=list,
-        description="Declared joints; their elements may overlap where the joinery is not modelled.",
+        description="Declared joints: their elements may overlap where joinery is not modelled.",
     )
     metadata: dict[str, Any] = Field(
         default_factory=dict, description="Free-form information (source, licence, author)."

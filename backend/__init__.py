@@ -1,0 +1,1 @@
+"""Montage's service: REST API, job queue and store (built on :mod:`planner`)."""

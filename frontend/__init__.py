@@ -1,0 +1,1 @@
+"""What the browser sees: the static pages and the viser review scene."""

@@ -1,0 +1,167 @@
+"""The ``montage`` command line: validate designs, make samples, print schemas.
+
+Exit codes: 0 success, 1 the input is bad (the message says what and where), 2 usage error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from planner.errors import DesignError
+
+
+def _progress_bar(enabled: bool) -> Callable[[str, int, int], None] | None:
+    """A tqdm progress callback ``(stage, done, total)``, or None when not on a terminal."""
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    bars: dict[str, Any] = {}
+
+    def update(stage: str, done: int, total: int) -> None:
+        bar = bars.get(stage)
+        if bar is None:
+            bar = bars[stage] = tqdm(total=total, desc=stage, unit="", leave=False, file=sys.stderr)
+        bar.n = done
+        bar.refresh()
+        if done >= total:
+            bar.close()
+
+    return update
+
+
+def _print_summary(s: dict[str, Any]) -> None:
+    lo, hi = s["bbox_min"], s["bbox_max"]
+    size = [round(h - lo_, 3) for lo_, h in zip(lo, hi, strict=True)]
+    print(f"design     {s['name']}  ({s['format']})")
+    print(
+        f"elements   {s['elements']}   supports {s['supports']} "
+        f"({s['on_ground']} on the ground, {s['marked_supports']} marked)"
+    )
+    print(f"mass       {s['total_mass_kg'] / 1000:.3f} t")
+    print(f"bounds     {lo} .. {hi} m   (size {size} m)")
+    print(
+        f"contacts   {s['contacts']} ({s['joints']} joints), area {s['contact_area_m2']:.3f} m², "
+        f"model {s['joint_model']}, μ = {s['friction']}"
+    )
+    print(
+        f"graph      {s['components']} component(s), largest {s['largest_component']}, "
+        f"{s['components_with_support']} with a support; degree min {s['degree_min']} / "
+        f"mean {s['degree_mean']} / max {s['degree_max']}"
+    )
+    if s["isolated"]:
+        print(f"isolated   {', '.join(s['isolated'][:20])}")
+    for w in s["warnings"]:
+        print(f"warning    {w}")
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    """``montage validate FILE``: load, check and summarise a design."""
+    from planner.design import load_design
+
+    options: dict[str, Any] = {"up_axis": args.up_axis, "overlaps": args.overlaps}
+    if args.support:
+        options["supports"] = tuple(s for group in args.support for s in group.split(","))
+    if args.ground_z is not None:
+        options["ground_z"] = args.ground_z
+    options["progress"] = _progress_bar(sys.stderr.isatty() and not args.json)
+    try:
+        design = load_design(args.file, **options)
+    except DesignError as exc:
+        if args.json:
+            print(json.dumps({"valid": False, "error": exc.to_problem()}, indent=1))
+        else:
+            print(f"invalid: {exc}", file=sys.stderr)
+        return 1
+    summary = design.summary()
+    if args.json:
+        print(json.dumps({"valid": True, "summary": summary}, indent=1))
+    else:
+        _print_summary(summary)
+    return 0
+
+
+def cmd_schema(args: argparse.Namespace) -> int:
+    """``montage schema design``: print a published JSON Schema."""
+    from planner.formats.schema import design_json_schema
+
+    schemas: dict[str, Callable[[], dict[str, Any]]] = {"design": design_json_schema}
+    print(json.dumps(schemas[args.name](), indent=1))
+    return 0
+
+
+def cmd_samples(args: argparse.Namespace) -> int:
+    """``montage samples NAME [--param VALUE] -o FILE``: generate a sample bundle."""
+    from planner.samples import SAMPLES, generate_bundle
+
+    if args.name not in SAMPLES:
+        print(f"unknown sample {args.name!r}; choose from {', '.join(SAMPLES)}", file=sys.stderr)
+        return 2
+    params: dict[str, Any] = {}
+    for item in args.param or []:
+        key, _, value = item.partition("=")
+        try:
+            params[key.replace("-", "_")] = json.loads(value)
+        except json.JSONDecodeError:
+            params[key.replace("-", "_")] = value
+    try:
+        generate_bundle(args.name, Path(args.output), **params)
+    except TypeError as exc:
+        print(f"bad parameter for {args.name}: {exc}", file=sys.stderr)
+        return 2
+    print(f"wrote {args.output}")
+    return 0
+
+
+def add_commands(sub: Any) -> None:
+    """Register the engine's subcommands on an argparse subparsers object."""
+    p = sub.add_parser("validate", help="check a design and print its figures or its errors")
+    p.add_argument("file", help="a bundle (.zip or folder), a .glb/.gltf or a .3dm file")
+    p.add_argument("--up-axis", choices=["auto", "y", "z"], default="auto")
+    p.add_argument(
+        "--overlaps",
+        choices=["file", "error", "joints"],
+        default="file",
+        help="what interpenetrating elements mean: an error, or joints whose joinery is not "
+        "modelled (default: what the file says, else error)",
+    )
+    p.add_argument("--support", action="append", help="mark element ids as supports (repeatable)")
+    p.add_argument("--ground-z", type=float, help="ground height in metres")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=cmd_validate)
+
+    p = sub.add_parser("schema", help="print a JSON Schema")
+    p.add_argument("name", choices=["design"])
+    p.set_defaults(func=cmd_schema)
+
+    p = sub.add_parser("samples", help="generate a sample design bundle")
+    p.add_argument("name", help="pavilion, arch, wall or dome")
+    p.add_argument("-o", "--output", required=True, help="the ZIP to write")
+    p.add_argument(
+        "-p", "--param", action="append", help="generator parameter, e.g. -p seed=3 (repeatable)"
+    )
+    p.set_defaults(func=cmd_samples)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``montage`` argument parser."""
+    parser = argparse.ArgumentParser(prog="montage", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    add_commands(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``montage`` console script."""
+    args = build_parser().parse_args(argv)
+    code: int = args.func(args)
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
