@@ -155,7 +155,8 @@ def overlap(ma: manifold3d.Manifold, mb: manifold3d.Manifold) -> tuple[float, Ar
         return 0.0, np.zeros(3), np.zeros(3)
     out = inter.to_mesh()
     solid = trimesh.Trimesh(np.asarray(out.vert_properties[:, :3], dtype=float), out.tri_verts)
-    obb = solid.bounding_box_oriented
+    with np.errstate(invalid="ignore", divide="ignore"):  # slivers have ~zero volume
+        obb = solid.bounding_box_oriented
     extents = np.asarray(obb.primitive.extents)
     k = int(np.argmin(extents))
     largest_face = float(np.prod(np.delete(extents, k)))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 from pathlib import Path
 
@@ -9,11 +10,16 @@ import numpy as np
 import pytest
 from helpers import SHARED_DESIGNS, box
 
-from planner import GROUND, load_design
+from planner import GROUND, Design, load_design
 from planner.geometry import apply, quat_to_matrix
 
 REAL = ["wall_52", "crossvault_184", "timber_reciprocal_144"]
 TIMBER = {"supports": ("b068", "b082")}
+
+
+@functools.cache
+def _load(src: Path, **kwargs: object) -> Design:
+    return load_design(src, **kwargs)
 
 
 def reference_pairs(name: str) -> set[frozenset[str]]:
@@ -32,7 +38,7 @@ def test_real_designs_match_their_contact_lists(name: str, layout: str) -> None:
     kwargs: dict[str, object] = {}
     if name.startswith("timber"):
         kwargs = {**TIMBER, "overlaps": "joints" if layout == "glb" else "file"}
-    design = load_design(src, **kwargs)
+    design = _load(src, **kwargs)
     doc = json.loads((SHARED_DESIGNS / name / "elements.json").read_text())
     assert len(design.elements) == doc["n_elements"]
     assert {frozenset((c.a, c.b)) for c in design.contacts} == reference_pairs(name)
@@ -46,7 +52,7 @@ def test_real_designs_match_their_contact_lists(name: str, layout: str) -> None:
 
 
 def test_wall_poses_follow_the_file_convention() -> None:
-    design = load_design(SHARED_DESIGNS / "wall_52")
+    design = _load(SHARED_DESIGNS / "wall_52")
     doc = json.loads((SHARED_DESIGNS / "wall_52" / "elements.json").read_text())
     e = doc["elements"][7]
     el = design.element(e["id"])
@@ -59,8 +65,8 @@ def test_wall_poses_follow_the_file_convention() -> None:
 
 
 def test_glb_and_folder_give_the_same_world_geometry() -> None:
-    a = load_design(SHARED_DESIGNS / "crossvault_184")
-    b = load_design(SHARED_DESIGNS / "crossvault_184" / "design.glb")
+    a = _load(SHARED_DESIGNS / "crossvault_184")
+    b = _load(SHARED_DESIGNS / "crossvault_184" / "design.glb")
     for ea in a.elements[:20]:
         eb = b.element(ea.id)
         np.testing.assert_allclose(ea.aabb_world, eb.aabb_world, atol=1e-6)
