@@ -1,0 +1,158 @@
+# The default fleet of Montage: the two agents of the paper (Hartmann et al. 2020, §V-B, Fig. 2).
+#
+# Format montage.robots/1 (JSON Schema: planner.robots.fleet_json_schema()). Metres, radians,
+# z up. Any number may be {ref: NAME, times: F, plus: M}: a length of the design the fleet is
+# used for (planner.robots.schema.REFS), so the fleet reaches every target and the stock area
+# of any design:
+#   - the crane's hook covers the design's and the stock area's footprint with 3 m to spare,
+#     and rises 4 m above the height where a carried element clears the highest one;
+#   - the mobile robot's base drives 6 m around that footprint, and its lift rises to the
+#     design's height (+0.5 m), so with the arm pointing up the gripper reaches 3.25 m above
+#     the highest point.
+format: montage.robots/1
+name: crane-and-mobile
+description: >
+  A crane with a 6-DoF hook (x, y, z, yaw and ±0.1 rad of roll and pitch) whose hoist rope
+  hangs from above, and a mobile robot with a planar base (x, y, θ), a vertical lift and a
+  two-joint arm that bends no further than 90° up or down.
+robots:
+  - name: crane
+    role: crane
+    base: {xyz: [0, 0, 0]}
+    joints:
+      - name: x
+        type: prismatic
+        axis: [1, 0, 0]
+        limits: {lower: {ref: x_min, plus: -3.0}, upper: {ref: x_max, plus: 3.0}}
+        home: {ref: stock_x}
+      - name: y
+        type: prismatic
+        axis: [0, 1, 0]
+        limits: {lower: {ref: y_min, plus: -3.0}, upper: {ref: y_max, plus: 3.0}}
+        home: {ref: stock_y}
+      - name: z
+        type: prismatic
+        axis: [0, 0, 1]
+        limits: {lower: {ref: ground_z, plus: 0.05}, upper: {ref: clear_z, plus: 4.0}}
+        home: {ref: clear_z, plus: 3.0}
+      - name: yaw
+        type: revolute
+        axis: [0, 0, 1]
+        limits: {lower: -3.1416, upper: 3.1416}
+        weight: 0.5
+      - name: roll
+        type: revolute
+        axis: [1, 0, 0]
+        limits: {lower: -0.1, upper: 0.1}
+      - name: pitch
+        type: revolute
+        axis: [0, 1, 0]
+        limits: {lower: -0.1, upper: 0.1}
+    shapes:
+      # The hook block; its lowest point is the tool-centre point that touches the element.
+      - name: hook
+        link: pitch
+        type: capsule
+        radius: 0.12
+        length: 0.3
+        origin: {xyz: [0, 0, 0.27]}
+      # The hoist rope hangs straight down from the jib to the hook; it is long enough to
+      # reach the jib from the hook's lowest position (the part above the jib meets nothing).
+      - name: rope
+        link: z
+        type: capsule
+        radius: 0.03
+        length: {ref: height, plus: 12.0}
+        origin: {xyz: [0, 0, {ref: height, times: 0.5, plus: 6.55}]}
+    tool:
+      link: pitch
+      origin: {xyz: [0, 0, 0]}
+      approach: [0, 0, -1]
+      shapes: [hook]
+    allowed_collisions:
+      - [hook, rope]
+
+  - name: mobile
+    role: mobile
+    base: {xyz: [0, 0, {ref: ground_z}]}
+    joints:
+      - name: x
+        type: prismatic
+        axis: [1, 0, 0]
+        limits: {lower: {ref: x_min, plus: -6.0}, upper: {ref: x_max, plus: 6.0}}
+        home: {ref: stock_x}
+      - name: y
+        type: prismatic
+        axis: [0, 1, 0]
+        limits: {lower: {ref: y_min, plus: -6.0}, upper: {ref: y_max, plus: 6.0}}
+        home: {ref: y_min, plus: -3.0}
+      - name: theta
+        type: revolute
+        axis: [0, 0, 1]
+        limits: {lower: -6.2832, upper: 6.2832}
+        home: 1.5708
+        weight: 0.5
+      # The carriage runs up a telescopic mast at the front of the chassis.
+      - name: lift
+        type: prismatic
+        axis: [0, 0, 1]
+        origin: {xyz: [0.5, 0, 0.55]}
+        limits: {lower: 0.0, upper: {ref: height, plus: 0.5}}
+        home: 0.5
+      # Positive angles raise the arm; it bends no further than 90° up or down (§V-B).
+      - name: shoulder
+        type: revolute
+        axis: [0, -1, 0]
+        origin: {xyz: [0.2, 0, 0]}
+        limits: {lower: -1.5708, upper: 1.5708}
+      - name: wrist
+        type: revolute
+        axis: [0, -1, 0]
+        origin: {xyz: [1.6, 0, 0]}
+        limits: {lower: -1.5708, upper: 1.5708}
+    shapes:
+      - name: chassis
+        link: theta
+        type: box
+        size: [1.2, 0.8, 0.5]
+        origin: {xyz: [0, 0, 0.27]}
+      # The mast spans from the carriage down to the ground at any lift height (its part
+      # below the chassis top is inside the chassis or under the ground, both allowed).
+      - name: mast
+        link: lift
+        type: capsule
+        radius: 0.1
+        length: {ref: height, plus: 1.0}
+        origin: {xyz: [0, 0, {ref: height, times: -0.5, plus: -0.5}]}
+      - name: carriage
+        link: lift
+        type: box
+        size: [0.3, 0.3, 0.3]
+        origin: {xyz: [0.05, 0, 0]}
+      - name: upper_arm
+        link: shoulder
+        type: capsule
+        radius: 0.07
+        length: 1.6
+        origin: {xyz: [0.8, 0, 0], rpy: [0, 1.5708, 0]}
+      # The gripper's fingertip is the tool-centre point at the capsule's tip.
+      - name: gripper
+        link: wrist
+        type: capsule
+        radius: 0.05
+        length: 0.5
+        origin: {xyz: [0.3, 0, 0], rpy: [0, 1.5708, 0]}
+    tool:
+      link: wrist
+      origin: {xyz: [0.6, 0, 0]}
+      approach: [1, 0, 0]
+      shapes: [gripper]
+    allowed_collisions:
+      - [chassis, "@ground"]
+      - [mast, "@ground"]
+      - [mast, chassis]
+      - [mast, carriage]
+      - [mast, upper_arm]
+      - [carriage, chassis]
+      - [carriage, upper_arm]
+      - [upper_arm, gripper]
