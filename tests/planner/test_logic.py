@@ -1,0 +1,90 @@
+"""The symbolic domain: applicable actions, successors, placeability and the subgoal expansion."""
+
+from __future__ import annotations
+
+import pytest
+from helpers import SHARED_DESIGNS
+
+from planner import load_design
+from planner.logic import Action, Domain, SymbolicState, domain_of, expand, subgoal_reached
+
+# a is on the ground; b rests on a; c rests on b; d is on the ground beside a.
+CHAIN = Domain(
+    elements=("a", "b", "c", "d"),
+    neighbors={"a": ("b",), "b": ("a", "c"), "c": ("b",), "d": ()},
+    grounded=frozenset({"a", "d"}),
+)
+
+
+def test_only_grounded_or_supported_elements_can_be_picked() -> None:
+    picks = [x.element for x in CHAIN.applicable(SymbolicState())]
+    assert picks == ["a", "d"]
+    placed = SymbolicState(placed=frozenset({"a"}))
+    assert [x.element for x in CHAIN.applicable(placed)] == ["b", "d"]
+
+
+def test_one_element_goes_through_the_four_actions() -> None:
+    s = SymbolicState()
+    for name, agent in [
+        ("pick", "crane"),
+        ("liftUp", "crane"),
+        ("handover", "mobile"),
+        ("place", "mobile"),
+    ]:
+        action = Action(name, agent, "a")  # type: ignore[arg-type]
+        assert action in CHAIN.applicable(s)
+        s = CHAIN.succ(s, action)
+    assert s.placed == {"a"} and not s.in_hand
+
+
+def test_inapplicable_actions_are_refused() -> None:
+    with pytest.raises(ValueError, match="not applicable"):
+        CHAIN.succ(SymbolicState(), Action("place", "mobile", "a"))
+    with pytest.raises(ValueError, match="not applicable"):
+        CHAIN.succ(SymbolicState(), Action("pick", "crane", "c"))  # floats
+
+
+def test_crane_fetches_the_next_while_the_mobile_robot_places() -> None:
+    s = SymbolicState()
+    for action in [
+        Action("pick", "crane", "a"),
+        Action("liftUp", "crane", "a"),
+        Action("handover", "mobile", "a"),
+    ]:
+        s = CHAIN.succ(s, action)
+    names = {(x.name, x.element) for x in CHAIN.applicable(s)}
+    # b may be picked: it rests on a, which the mobile robot is about to place.
+    assert names == {("place", "a"), ("pick", "b"), ("pick", "d")}
+    s = CHAIN.succ(s, Action("pick", "crane", "b"))
+    s = CHAIN.succ(s, Action("liftUp", "crane", "b"))
+    # no handover while the mobile robot still holds a
+    assert [x.name for x in CHAIN.applicable(s)] == ["place"]
+
+
+def test_expansion_yields_one_skeleton_per_order() -> None:
+    skeletons = list(expand(CHAIN, SymbolicState(), 2, max_skeletons=50))
+    orders = [sk.order for sk in skeletons]
+    assert len(orders) == len(set(orders))
+    assert set(orders) == {("a", "b"), ("a", "d"), ("d", "a")}
+    for sk in skeletons:
+        assert len(sk.actions) == 8 and subgoal_reached(SymbolicState(), sk.final, 2)
+
+
+def test_expansion_respects_its_budget_and_the_end_of_the_design() -> None:
+    assert len(list(expand(CHAIN, SymbolicState(), 1, max_skeletons=1))) == 1
+    almost = SymbolicState(placed=frozenset({"a", "b", "d"}))
+    (only,) = expand(CHAIN, almost, 3)  # n_h shrinks to what is left
+    assert only.order == ("c",)
+
+
+def test_priority_orders_the_candidates() -> None:
+    domain = Domain(CHAIN.elements, CHAIN.neighbors, CHAIN.grounded, priority=lambda e, _: -ord(e))
+    first = next(expand(domain, SymbolicState(), 1))
+    assert first.order == ("d",)
+
+
+def test_domain_of_the_wall() -> None:
+    design = load_design(SHARED_DESIGNS / "wall_52")
+    domain = domain_of(design)
+    first = domain.placeable_set(frozenset())
+    assert set(first) == set(design.supports) and len(first) == 10
