@@ -1,0 +1,66 @@
+"""The montage command line: validate, schema."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from helpers import SHARED_DESIGNS
+
+from planner.cli import main
+
+
+def test_validate_prints_the_figures(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["validate", str(SHARED_DESIGNS / "wall_52")]) == 0
+    out = capsys.readouterr().out
+    assert "elements   52" in out and "supports 10" in out
+    assert "1 component(s)" in out and "contacts   80" in out
+
+
+def test_validate_json(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["validate", "--json", str(SHARED_DESIGNS / "crossvault_184" / "design.glb")]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["valid"] and doc["summary"]["elements"] == 184
+    assert doc["summary"]["contacts"] == 452 and doc["summary"]["components"] == 1
+
+
+def test_validate_reports_errors_in_words(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["validate", str(SHARED_DESIGNS / "timber_reciprocal_144")]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("invalid: ") and "'b068'" in err and "support" in err
+    assert "Traceback" not in err
+
+
+def test_validate_with_supports_marked(capsys: pytest.CaptureFixture[str]) -> None:
+    src = str(SHARED_DESIGNS / "timber_reciprocal_144" / "design.glb")
+    assert main(["validate", src, "--support", "b068,b082", "--overlaps", "joints"]) == 0
+    assert "elements   144" in capsys.readouterr().out
+
+
+def test_validate_json_error(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    bad = tmp_path / "x.zip"
+    bad.write_bytes(b"PK\x03\x04 broken")
+    assert main(["validate", "--json", str(bad)]) == 1
+    doc = json.loads(capsys.readouterr().out)
+    assert not doc["valid"] and doc["error"]["code"] == "zip-damaged"
+
+
+def test_schema_is_a_json_schema(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["schema", "design"]) == 0
+    schema = json.loads(capsys.readouterr().out)
+    assert schema["title"] == "montage.design/1"
+    assert "elements" in schema["required"]
+    assert "ElementSpec" in schema["$defs"]
+
+
+def test_console_script_runs_without_a_traceback(tmp_path: Path) -> None:
+    missing = tmp_path / "nothing.glb"
+    proc = subprocess.run(
+        [sys.executable, "-m", "planner.cli", "validate", str(missing)],
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 1 and "no such file" in proc.stderr and "Traceback" not in proc.stderr
