@@ -1,0 +1,123 @@
+"""The planner's configuration: one frozen, nested value passed to every bound (DESIGN.md).
+
+Each bound of the hierarchy (5) has its own sub-config; the stability bound's lives with it
+(:class:`planner.stability.config.StabilityConfig`). Lengths in metres, angles in radians,
+times in seconds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from planner import constants as K
+from planner.stability.config import StabilityConfig
+
+
+@dataclass(frozen=True)
+class SceneConfig:
+    """The collision world (:mod:`planner.scene`)."""
+
+    penetration_tolerance: float = 3e-3
+    """A robot shape may overlap another object by this much (m) before it counts as a
+    collision: coal's security margin is set to its negative, so touching is not colliding."""
+
+    element_tolerance: float = K.PENETRATION_TOLERANCE
+    """The same for an element against a placed element or the ground (m): elements resting on
+    their neighbours at a contact face touch, and the design loader accepts overlaps up to
+    this depth as touching."""
+
+    segment_resolution: float = 0.02
+    """Largest step (∞-norm of the joint change, m or rad) between two configurations checked
+    along a straight segment."""
+
+
+@dataclass(frozen=True)
+class NlpConfig:
+    """The KOMO-style NLPs of §III-B (:mod:`planner.nlp`)."""
+
+    smooth_k: float = 40.0
+    """Sharpness (1/m) of the log-sum-exp smooth maximum over face planes in the collision
+    constraints; its bias (≤ ln(n_faces)/k) is subtracted, so the smooth value never
+    overestimates the plane distance."""
+
+    margin: float = 0.02
+    """Clearance (m) the NLP keeps between robots, held elements and obstacles on top of
+    nothing: it absorbs the solver's tolerance so the exact coal check passes."""
+
+    obstacle_slots: int = 8
+    """Obstacles (placed elements, keep-out boxes) each switching configuration's robot
+    capsules are kept clear of; fixed so one compiled NLP serves every element."""
+
+    element_slots: int = 6
+    """Obstacles each carried element is kept clear of (separating planes), per switch."""
+
+    prefilter_radius: float = 1.5
+    """An obstacle enters a slot when it is within this distance (m) of what moves at that
+    switch in the initial guess; coal re-checks all obstacles on the solution and adds the
+    ones that collide before solving again."""
+
+    max_faces: int = 16
+    """Face planes kept per obstacle and per carried element (the hull's largest faces)."""
+
+    max_vertices: int = 24
+    """Hull vertices kept per obstacle and per carried element."""
+
+    lift_clearance: float = 0.3
+    """postLift (Table I): the lifted element's lowest point is this far above the stock floor."""
+
+    handover_clearance: float = 0.3
+    """preHandover: the element's lowest point is this far above its target's highest point."""
+
+    handover_radius: float = 0.5
+    """preHandover: the element's origin is at most this far (horizontally) from its target's."""
+
+    approach_depth: float = 0.15
+    """A grasp by touch pushes along the tool's approach axis: the point this far behind the
+    tool-centre point stays outside the element by 80 % of it, so the tool stands on a face."""
+
+    path_weight: float = 1.0
+    """Weight of f_path, the squared joint steps between consecutive switching configurations."""
+
+    ipopt_max_iter: int = 150
+    """IPOPT's iteration limit per solve."""
+
+    ipopt_tol: float = 1e-6
+    """IPOPT's convergence tolerance (and constraint-violation tolerance, m)."""
+
+
+@dataclass(frozen=True)
+class RestartConfig:
+    """Stochastic restarts of one bound (§IV-E, §V-D.4) under a time budget t_max."""
+
+    t_max: float = 5.0
+    """Budget (s) for all attempts; a bound with no solution by then is infeasible."""
+
+    max_attempts: int = 200
+    """Upper bound on attempts even within t_max."""
+
+    sample_half_width: float = 3.0
+    """The mobile robot's base translation is sampled uniformly in a square of this half width
+    (m) around the target (§V-D.4); the crane is not randomised."""
+
+    seed: int = 0
+    """Seed of the restart sampler (a bound with the same inputs gives the same answer)."""
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Everything the planner can be told, passed as one value."""
+
+    scene: SceneConfig = field(default_factory=SceneConfig)
+    """The collision world."""
+
+    nlp: NlpConfig = field(default_factory=NlpConfig)
+    """The NLP builder shared by P_pose and P_seq."""
+
+    pose: RestartConfig = field(default_factory=lambda: RestartConfig(t_max=2.0))
+    """Restarts of P_pose (the final configuration)."""
+
+    seq: RestartConfig = field(default_factory=RestartConfig)
+    """Restarts of P_seq (the switching configurations)."""
+
+    stability: StabilityConfig = field(default_factory=StabilityConfig)
+    """The stability bound P_stab."""

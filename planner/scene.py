@@ -1,0 +1,552 @@
+"""The collision world: placed elements, ground, keep-out zones, the robots and what they hold.
+
+The geometric side of the path constraints g_path of (1) (paper §III-A): a configuration of both
+agents is valid when it is within the joint limits and nothing collides. Placed elements,
+keep-out boxes and the ground are static coal objects in a broadphase (a dynamic AABB tree)
+that grows incrementally as the plan places elements (:meth:`Scene.add_placed`); robots'
+shapes and held elements move with the configuration. Touching is not colliding: coal's
+security margin is the negative of a penetration tolerance of a few millimetres, so an
+element resting on its neighbour at a contact face, or on the ground, is valid.
+
+Elements are represented by their convex hulls (:class:`Hull`), the same geometry the NLP's
+constraints use. Only this module touches coal objects; queries take and return numpy arrays
+and frozen dataclasses.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+
+import coal
+import numpy as np
+import trimesh
+from numpy.typing import NDArray
+
+from planner.config import SceneConfig
+from planner.design import Design, Element
+from planner.robots.fleet import GROUND_NAME, Fleet, Robot
+from planner.robots.shapes import Shape
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class Hull:
+    """The convex hull of an element, in the element frame.
+
+    Attributes:
+        vertices: (n, 3) hull vertices.
+        faces: (m, 3) hull triangles (outward).
+        planes: (f, 4) merged face planes ``[n, d]``: inside is ``n · x <= d``, ``|n| = 1``.
+        areas: (f,) area of each merged face, m².
+    """
+
+    vertices: Array
+    faces: NDArray[np.int64]
+    planes: Array
+    areas: Array
+
+
+def hull_of(element: Element) -> Hull:
+    """The convex hull of an element's mesh with coplanar triangles merged into faces."""
+    mesh = trimesh.Trimesh(element.vertices, element.faces, process=True)
+    hull = mesh if mesh.is_convex else mesh.convex_hull
+    normals = np.asarray(hull.face_normals)
+    offsets = np.einsum("ij,ij->i", normals, hull.vertices[hull.faces[:, 0]])
+    areas = np.asarray(hull.area_faces)
+    planes: list[Array] = []
+    plane_areas: list[float] = []
+    for n, d, a in zip(normals, offsets, areas, strict=True):
+        for k, p in enumerate(planes):
+            if p[:3] @ n > 1 - 1e-9 and abs(p[3] - d) < 1e-7:
+                plane_areas[k] += a
+                break
+        else:
+            planes.append(np.append(n, d))
+            plane_areas.append(float(a))
+    return Hull(
+        np.asarray(hull.vertices, dtype=float),
+        np.asarray(hull.faces, dtype=np.int64),
+        np.array(planes),
+        np.array(plane_areas),
+    )
+
+
+@dataclass(frozen=True)
+class Held:
+    """An element held by an agent, fixed to its tool by the grasp (Table I ``stable``).
+
+    Attributes:
+        element: element id.
+        T_tool_element: (4, 4) element frame in the tool frame.
+    """
+
+    element: str
+    T_tool_element: Array
+
+
+@dataclass(frozen=True)
+class State:
+    """A configuration of every agent and what each holds.
+
+    Attributes:
+        q: agent name → (n_dof,) joint values; an agent left out stays at its home.
+        held: agent name → the element it holds. Two agents may hold the same element at the
+            instant of a handover.
+    """
+
+    q: Mapping[str, Array]
+    held: Mapping[str, Held] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Collision:
+    """Two objects that overlap deeper than the tolerance.
+
+    Attributes:
+        a, b: names: ``crane/hook`` (robot shape), ``held:ID`` (element held), ``element:ID``
+            (placed), ``keep-out:NAME``, ``@ground``.
+        distance: signed distance (m), negative: penetration depth.
+        point_a, point_b: (3,) witness points on a and b.
+    """
+
+    a: str
+    b: str
+    distance: float
+    point_a: Array
+    point_b: Array
+
+
+@dataclass(frozen=True)
+class Validity:
+    """The answer to "is this state valid".
+
+    Attributes:
+        valid: within limits and nothing collides.
+        collisions: the colliding pairs (only the first when asked to stop at the first).
+        limit_violations: words for each joint outside its limits.
+    """
+
+    valid: bool
+    collisions: tuple[Collision, ...] = ()
+    limit_violations: tuple[str, ...] = ()
+
+    @property
+    def reason(self) -> str:
+        """The failure in words (empty when valid)."""
+        words = [f"{c.a} hits {c.b} ({-c.distance * 1e3:.1f} mm deep)" for c in self.collisions]
+        return "; ".join(words + list(self.limit_violations))
+
+
+@dataclass(frozen=True)
+class Distance:
+    """The closest pair of a state.
+
+    Attributes:
+        distance: signed distance (m), negative when penetrating.
+        a, b: names of the two objects (as in :class:`Collision`).
+        point_a, point_b: (3,) witness points.
+    """
+
+    distance: float
+    a: str
+    b: str
+    point_a: Array
+    point_b: Array
+
+
+@dataclass(frozen=True)
+class SegmentCheck:
+    """The answer to "is the straight segment between two states valid".
+
+    Attributes:
+        valid: every checked state is valid.
+        n_checked: states checked.
+        t_invalid: fraction along the segment of the first invalid state, or None.
+        q_invalid: agent → (n_dof,) configuration of the first invalid state, or None.
+        validity: what was wrong there, or None.
+    """
+
+    valid: bool
+    n_checked: int
+    t_invalid: float | None = None
+    q_invalid: Mapping[str, Array] | None = None
+    validity: Validity | None = None
+
+
+def _convex(vertices: Array, faces: NDArray[np.int64]) -> coal.ConvexBase:
+    bvh = coal.BVHModelOBBRSS()
+    bvh.beginModel(len(faces), len(vertices))
+    bvh.addVertices(np.asarray(vertices, dtype=float))
+    bvh.addTriangles(np.asarray(faces, dtype=np.int64))
+    bvh.endModel()
+    bvh.buildConvexRepresentation(False)
+    return bvh.convex
+
+
+def _shape_geometry(s: Shape) -> coal.CollisionGeometry:
+    if s.kind == "box":
+        return coal.Box(*s.dims)
+    if s.kind == "sphere":
+        return coal.Sphere(s.dims[0])
+    if s.kind == "capsule":
+        return coal.Capsule(s.dims[0], s.dims[1])
+    return coal.Cylinder(s.dims[0], s.dims[1])
+
+
+def _tf(T: Array) -> coal.Transform3s:
+    return coal.Transform3s(np.ascontiguousarray(T[:3, :3]), np.ascontiguousarray(T[:3, 3]))
+
+
+@dataclass(eq=False)
+class _Moving:
+    """A moving object of one query: a robot shape or a held element."""
+
+    name: str
+    obj: coal.CollisionObject
+    tolerance: float
+    robot: Robot | None = None
+    shape: Shape | None = None
+    element: str | None = None
+    holders: tuple[Robot, ...] = ()
+    aabb: Array = field(default_factory=lambda: np.zeros((2, 3)))
+
+
+class Scene:
+    """The collision world of one design and fleet, grown as elements are placed.
+
+    Not thread-safe (it reuses coal objects and pinocchio data between queries).
+    """
+
+    def __init__(self, design: Design, fleet: Fleet, config: SceneConfig | None = None) -> None:
+        """Build every element's hull and coal object; nothing is placed yet."""
+        self.design = design
+        self.fleet = fleet
+        self.config = config or SceneConfig()
+        self.hulls: dict[str, Hull] = {e.id: hull_of(e) for e in design.elements}
+        self._ids = [e.id for e in design.elements]
+        self._index = {eid: i for i, eid in enumerate(self._ids)}
+        self._static: dict[str, coal.CollisionObject] = {}
+        self._held_objs: dict[str, coal.CollisionObject] = {}
+        boxes = []
+        for e in design.elements:
+            h = self.hulls[e.id]
+            geom = _convex(h.vertices, h.faces)
+            self._static[f"element:{e.id}"] = coal.CollisionObject(geom, _tf(e.T_world_element))
+            self._held_objs[e.id] = coal.CollisionObject(geom, _tf(e.T_world_element))
+            V = h.vertices @ e.T_world_element[:3, :3].T + e.T_world_element[:3, 3]
+            boxes.append(np.stack([V.min(axis=0), V.max(axis=0)]))
+        self._static_names = [f"element:{eid}" for eid in self._ids]
+        self._boxes = np.stack(boxes) if boxes else np.zeros((0, 2, 3))
+        self._placed = np.zeros(len(self._ids), dtype=bool)
+        self.keep_out_boxes: dict[str, Array] = {}
+        for k in design.site.keep_out:
+            lo, hi = np.asarray(k.min, dtype=float), np.asarray(k.max, dtype=float)
+            name = f"keep-out:{k.name}"
+            T = np.eye(4)
+            T[:3, 3] = (lo + hi) / 2
+            self._static[name] = coal.CollisionObject(coal.Box(*(hi - lo)), _tf(T))
+            self.keep_out_boxes[name] = np.stack([lo, hi])
+        self.ground_z = float(design.site.ground_z)
+        self._ground = coal.CollisionObject(
+            coal.Halfspace(np.array([0.0, 0.0, 1.0]), self.ground_z), coal.Transform3s()
+        )
+        self._manager = coal.DynamicAABBTreeCollisionManager()
+        for name in self.keep_out_boxes:
+            obj = self._static[name]
+            obj.computeAABB()
+            self._manager.registerObject(obj)
+        self._manager.setup()
+        self._robot_objs: dict[tuple[str, str], coal.CollisionObject] = {
+            (r.name, s.name): coal.CollisionObject(_shape_geometry(s), coal.Transform3s())
+            for r in fleet.robots
+            for s in r.shapes
+        }
+
+    # ---- the placed set ------------------------------------------------------------------
+
+    @property
+    def placed(self) -> frozenset[str]:
+        """Ids of the elements in the world."""
+        return frozenset(self._ids[i] for i in np.flatnonzero(self._placed))
+
+    def add_placed(self, ids: Iterable[str]) -> None:
+        """Put elements into the world at their target poses (incremental broadphase insert)."""
+        for eid in ids:
+            i = self._index[eid]
+            if self._placed[i]:
+                continue
+            obj = self._static[f"element:{eid}"]
+            obj.computeAABB()
+            self._manager.registerObject(obj)
+            self._placed[i] = True
+        self._manager.update()
+
+    def remove_placed(self, ids: Iterable[str]) -> None:
+        """Take elements out of the world (another branch of the search)."""
+        for eid in ids:
+            i = self._index[eid]
+            if not self._placed[i]:
+                continue
+            self._manager.unregisterObject(self._static[f"element:{eid}"])
+            self._placed[i] = False
+        self._manager.update()
+
+    def sync(self, placed: Iterable[str]) -> None:
+        """Make the placed set equal to ``placed`` by adding and removing the difference."""
+        want = frozenset(placed)
+        have = self.placed
+        self.remove_placed(have - want)
+        self.add_placed(sorted(want - have, key=self._index.__getitem__))
+
+    def nearby(self, box: Array, margin: float = 0.0) -> tuple[str, ...]:
+        """Placed elements whose bounding box meets ``box`` (2, 3) grown by ``margin``."""
+        lo, hi = box[0] - margin, box[1] + margin
+        ok = self._placed & np.all(self._boxes[:, 0] <= hi, axis=1)
+        ok &= np.all(self._boxes[:, 1] >= lo, axis=1)
+        return tuple(self._ids[i] for i in np.flatnonzero(ok))
+
+    def element_box(self, element_id: str) -> Array:
+        """(2, 3) bounding box of an element's hull at its target pose."""
+        return self._boxes[self._index[element_id]].copy()
+
+    # ---- queries -------------------------------------------------------------------------
+
+    def check(self, state: State, *, stop_at_first: bool = False) -> Validity:
+        """Is the state valid: every agent within its limits and no collision beyond tolerance."""
+        limits: list[str] = []
+        for r in self.fleet.robots:
+            if r.name in state.q:
+                limits += r.limit_violations(np.asarray(state.q[r.name]))
+        if limits and stop_at_first:
+            return Validity(False, (), tuple(limits))
+        hits: list[Collision] = []
+        for m, other in self._pairs(self._moving(state)):
+            if other is None:
+                found = self._static_hits(m, stop_at_first)
+            elif isinstance(other, str):
+                found = self._ground_hit(m)
+            else:
+                found = self._pair_hit(m, other)
+            hits += found
+            if hits and stop_at_first:
+                break
+        return Validity(not hits and not limits, tuple(hits), tuple(limits))
+
+    def distance(self, state: State) -> Distance:
+        """The closest pair of the state (signed: negative when penetrating)."""
+        best = Distance(math.inf, "", "", np.zeros(3), np.zeros(3))
+        for m, other in self._pairs(self._moving(state)):
+            if other is None:
+                d = self._static_distance(m)
+            elif isinstance(other, str):
+                d = self._distance(m.name, m.obj, GROUND_NAME, self._ground)
+            else:
+                d = self._distance(m.name, m.obj, other.name, other.obj)
+            if d is not None and d.distance < best.distance:
+                best = d
+        return best
+
+    def segment(self, a: State, b: State, resolution: float | None = None) -> SegmentCheck:
+        """Is the straight joint-space segment from ``a`` to ``b`` valid at ``resolution``?
+
+        Both ends must hold the same elements with the same grasps; the states checked are
+        spaced so no joint moves more than ``resolution`` (m or rad) between two of them.
+        """
+        step = resolution or self.config.segment_resolution
+        names = sorted(set(a.q) | set(b.q))
+        qa = {n: np.asarray(a.q.get(n, self.fleet.robot(n).home), dtype=float) for n in names}
+        qb = {n: np.asarray(b.q.get(n, self.fleet.robot(n).home), dtype=float) for n in names}
+        span = max((float(np.max(np.abs(qb[n] - qa[n]))) for n in names), default=0.0)
+        n_steps = max(1, math.ceil(span / step))
+        for i in range(n_steps + 1):
+            t = i / n_steps
+            q = {n: (1 - t) * qa[n] + t * qb[n] for n in names}
+            v = self.check(State(q, a.held), stop_at_first=True)
+            if not v.valid:
+                return SegmentCheck(False, i + 1, t, q, v)
+        return SegmentCheck(True, n_steps + 1)
+
+    def element_check(self, element_id: str, T_world_element: Array) -> Validity:
+        """Is an element at a pose free of the placed elements, keep-outs and the ground?"""
+        m = self._held(element_id, T_world_element, ())
+        hits = self._static_hits(m, False) + self._ground_hit(m)
+        return Validity(not hits, tuple(hits))
+
+    # ---- internals -----------------------------------------------------------------------
+
+    def _held(self, eid: str, T: Array, holders: tuple[Robot, ...]) -> _Moving:
+        obj = self._held_objs[eid]
+        obj.setTransform(_tf(T))
+        obj.computeAABB()
+        box = self.hulls[eid].vertices @ T[:3, :3].T + T[:3, 3]
+        return _Moving(
+            f"held:{eid}",
+            obj,
+            self.config.element_tolerance,
+            element=eid,
+            holders=holders,
+            aabb=np.stack([box.min(axis=0), box.max(axis=0)]),
+        )
+
+    def _moving(self, state: State) -> list[_Moving]:
+        out: list[_Moving] = []
+        tools: dict[str, Array] = {}
+        for r in self.fleet.robots:
+            q = np.asarray(state.q.get(r.name, r.home), dtype=float)
+            bodies = r.kinematics.body_poses(q)
+            for s in r.shapes:
+                T = bodies[s.link] @ s.T_link_shape
+                obj = self._robot_objs[(r.name, s.name)]
+                obj.setTransform(_tf(T))
+                obj.computeAABB()
+                bb = obj.getAABB()
+                aabb = np.stack([np.asarray(bb.min_), np.asarray(bb.max_)])
+                out.append(
+                    _Moving(
+                        f"{r.name}/{s.name}",
+                        obj,
+                        self.config.penetration_tolerance,
+                        robot=r,
+                        shape=s,
+                        aabb=aabb,
+                    )
+                )
+            tools[r.name] = bodies[r.tool_link] @ r.T_link_tool
+        by_element: dict[str, list[tuple[Robot, Held]]] = {}
+        for name, h in state.held.items():
+            by_element.setdefault(h.element, []).append((self.fleet.robot(name), h))
+        for eid, holders in by_element.items():
+            r0, h0 = holders[0]
+            T = tools[r0.name] @ h0.T_tool_element
+            out.append(self._held(eid, T, tuple(r for r, _ in holders)))
+        return out
+
+    def _pairs(self, moving: list[_Moving]) -> list[tuple[_Moving, _Moving | str | None]]:
+        """Every pair to check: (m, None) = m vs static world, (m, '@ground'), (m, other)."""
+        pairs: list[tuple[_Moving, _Moving | str | None]] = []
+        for i, m in enumerate(moving):
+            pairs.append((m, None))
+            if not (
+                m.robot is not None
+                and m.shape is not None
+                and _allowed(m.robot, m.shape.name, GROUND_NAME)
+            ):
+                pairs.append((m, GROUND_NAME))
+            for o in moving[i + 1 :]:
+                if not self._exempt(m, o):
+                    pairs.append((m, o))
+        return pairs
+
+    @staticmethod
+    def _exempt(a: _Moving, b: _Moving) -> bool:
+        if a.robot is not None and b.robot is not None:
+            assert a.shape is not None and b.shape is not None
+            if a.robot is not b.robot:
+                return False
+            return a.shape.link == b.shape.link or _allowed(a.robot, a.shape.name, b.shape.name)
+        if a.element is not None and b.element is not None:
+            return False
+        shape_side, held = (a, b) if a.robot is not None else (b, a)
+        assert shape_side.robot is not None and shape_side.shape is not None
+        return (
+            shape_side.robot in held.holders
+            and shape_side.shape.name in shape_side.robot.tool_shapes
+        )
+
+    def _request(self, tolerance: float) -> coal.CollisionRequest:
+        req = coal.CollisionRequest()
+        req.security_margin = -tolerance
+        return req
+
+    def _static_hits(self, m: _Moving, stop_at_first: bool) -> list[Collision]:
+        cb = coal.CollisionCallBackDefault()
+        cb.data.request.security_margin = -m.tolerance
+        self._manager.collide(m.obj, cb)
+        if not cb.data.result.isCollision():
+            return []
+        out = []
+        for name in self._static_candidates(m, 0.0):
+            c = self._collide(m.name, m.obj, name, self._static[name], m.tolerance)
+            if c is not None:
+                out.append(c)
+                if stop_at_first:
+                    break
+        return out
+
+    def _static_candidates(self, m: _Moving, grow: float) -> list[str]:
+        names = [
+            self._static_names[i]
+            for i in self._candidates(m.aabb, grow)
+            if self._ids[i] != m.element
+        ]
+        for name, box in self.keep_out_boxes.items():
+            if np.all(box[0] <= m.aabb[1] + grow) and np.all(box[1] >= m.aabb[0] - grow):
+                names.append(name)
+        return names
+
+    def _candidates(self, box: Array, grow: float) -> NDArray[np.int64]:
+        ok = self._placed & np.all(self._boxes[:, 0] <= box[1] + grow, axis=1)
+        ok &= np.all(self._boxes[:, 1] >= box[0] - grow, axis=1)
+        return np.flatnonzero(ok)
+
+    def _ground_hit(self, m: _Moving) -> list[Collision]:
+        if m.aabb[0, 2] > self.ground_z - m.tolerance:
+            return []
+        c = self._collide(m.name, m.obj, GROUND_NAME, self._ground, m.tolerance)
+        return [] if c is None else [c]
+
+    def _pair_hit(self, a: _Moving, b: _Moving) -> list[Collision]:
+        tol = (
+            max(a.tolerance, b.tolerance)
+            if a.element and b.element
+            else min(a.tolerance, b.tolerance)
+        )
+        if np.any(a.aabb[0] > b.aabb[1] + 1e-9) or np.any(b.aabb[0] > a.aabb[1] + 1e-9):
+            return []
+        c = self._collide(a.name, a.obj, b.name, b.obj, tol)
+        return [] if c is None else [c]
+
+    def _collide(
+        self, na: str, oa: coal.CollisionObject, nb: str, ob: coal.CollisionObject, tol: float
+    ) -> Collision | None:
+        res = coal.CollisionResult()
+        coal.collide(oa, ob, self._request(tol), res)
+        if not res.isCollision():
+            return None
+        d = self._distance(na, oa, nb, ob)
+        assert d is not None
+        return Collision(na, nb, d.distance, d.point_a, d.point_b)
+
+    def _distance(
+        self, na: str, oa: coal.CollisionObject, nb: str, ob: coal.CollisionObject
+    ) -> Distance | None:
+        req = coal.DistanceRequest()
+        res = coal.DistanceResult()
+        coal.distance(oa, ob, req, res)
+        return Distance(
+            float(res.min_distance),
+            na,
+            nb,
+            np.array(res.getNearestPoint1(), dtype=float),
+            np.array(res.getNearestPoint2(), dtype=float),
+        )
+
+    def _static_distance(self, m: _Moving) -> Distance | None:
+        if self._manager.size() == 0:
+            return None
+        cb = coal.DistanceCallBackDefault()
+        self._manager.distance(m.obj, cb)
+        d_min = float(cb.data.result.min_distance)
+        best: Distance | None = None
+        for name in self._static_candidates(m, max(d_min, 0.0) + 1e-6):
+            d = self._distance(m.name, m.obj, name, self._static[name])
+            if d is not None and (best is None or d.distance < best.distance):
+                best = d
+        return best
+
+
+def _allowed(robot: Robot, a: str, b: str) -> bool:
+    return frozenset((a, b)) in robot.allowed

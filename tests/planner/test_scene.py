@@ -1,0 +1,276 @@
+"""The collision world against brute-force coal on random scenes; touching is not colliding."""
+
+from __future__ import annotations
+
+import itertools
+
+import coal
+import numpy as np
+import pytest
+from helpers import box
+
+import planner
+from planner.config import SceneConfig
+from planner.geometry import apply
+from planner.robots import load_fleet
+from planner.scene import Held, Scene, State, hull_of
+
+
+@pytest.fixture
+def blocks(make_bundle):
+    """Two courses of 1 m blocks (a 3 x 2 base, three on top), a keep-out box, a stock area."""
+    meshes = {}
+    for i, j in itertools.product(range(3), range(2)):
+        meshes[f"b{i}{j}"] = box((1, 1, 1), (i, j, 0.5))
+    for i in range(3):
+        meshes[f"t{i}"] = box((1, 1, 1), (i, 0.5, 1.5))
+    site = {
+        "ground_z": 0.0,
+        "stock_area": {"center": [7.0, 0.5, 0.0], "size": [2.0, 2.0]},
+        "keep_out": [{"name": "shed", "min": [-3.0, 3.0, 0.0], "max": [-1.0, 5.0, 2.5]}],
+    }
+    path = make_bundle(meshes, support={k for k in meshes if k.startswith("b")}, site=site)
+    return planner.load_design(path)
+
+
+def _brute(scene: Scene, state: State, tol: SceneConfig) -> set[frozenset[str]]:
+    """Every colliding pair, from fresh coal objects and the pair rules written out again."""
+    fleet, design = scene.fleet, scene.design
+    objs: list[tuple[str, coal.CollisionObject, str, object]] = []
+    tools = {}
+    for r in fleet.robots:
+        q = state.q.get(r.name, r.home)
+        for s, T in zip(r.shapes, r.shape_poses(q), strict=True):
+            geom = {
+                "box": lambda s=s: coal.Box(*s.dims),
+                "capsule": lambda s=s: coal.Capsule(s.dims[0], s.dims[1]),
+                "sphere": lambda s=s: coal.Sphere(s.dims[0]),
+                "cylinder": lambda s=s: coal.Cylinder(s.dims[0], s.dims[1]),
+            }[s.kind]()
+            objs.append((f"{r.name}/{s.name}", coal.CollisionObject(geom, _tf(T)), "robot", (r, s)))
+        tools[r.name] = r.tool_pose(q)
+    held_by: dict[str, list] = {}
+    for name, h in state.held.items():
+        held_by.setdefault(h.element, []).append((fleet.robot(name), h))
+    for eid, holders in held_by.items():
+        r, h = holders[0]
+        objs.append(
+            (
+                f"held:{eid}",
+                _element_obj(scene, eid, tools[r.name] @ h.T_tool_element),
+                "held",
+                [x for x, _ in holders],
+            )
+        )
+    statics = [
+        (f"element:{e}", _element_obj(scene, e, design.element(e).T_world_element))
+        for e in scene.placed
+    ]
+    for k in design.site.keep_out:
+        lo, hi = np.array(k.min), np.array(k.max)
+        T = np.eye(4)
+        T[:3, 3] = (lo + hi) / 2
+        statics.append((f"keep-out:{k.name}", coal.CollisionObject(coal.Box(*(hi - lo)), _tf(T))))
+    ground = coal.CollisionObject(
+        coal.Halfspace(np.array([0, 0, 1.0]), design.site.ground_z), coal.Transform3s()
+    )
+    hits: set[frozenset[str]] = set()
+
+    def tol_of(kind: str) -> float:
+        return tol.element_tolerance if kind == "held" else tol.penetration_tolerance
+
+    def hit(a, b, t) -> bool:
+        req = coal.CollisionRequest()
+        req.security_margin = -t
+        res = coal.CollisionResult()
+        coal.collide(a, b, req, res)
+        return res.isCollision()
+
+    for name, o, kind, info in objs:
+        for sname, so in statics:
+            if kind == "held" and sname == f"element:{name[5:]}":
+                continue
+            if hit(o, so, tol_of(kind)):
+                hits.add(frozenset((name, sname)))
+        ground_ok = kind == "robot" and frozenset((info[1].name, "@ground")) in info[0].allowed
+        if not ground_ok and hit(o, ground, tol_of(kind)):
+            hits.add(frozenset((name, "@ground")))
+    for (na, oa, ka, ia), (nb, ob, kb, ib) in itertools.combinations(objs, 2):
+        if ka == "robot" and kb == "robot":
+            (ra, sa), (rb, sb) = ia, ib
+            if ra is rb and (sa.link == sb.link or frozenset((sa.name, sb.name)) in ra.allowed):
+                continue
+            t = tol.penetration_tolerance
+        elif ka == "held" and kb == "held":
+            t = tol.element_tolerance
+        else:
+            (r, s), holders = (ia, ib) if ka == "robot" else (ib, ia)
+            if r in holders and s.name in r.tool_shapes:
+                continue
+            t = tol.penetration_tolerance
+        if hit(oa, ob, t):
+            hits.add(frozenset((na, nb)))
+    return hits
+
+
+def _tf(T):
+    return coal.Transform3s(T[:3, :3].copy(), T[:3, 3].copy())
+
+
+def _element_obj(scene: Scene, eid: str, T) -> coal.CollisionObject:
+    h = hull_of(scene.design.element(eid))
+    bvh = coal.BVHModelOBBRSS()
+    bvh.beginModel(len(h.faces), len(h.vertices))
+    bvh.addVertices(h.vertices)
+    bvh.addTriangles(h.faces)
+    bvh.endModel()
+    bvh.buildConvexRepresentation(False)
+    return coal.CollisionObject(bvh.convex, _tf(T))
+
+
+def _random_state(scene: Scene, rng: np.random.Generator) -> State:
+    """Robots near the blocks (so collisions happen), sometimes holding elements."""
+    q = {}
+    for r in scene.fleet.robots:
+        lo, hi = r.lower.copy(), r.upper.copy()
+        lo[:2] = np.maximum(lo[:2], [-2.0, -2.0])
+        hi[:2] = np.minimum(hi[:2], [4.0, 3.0])
+        if r.role == "crane":
+            hi[2] = min(hi[2], 3.5)
+        q[r.name] = rng.uniform(lo, hi)
+    held = {}
+    free = sorted(set(scene.hulls) - scene.placed)
+    for r in scene.fleet.robots:
+        if free and rng.random() < 0.6:
+            eid = free[int(rng.integers(len(free)))]
+            T = np.eye(4)
+            T[:3, 3] = r.approach * -0.5 + rng.normal(scale=0.1, size=3)
+            held[r.name] = Held(eid, T)
+    if len(held) == 2 and rng.random() < 0.5:  # a handover: both hold the same element
+        held["mobile"] = Held(held["crane"].element, held["mobile"].T_tool_element)
+    return State(q, held)
+
+
+def test_answers_agree_with_brute_force_coal(blocks) -> None:
+    fleet = load_fleet(blocks)
+    cfg = SceneConfig()
+    scene = Scene(blocks, fleet, cfg)
+    rng = np.random.default_rng(0)
+    ids = sorted(scene.hulls)
+    n_hits = n_valid = 0
+    for trial in range(150):
+        scene.sync(rng.choice(ids, size=int(rng.integers(0, len(ids))), replace=False))
+        state = _random_state(scene, rng)
+        v = scene.check(state)
+        got = {frozenset((c.a, c.b)) for c in v.collisions}
+        want = _brute(scene, state, cfg)
+        assert got == want, (
+            f"trial {trial}: scene {sorted(map(sorted, got))} vs {sorted(map(sorted, want))}"
+        )
+        assert v.valid == (not want and not v.limit_violations)
+        assert scene.check(state, stop_at_first=True).valid == v.valid
+        n_hits += bool(want)
+        n_valid += not want
+    assert n_hits > 20 and n_valid >= 5  # the random scenes exercised both answers
+
+
+def test_distance_agrees_with_brute_force(blocks) -> None:
+    fleet = load_fleet(blocks)
+    scene = Scene(blocks, fleet)
+    scene.add_placed(sorted(scene.hulls))
+    rng = np.random.default_rng(1)
+    for _ in range(25):
+        q = {r.name: rng.uniform(r.lower, r.upper) for r in fleet.robots}
+        d = scene.distance(State(q))
+        best = np.inf
+        for r in fleet.robots:
+            for s, T in zip(r.shapes, r.shape_poses(q[r.name]), strict=True):
+                geom = (
+                    coal.Capsule(s.dims[0], s.dims[1]) if s.kind == "capsule" else coal.Box(*s.dims)
+                )
+                o = coal.CollisionObject(geom, _tf(T))
+                for e in scene.placed:
+                    res = coal.DistanceResult()
+                    coal.distance(
+                        o,
+                        _element_obj(scene, e, blocks.element(e).T_world_element),
+                        coal.DistanceRequest(),
+                        res,
+                    )
+                    best = min(best, res.min_distance)
+        # The scene's minimum also covers robot–robot, self and ground pairs: never larger.
+        assert d.distance <= best + 1e-9
+        if d.b.startswith("element:"):
+            assert d.distance == pytest.approx(best, abs=1e-9)
+
+
+def test_touching_is_not_colliding(blocks) -> None:
+    scene = Scene(blocks, load_fleet(blocks))
+    scene.add_placed(sorted(scene.hulls))
+    for e in blocks.elements:
+        assert scene.element_check(e.id, e.T_world_element).valid, e.id
+    T = blocks.element("t1").T_world_element.copy()
+    T[2, 3] -= 0.002  # 2 mm into the course below: within the 5 mm tolerance
+    assert scene.element_check("t1", T).valid
+    T[2, 3] -= 0.02
+    v = scene.element_check("t1", T)
+    assert not v.valid and "element:b10" in v.reason
+
+
+def test_incremental_equals_fresh(blocks) -> None:
+    fleet = load_fleet(blocks)
+    grown = Scene(blocks, fleet)
+    rng = np.random.default_rng(2)
+    ids = sorted(grown.hulls)
+    for k in range(1, len(ids) + 1):
+        grown.add_placed([ids[k - 1]])
+        if k % 3 == 0:
+            grown.remove_placed([ids[0]])
+            grown.add_placed([ids[0]])
+        fresh = Scene(blocks, fleet)
+        fresh.add_placed(ids[:k])
+        assert grown.placed == fresh.placed
+        for _ in range(10):
+            s = _random_state(grown, rng)
+            s = State(s.q)
+            a = {frozenset((c.a, c.b)) for c in grown.check(s).collisions}
+            b = {frozenset((c.a, c.b)) for c in fresh.check(s).collisions}
+            assert a == b
+
+
+def test_segment_checks_every_step(blocks) -> None:
+    fleet = load_fleet(blocks)
+    scene = Scene(blocks, fleet)
+    scene.add_placed(sorted(scene.hulls))
+    qa = fleet.home()
+    qb = {k: v.copy() for k, v in qa.items()}
+    qb["crane"][:3] = [1.0, 0.5, 1.0]  # the hook down into the top course
+    seg = scene.segment(State(qa), State(qb), 0.05)
+    assert not seg.valid and seg.validity is not None and seg.t_invalid is not None
+    assert "crane/" in seg.validity.reason
+    # The state just before the first invalid one is valid, and the returned one is not.
+    q_bad = seg.q_invalid
+    assert q_bad is not None and not scene.check(State(q_bad)).valid
+    qc = {k: v.copy() for k, v in qa.items()}
+    qc["crane"][:3] = [5.0, 0.5, 4.0]
+    ok = scene.segment(State(qa), State(qc), 0.05)
+    assert ok.valid and ok.n_checked >= int(np.max(np.abs(qc["crane"] - qa["crane"])) / 0.05)
+
+
+def test_held_element_moves_with_the_tool(blocks) -> None:
+    fleet = load_fleet(blocks)
+    scene = Scene(blocks, fleet)
+    scene.add_placed([e.id for e in blocks.elements if e.id != "t2"])
+    crane = fleet.crane
+    q = crane.home.copy()
+    target = blocks.element("t2").T_world_element
+    q[:3] = target[:3, 3] + [0, 0, 0.5]  # hook on top of the element at its target
+    T_tool_element = np.linalg.inv(crane.tool_pose(q)) @ target
+    held = {"crane": Held("t2", T_tool_element)}
+    assert scene.check(State({"crane": q}, held)).valid
+    q_low = q.copy()
+    q_low[2] -= 0.3
+    v = scene.check(State({"crane": q_low}, held))
+    assert not v.valid and any(c.a == "held:t2" for c in v.collisions)
+    corners = apply(crane.tool_pose(q_low) @ T_tool_element, scene.hulls["t2"].vertices)
+    assert corners[:, 2].min() < 1.0  # it is inside the course below
