@@ -1,0 +1,79 @@
+"""The FastAPI application: the API under ``/api``, problems for every error.
+
+``/`` and ``/viser`` are left to the frontend (static pages and the 3D review's websocket
+proxy), which mounts them on the app this returns; no API route lives there, and nothing
+is mounted at ``/`` as StaticFiles (it would answer the API's wrong-method requests).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import AsyncIterator, Awaitable, Callable
+from contextlib import asynccontextmanager
+
+from fastapi import APIRouter, FastAPI, Request, Response
+
+from backend.api.problems import http_problem, install_problem_handlers, problem_response
+from backend.api.routes import designs, jobs, meta, plans
+from backend.api.state import ServiceState, start_services
+from backend.settings import Settings
+
+log = logging.getLogger(__name__)
+
+#: Multipart framing and form fields on top of the file itself.
+MULTIPART_OVERHEAD = 256 * 1024
+
+
+def api_router() -> APIRouter:
+    """Every API route, to be included under ``/api``."""
+    router = APIRouter()
+    for module in (meta, designs, jobs, plans):
+        router.include_router(module.router)
+    return router
+
+
+def create_app(settings: Settings | None = None, state: ServiceState | None = None) -> FastAPI:
+    """The application. Its lifespan starts the services (migrations, workers, reaper) unless a
+    ``state`` is given, and stops them on shutdown."""
+    settings = settings or Settings()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        own = state is None
+        app.state.montage = start_services(settings) if own else state
+        try:
+            yield
+        finally:
+            if own:
+                app.state.montage.close()
+
+    app = FastAPI(
+        title="Montage",
+        summary="Construction plans for a crane and a mobile robot.",
+        version="1",
+        lifespan=lifespan,
+        openapi_url="/api/openapi.json",
+        docs_url="/api/docs",
+        redoc_url=None,
+    )
+    install_problem_handlers(app)
+
+    @app.middleware("http")
+    async def _limit_upload(
+        request: Request, call_next: Callable[[Request], Awaitable[Response]]
+    ) -> Response:
+        # Refuse an announced oversize body before it is read and spooled to disk.
+        length = request.headers.get("content-length", "")
+        if length.isdigit() and int(length) > settings.max_upload_bytes + MULTIPART_OVERHEAD:
+            problem = http_problem(
+                413,
+                f"the request has {length} bytes; uploads are limited to "
+                f"{settings.max_upload_bytes}",
+                "upload-too-large",
+            )
+            problem["limit"] = settings.max_upload_bytes
+            return problem_response(problem)
+        return await call_next(request)
+
+    app.include_router(api_router(), prefix="/api")
+    return app

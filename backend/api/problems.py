@@ -1,0 +1,98 @@
+"""RFC 9457 problem details for every error the API returns.
+
+One handler maps the domain errors of :mod:`backend.errors` (the service layer's, and the
+engine's design errors it wraps); the others only give the framework's own answers (a request
+that does not validate, an unknown route, a wrong method) the same shape.
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import Any
+
+from fastapi import FastAPI, Request
+from fastapi.encoders import jsonable_encoder
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+from starlette.exceptions import HTTPException as StarletteHTTPException
+
+from backend.errors import PROBLEM_BASE, ServiceError
+from backend.schemas.common import PROBLEM_MEDIA
+
+log = logging.getLogger(__name__)
+
+_HTTP_CODES = {
+    400: "bad-request",
+    401: "unauthorized",
+    404: "not-found",
+    405: "method-not-allowed",
+    413: "upload-too-large",
+    415: "unsupported-media-type",
+    422: "invalid-input",
+}
+
+
+def problem_response(
+    problem: dict[str, Any], headers: dict[str, str] | None = None
+) -> JSONResponse:
+    """A problem document as a response with its status and media type."""
+    return JSONResponse(
+        jsonable_encoder(problem),
+        status_code=int(problem["status"]),
+        media_type=PROBLEM_MEDIA,
+        headers=headers,
+    )
+
+
+def http_problem(status: int, detail: str, code: str | None = None) -> dict[str, Any]:
+    """A problem for a plain HTTP status."""
+    code = code or _HTTP_CODES.get(status, f"http-{status}")
+    title = code.replace("-", " ").capitalize()
+    return {
+        "type": PROBLEM_BASE + code,
+        "title": title,
+        "status": status,
+        "detail": detail,
+        "code": code,
+    }
+
+
+async def _service_error(_request: Request, exc: Exception) -> JSONResponse:
+    assert isinstance(exc, ServiceError)
+    headers = {"WWW-Authenticate": "Bearer"} if exc.status == 401 else None
+    return problem_response(exc.to_problem(), headers)
+
+
+async def _validation_error(_request: Request, exc: Exception) -> JSONResponse:
+    assert isinstance(exc, RequestValidationError)
+    errors = [
+        {
+            "loc": list(e.get("loc", ())),
+            "msg": str(e.get("msg", "")),
+            "type": str(e.get("type", "")),
+        }
+        for e in exc.errors()
+    ]
+    where = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in errors[:5])
+    problem = http_problem(422, f"the request is invalid: {where}", "request-invalid")
+    problem["errors"] = errors
+    return problem_response(problem)
+
+
+async def _http_error(_request: Request, exc: Exception) -> JSONResponse:
+    assert isinstance(exc, StarletteHTTPException)
+    problem = http_problem(exc.status_code, str(exc.detail))
+    return problem_response(problem, dict(exc.headers or {}))
+
+
+async def _unexpected(request: Request, exc: Exception) -> JSONResponse:
+    log.exception("unhandled error on %s %s", request.method, request.url.path, exc_info=exc)
+    return problem_response(http_problem(500, "internal error; it has been logged", "internal"))
+
+
+def install_problem_handlers(app: FastAPI) -> None:
+    """Register the handlers on ``app``."""
+    app.add_exception_handler(ServiceError, _service_error)
+    app.add_exception_handler(RequestValidationError, _validation_error)
+    app.add_exception_handler(StarletteHTTPException, _http_error)
+    app.add_exception_handler(Exception, _unexpected)

@@ -1,0 +1,116 @@
+"""``/api/designs``: upload, list, get, download, delete."""
+
+from __future__ import annotations
+
+import re
+from typing import Annotated
+
+from fastapi import APIRouter, File, Form, Response, UploadFile, status
+from fastapi.responses import Response as RawResponse
+
+from backend.api.deps import AccountDep, DesignsDep, StateDep
+from backend.errors import InvalidInputError, PayloadTooLargeError
+from backend.schemas.common import IdPath, Limit, Offset, problem_responses
+from backend.schemas.designs import DesignOptions, DesignPublic, DesignsPublic, Overlaps, UpAxis
+
+router = APIRouter(prefix="/designs", tags=["designs"])
+
+#: Bytes read from the upload at a time while counting against the size limit.
+CHUNK = 1024 * 1024
+
+_ID = re.compile(r"^[^\s,]{1,200}$")
+
+
+def _supports(text: str | None) -> list[str]:
+    ids = [s.strip() for s in (text or "").split(",") if s.strip()]
+    bad = [s for s in ids if not _ID.match(s)]
+    if bad:
+        raise InvalidInputError(
+            f"not an element id: {bad[0]!r}", code="supports-invalid", field="supports"
+        )
+    return ids
+
+
+@router.post(
+    "",
+    status_code=status.HTTP_201_CREATED,
+    response_model=DesignPublic,
+    responses=problem_responses(401, 413, 415, 422),
+    summary="Upload a design (bundle ZIP, glTF/GLB or Rhino 3DM)",
+)
+def upload_design(
+    account: AccountDep,
+    designs: DesignsDep,
+    state: StateDep,
+    response: Response,
+    file: Annotated[UploadFile, File(description="A .zip bundle, .glb/.gltf or .3dm file.")],
+    name: Annotated[str | None, Form(max_length=200)] = None,
+    supports: Annotated[
+        str | None, Form(max_length=100_000, description="Comma-separated ids to mark supports.")
+    ] = None,
+    overlaps: Annotated[Overlaps, Form()] = "file",
+    up_axis: Annotated[UpAxis, Form()] = "auto",
+) -> DesignPublic:
+    """Load and validate the upload with the engine's loader and store it.
+
+    A design that does not load comes back as a problem naming the element and field.
+    """
+    limit = state.settings.max_upload_bytes
+    chunks: list[bytes] = []
+    size = 0
+    while chunk := file.file.read(CHUNK):
+        size += len(chunk)
+        if size > limit:
+            raise PayloadTooLargeError(
+                f"the upload is over the limit of {limit} bytes", limit=limit
+            )
+        chunks.append(chunk)
+    options = DesignOptions(supports=_supports(supports), overlaps=overlaps, up_axis=up_axis)
+    design = designs.upload(account, b"".join(chunks), file.filename, options, name=name)
+    response.headers["Location"] = f"/api/designs/{design.id}"
+    return design
+
+
+@router.get("", response_model=DesignsPublic, responses=problem_responses(401, 422))
+def list_designs(
+    account: AccountDep, designs: DesignsDep, offset: Offset = 0, limit: Limit = 50
+) -> DesignsPublic:
+    """The account's designs, newest first."""
+    return designs.page(account, offset, limit)
+
+
+@router.get("/{design_id}", response_model=DesignPublic, responses=problem_responses(401, 404, 422))
+def get_design(design_id: IdPath, account: AccountDep, designs: DesignsDep) -> DesignPublic:
+    """A design's figures: elements, supports, contact graph, warnings."""
+    return designs.get(account, design_id)
+
+
+@router.get(
+    "/{design_id}/file",
+    response_class=RawResponse,
+    responses={
+        200: {"content": {"application/octet-stream": {}}, "description": "The uploaded file."},
+        **problem_responses(401, 404, 422),
+    },
+)
+def download_design(design_id: IdPath, account: AccountDep, designs: DesignsDep) -> RawResponse:
+    """The file as it was uploaded."""
+    filename, data = designs.file(account, design_id)
+    safe = re.sub(r"[^A-Za-z0-9._-]", "_", filename) or "design"
+    return RawResponse(
+        data,
+        media_type="application/octet-stream",
+        headers={"Content-Disposition": f'attachment; filename="{safe}"'},
+    )
+
+
+@router.delete(
+    "/{design_id}",
+    status_code=status.HTTP_204_NO_CONTENT,
+    response_class=RawResponse,
+    responses=problem_responses(401, 404, 409, 422),
+)
+def delete_design(design_id: IdPath, account: AccountDep, designs: DesignsDep) -> RawResponse:
+    """Delete a design and its finished jobs; refused while one of its jobs is active."""
+    designs.delete(account, design_id)
+    return RawResponse(status_code=status.HTTP_204_NO_CONTENT)

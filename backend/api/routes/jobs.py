@@ -1,0 +1,119 @@
+"""``/api/jobs``: create, list, get, cancel, and the event stream (SSE)."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import AsyncIterator
+from typing import Annotated
+
+import anyio
+from fastapi import APIRouter, Depends, Header, Query, Response, status
+from fastapi.sse import EventSourceResponse, ServerSentEvent
+
+from backend.api.deps import AccountDep, JobsDep, StateDep
+from backend.schemas.common import MAX_ID, IdPath, Limit, Offset, problem_responses
+from backend.schemas.jobs import JobCreate, JobPublic, JobsPublic, JobStatus
+
+router = APIRouter(prefix="/jobs", tags=["jobs"])
+
+#: Events sent per database read of a stream.
+EVENT_PAGE = 500
+#: Milliseconds a browser waits before reconnecting a stream that closed.
+RETRY_MS = 1000
+
+
+@router.post(
+    "",
+    status_code=status.HTTP_201_CREATED,
+    response_model=JobPublic,
+    responses=problem_responses(401, 404, 422, 429),
+)
+def create_job(
+    request: JobCreate, account: AccountDep, jobs: JobsDep, response: Response
+) -> JobPublic:
+    """Queue a planning run of one of your designs with these planner parameters."""
+    job = jobs.create(account, request)
+    response.headers["Location"] = f"/api/jobs/{job.id}"
+    return job
+
+
+@router.get("", response_model=JobsPublic, responses=problem_responses(401, 422))
+def list_jobs(
+    account: AccountDep,
+    jobs: JobsDep,
+    status_: Annotated[JobStatus | None, Query(alias="status")] = None,
+    design_id: Annotated[int | None, Query(ge=1, le=MAX_ID)] = None,
+    offset: Offset = 0,
+    limit: Limit = 50,
+) -> JobsPublic:
+    """Your jobs, newest first, optionally of one status or design."""
+    return jobs.page(account, status=status_, design_id=design_id, offset=offset, limit=limit)
+
+
+@router.get("/{job_id}", response_model=JobPublic, responses=problem_responses(401, 404, 422))
+def get_job(job_id: IdPath, account: AccountDep, jobs: JobsDep) -> JobPublic:
+    """A job with its progress."""
+    return jobs.get(account, job_id)
+
+
+@router.post(
+    "/{job_id}/cancel",
+    status_code=status.HTTP_202_ACCEPTED,
+    response_model=JobPublic,
+    responses=problem_responses(401, 404, 409, 422),
+)
+def cancel_job(job_id: IdPath, account: AccountDep, jobs: JobsDep) -> JobPublic:
+    """Cancel a job: at once when queued, within seconds when running."""
+    return jobs.cancel(account, job_id)
+
+
+def _owned_job(job_id: IdPath, account: AccountDep, jobs: JobsDep) -> int:
+    # Checked before the stream starts, so that a wrong id is a 404 and not an empty stream.
+    jobs.get(account, job_id)
+    return job_id
+
+
+@router.get(
+    "/{job_id}/events",
+    response_class=EventSourceResponse,
+    responses=problem_responses(401, 404, 422),
+)
+async def job_events(
+    account: AccountDep,
+    jobs: JobsDep,
+    state: StateDep,
+    job_id: Annotated[int, Depends(_owned_job)],
+    last_event_id: Annotated[
+        str | None,
+        Header(pattern=r"^\d{1,18}$", description="Resume after this event (set by browsers)."),
+    ] = None,
+    after: Annotated[
+        int | None, Query(ge=0, le=MAX_ID, description="Resume after this event id.")
+    ] = None,
+) -> AsyncIterator[ServerSentEvent]:
+    """The job's events as server-sent events, from the first (or after ``Last-Event-ID``).
+
+    Each event's ``id`` is its number in the job, ``event`` its type, ``data`` its JSON. The
+    stream ends after ``job_finished``; it also closes after ``sse_max_seconds`` so that proxies
+    see it end, and the client reconnects with ``Last-Event-ID``.
+    """
+    settings = state.settings
+    last = max(after or 0, int(last_event_id or 0))
+    deadline = time.monotonic() + settings.sse_max_seconds
+    first = True
+    while True:
+        events, over = await anyio.to_thread.run_sync(
+            jobs.events_after, account, job_id, last, EVENT_PAGE
+        )
+        for ev in events:
+            yield ServerSentEvent(
+                raw_data=ev.data, event=ev.type, id=str(ev.seq), retry=RETRY_MS if first else None
+            )
+            first = False
+            last = ev.seq
+        if over:
+            return
+        if not events:
+            if time.monotonic() > deadline:
+                return
+            await anyio.sleep(settings.sse_poll_seconds)

@@ -1,0 +1,1 @@
+"""Running jobs: the child process that plans, its supervisor, and the executors around it."""

@@ -1,0 +1,1 @@
+"""API schemas, one family per resource (``XCreate``, ``XPublic``, ``XsPublic``)."""

@@ -1,0 +1,336 @@
+"""Helpers of the backend tests: live servers on loopback, design bundles, SSE reading."""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import signal
+import socket
+import stat
+import subprocess
+import sys
+import threading
+import time
+import zipfile
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import httpx
+import uvicorn
+from helpers import REPO, SHARED_DESIGNS, box, obj_bytes
+
+from backend.api import create_app
+from backend.api.state import ServiceState
+from backend.client import iter_sse
+from backend.settings import Settings
+
+HERE = Path(__file__).resolve().parent
+STANDIN = "standin_engine:plan_design"
+SAMPLES = REPO / "samples"
+
+
+def make_settings(tmp_path: Path, **over: Any) -> Settings:
+    """Settings for a test: its own SQLite file, short leases, the stand-in engine, no preload."""
+    values: dict[str, Any] = {
+        "database_url": f"sqlite:///{tmp_path / 'montage.sqlite'}",
+        "data_dir": tmp_path,
+        "engine": STANDIN,
+        "lease_seconds": 3.0,
+        "heartbeat_seconds": 0.5,
+        "reap_seconds": 0.5,
+        "poll_seconds": 0.2,
+        "cancel_grace_seconds": 1.0,
+        "sse_poll_seconds": 0.05,
+        "preload": (),
+        **over,
+    }
+    return Settings(**values)
+
+
+def child_env(**extra: str) -> dict[str, str]:
+    """The environment for a server process whose children import the stand-in engine."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(
+        p for p in (str(HERE), str(REPO), env.get("PYTHONPATH")) if p
+    )
+    env.update(extra)
+    return env
+
+
+class LiveServer:
+    """The app on a real uvicorn in a thread of the test process, on a free loopback port."""
+
+    def __init__(self, settings: Settings) -> None:
+        self.settings = settings
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.port = self.sock.getsockname()[1]
+        self.url = f"http://127.0.0.1:{self.port}"
+        self.app = create_app(settings)
+        config = uvicorn.Config(
+            self.app, log_level="warning", lifespan="on", timeout_graceful_shutdown=2
+        )
+        self.server = uvicorn.Server(config)
+        self.thread = threading.Thread(target=self.server.run, kwargs={"sockets": [self.sock]})
+        self.thread.daemon = True
+
+    @property
+    def state(self) -> ServiceState:
+        """The running service's parts."""
+        state: ServiceState = self.app.state.montage
+        return state
+
+    def __enter__(self) -> LiveServer:
+        self.thread.start()
+        deadline = time.monotonic() + 30
+        while not self.server.started:
+            if time.monotonic() > deadline or not self.thread.is_alive():
+                raise RuntimeError("uvicorn did not start")
+            time.sleep(0.02)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.server.should_exit = True
+        self.thread.join(15)
+        self.sock.close()
+
+    def client(self, token: str | None = None, timeout: float = 60) -> httpx.Client:
+        """An httpx client of this server (with a bearer token when given)."""
+        headers = {"Authorization": f"Bearer {token}"} if token else {}
+        return httpx.Client(base_url=self.url, headers=headers, timeout=timeout)
+
+
+def free_port() -> int:
+    """A TCP port free on loopback right now."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port: int = s.getsockname()[1]
+        return port
+
+
+class ServerProcess:
+    """``python -m backend.cli serve`` as a separate process (to kill and restart it)."""
+
+    def __init__(self, tmp_path: Path, port: int, env: dict[str, str], *args: str) -> None:
+        self.tmp_path, self.port, self.env, self.args = tmp_path, port, env, args
+        self.url = f"http://127.0.0.1:{port}"
+        self.proc: subprocess.Popen[bytes] | None = None
+        self.starts = 0
+
+    def start(self, timeout: float = 60) -> ServerProcess:
+        """Start it and wait until /api/health answers."""
+        self.starts += 1
+        log = open(self.tmp_path / f"server-{self.starts}.log", "wb")  # noqa: SIM115
+        cmd = [sys.executable, "-m", "backend.cli", "serve", "--port", str(self.port), *self.args]
+        self.proc = subprocess.Popen(
+            cmd, env=self.env, stdout=log, stderr=subprocess.STDOUT, cwd=REPO
+        )
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if self.proc.poll() is not None:
+                raise RuntimeError(f"server exited: {self.log()}")
+            try:
+                if httpx.get(self.url + "/api/health", timeout=1).status_code == 200:
+                    return self
+            except httpx.TransportError:
+                pass
+            time.sleep(0.1)
+        raise RuntimeError(f"server did not answer: {self.log()}")
+
+    def log(self) -> str:
+        """The last server log's tail."""
+        path = self.tmp_path / f"server-{self.starts}.log"
+        return path.read_text(errors="replace")[-4000:] if path.exists() else ""
+
+    def kill(self, sig: int = signal.SIGKILL, timeout: float = 20) -> None:
+        """Send ``sig`` to the server process and wait for it."""
+        assert self.proc is not None
+        self.proc.send_signal(sig)
+        self.proc.wait(timeout)
+
+    def stop(self) -> None:
+        """SIGTERM (a clean shutdown) if still running."""
+        if self.proc is not None and self.proc.poll() is None:
+            self.kill(signal.SIGTERM)
+
+
+def child_pids(job_id: int) -> list[int]:
+    """Pids of the planning child processes of ``job_id`` (found by their spec path)."""
+    pids = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            cmd = (entry / "cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if b"backend.jobs.child" in cmd and any(f"montage-job{job_id}-".encode() in c for c in cmd):
+            pids.append(int(entry.name))
+    return pids
+
+
+# --- bundles -------------------------------------------------------------------------------
+
+
+def zip_bytes(entries: dict[str, bytes], links: dict[str, str] | None = None) -> bytes:
+    """A ZIP of these entries (and symlink entries)."""
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
+        for name, data in entries.items():
+            zf.writestr(name, data)
+        for name, target in (links or {}).items():
+            info = zipfile.ZipInfo(name)
+            info.external_attr = (stat.S_IFLNK | 0o777) << 16
+            zf.writestr(info, target)
+    return buf.getvalue()
+
+
+def zip_dir(folder: Path) -> bytes:
+    """A folder zipped, paths relative to it."""
+    return zip_bytes(
+        {
+            p.relative_to(folder).as_posix(): p.read_bytes()
+            for p in sorted(folder.rglob("*"))
+            if p.is_file()
+        }
+    )
+
+
+def bundle(
+    meshes: dict[str, Any],
+    elements: list[dict[str, Any]] | None = None,
+    raw: dict[str, bytes] | None = None,
+    **fields: Any,
+) -> bytes:
+    """A ``montage.design/1`` ZIP: ``meshes`` (id -> trimesh) in world coordinates."""
+    files = {f"meshes/{eid}.obj": obj_bytes(mesh) for eid, mesh in meshes.items()}
+    files.update(raw or {})
+    entries = elements or [{"id": eid, "mesh": f"meshes/{eid}.obj"} for eid in meshes]
+    doc = {
+        "format": "montage.design/1",
+        "name": fields.pop("name", "test"),
+        "elements": entries,
+        **fields,
+    }
+    files["design.json"] = json.dumps(doc).encode()
+    return zip_bytes(files)
+
+
+def wall_meshes(columns: int = 3, rows: int = 2, names: list[str] | None = None) -> dict[str, Any]:
+    """A small running-bond wall of 1 × 0.4 × 0.5 m blocks standing on z = 0."""
+    meshes = {}
+    k = 0
+    for r in range(rows):
+        for c in range(columns):
+            x = c * 1.0 + (0.5 if r % 2 else 0.0)
+            eid = names[k] if names and k < len(names) else f"r{r}c{c}"
+            meshes[eid] = box((1.0, 0.4, 0.5), (x, 0.0, 0.25 + 0.5 * r))
+            k += 1
+    return meshes
+
+
+def wall_zip(
+    columns: int = 3, rows: int = 2, names: list[str] | None = None, name: str = "wall"
+) -> bytes:
+    """:func:`wall_meshes` as a bundle."""
+    return bundle(wall_meshes(columns, rows, names), name=name)
+
+
+def sample_files() -> list[Path]:
+    """The committed sample bundles (none until the samples land)."""
+    return sorted(SAMPLES.glob("*.zip")) if SAMPLES.is_dir() else []
+
+
+def shared_designs() -> list[tuple[str, str, bytes, dict[str, str]]]:
+    """(id, filename, bytes, form fields) of each real design, from both layouts."""
+    out: list[tuple[str, str, bytes, dict[str, str]]] = []
+    if not SHARED_DESIGNS.is_dir():
+        return out
+    extra = {"timber_reciprocal_144": {"supports": "b068,b082"}}
+    glb_extra = {"timber_reciprocal_144": {"supports": "b068,b082", "overlaps": "joints"}}
+    for folder in sorted(p for p in SHARED_DESIGNS.iterdir() if p.is_dir()):
+        out.append(
+            (
+                f"{folder.name}/folder",
+                folder.name + ".zip",
+                zip_dir(folder),
+                extra.get(folder.name, {}),
+            )
+        )
+        glb = folder / "design.glb"
+        if glb.exists():
+            out.append(
+                (
+                    f"{folder.name}/glb",
+                    "design.glb",
+                    glb.read_bytes(),
+                    glb_extra.get(folder.name, {}),
+                )
+            )
+    return out
+
+
+# --- requests ------------------------------------------------------------------------------
+
+
+def upload(
+    client: httpx.Client, data: bytes, filename: str = "design.zip", **form: str
+) -> httpx.Response:
+    """POST /api/designs."""
+    return client.post("/api/designs", files={"file": (filename, data)}, data=form)
+
+
+def read_events(
+    client: httpx.Client,
+    job_id: int,
+    last_event_id: int | None = None,
+    limit: int | None = None,
+    timeout: float = 60,
+) -> list[tuple[int, str, dict[str, Any]]]:
+    """Events of a job's SSE stream (from ``last_event_id``), until the stream ends or ``limit``."""
+    headers = {"Last-Event-ID": str(last_event_id)} if last_event_id is not None else {}
+    out: list[tuple[int, str, dict[str, Any]]] = []
+    with client.stream("GET", f"/api/jobs/{job_id}/events", headers=headers, timeout=timeout) as r:
+        assert r.status_code == 200, r.read()
+        assert r.headers["content-type"].startswith("text/event-stream")
+        for ident, event, data in iter_sse(r.iter_lines()):
+            out.append((int(ident or 0), event, json.loads(data)))
+            if limit is not None and len(out) >= limit:
+                break
+    return out
+
+
+def wait_job(
+    client: httpx.Client,
+    job_id: int,
+    timeout: float = 60,
+    until: tuple[str, ...] = ("succeeded", "failed", "cancelled"),
+) -> dict[str, Any]:
+    """Poll a job until its status is one of ``until``."""
+    deadline = time.monotonic() + timeout
+    while True:
+        job: dict[str, Any] = client.get(f"/api/jobs/{job_id}").json()
+        if job["status"] in until:
+            return job
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"job {job_id} still {job['status']}: {job}")
+        time.sleep(0.1)
+
+
+def wait_for(predicate: Any, timeout: float = 30, interval: float = 0.05) -> Any:
+    """Poll ``predicate()`` until it is truthy; returns its value."""
+    deadline = time.monotonic() + timeout
+    while True:
+        value = predicate()
+        if value:
+            return value
+        if time.monotonic() > deadline:
+            raise TimeoutError("condition not met")
+        time.sleep(interval)
+
+
+def iter_lines(text: str) -> Iterator[str]:
+    """Lines of a text."""
+    yield from text.splitlines()

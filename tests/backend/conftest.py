@@ -1,0 +1,53 @@
+"""Fixtures of the backend tests: each test its own SQLite file; servers on loopback."""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+HERE = Path(__file__).resolve().parent
+# backend_helpers and the stand-in engine are imported by name, here and in child processes.
+sys.path.insert(0, str(HERE))
+
+from backend_helpers import REPO  # noqa: E402
+
+from backend.store import Store  # noqa: E402
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    config.addinivalue_line(
+        "markers",
+        "services: needs Redis and PostgreSQL from tests/backend/services.sh "
+        "(MONTAGE_TEST_REDIS_URL, MONTAGE_TEST_POSTGRES_URL)",
+    )
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _children_find_the_standin() -> Iterator[None]:
+    """Planning children of in-process servers inherit this PYTHONPATH."""
+    old = os.environ.get("PYTHONPATH")
+    os.environ["PYTHONPATH"] = os.pathsep.join(p for p in (str(HERE), str(REPO), old) if p)
+    yield
+    if old is None:
+        os.environ.pop("PYTHONPATH", None)
+    else:
+        os.environ["PYTHONPATH"] = old
+
+
+@pytest.fixture
+def db_url(tmp_path: Path) -> str:
+    """A SQLite file of this test's own."""
+    return f"sqlite:///{tmp_path / 'montage.sqlite'}"
+
+
+@pytest.fixture
+def store(db_url: str) -> Iterator[Store]:
+    """A migrated store on the test's own SQLite file."""
+    s = Store(db_url)
+    s.migrate()
+    yield s
+    s.dispose()
