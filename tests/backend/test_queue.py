@@ -1,0 +1,164 @@
+"""The job table as a queue: atomic claims, lease fencing, reaping, attempts, idempotent steps."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from backend_helpers import make_settings, wall_zip
+from standin_engine import _step
+
+from backend.errors import ConflictError, NotFoundError, TooManyJobsError
+from backend.schemas.designs import DesignOptions
+from backend.schemas.jobs import JobCreate
+from backend.services.accounts import AccountService
+from backend.services.designs import DesignService
+from backend.services.jobs import JobService
+from backend.services.queue import JobQueue
+from backend.settings import Settings
+from backend.store import Store
+
+
+def _setup(store: Store, settings: Settings, jobs: int = 1) -> tuple[int, JobService, list[int]]:
+    account = AccountService(store).ensure("alice")
+    design = DesignService(store, settings).upload(account, wall_zip(2, 1), "w.zip", DesignOptions())
+    service = JobService(store, settings, notify=lambda: None)
+    ids = [service.create(account, JobCreate(design_id=design.id)).id for _ in range(jobs)]
+    return account, service, ids
+
+
+def test_four_processes_claim_each_job_exactly_once(store: Store, tmp_path: Path) -> None:
+    settings = make_settings(tmp_path, max_active_jobs=10_000)
+    _, _, ids = _setup(store, settings, jobs=400)
+    code = (
+        "import sys\n"
+        "from backend.store import Store\n"
+        "from backend.settings import Settings\n"
+        "from backend.services.queue import JobQueue\n"
+        "q = JobQueue(Store(sys.argv[1]), Settings(lease_seconds=60))\n"
+        "while (c := q.claim_next(sys.argv[2])) is not None:\n"
+        "    print(c.job_id, flush=True)\n"
+    )
+    procs = [
+        subprocess.Popen([sys.executable, "-c", code, store.url, f"p{i}"], stdout=subprocess.PIPE, text=True)
+        for i in range(4)
+    ]
+    claimed = [int(line) for p in procs for line in p.communicate(timeout=60)[0].split()]
+    assert all(p.returncode == 0 for p in procs)
+    assert sorted(claimed) == sorted(ids)  # every job once, none twice
+
+
+def test_an_expired_lease_is_reaped_and_the_old_owner_is_fenced_off(store: Store, tmp_path: Path) -> None:
+    settings = make_settings(tmp_path, lease_seconds=0.3, heartbeat_seconds=0.1)
+    q = JobQueue(store, settings)
+    _, service, (job_id,) = _setup(store, settings)
+    first = q.claim_next("worker-a")
+    assert first is not None and first.attempt == 1
+    assert q.claim_next("worker-b") is None  # nothing else queued
+    time.sleep(0.4)
+    assert q.reap() == [job_id]
+    second = q.claim_next("worker-b")
+    assert second is not None and second.attempt == 2
+    # worker-a comes back from a long pause: nothing it writes lands.
+    assert not q.record(first, [{"type": "progress"}], [_step(0, 0, "x")]).held
+    assert not q.finish(first, "succeeded")
+    assert q.record(second, [], [_step(0, 0, "r0c0")]).held
+    assert q.finish(second, "succeeded")
+    job = service.get(service_account(store), job_id)
+    assert job.status == "succeeded" and job.progress.placed == 1 and job.attempts == 2
+
+
+def service_account(store: Store) -> int:
+    return AccountService(store).ensure("alice")
+
+
+def test_steps_are_stored_once_however_often_they_are_reported(store: Store, tmp_path: Path) -> None:
+    settings = make_settings(tmp_path)
+    q = JobQueue(store, settings)
+    _setup(store, settings)
+    claim = q.claim_next("w")
+    assert claim is not None
+    steps = [_step(0, 0, "r0c0"), _step(1, 0, "r0c1")]
+    assert q.record(claim, [{"type": "subgoal_solved"}], steps).held
+    assert q.record(claim, [{"type": "subgoal_solved"}], steps[:1]).held
+    inp = q.job_input(claim)
+    assert len(inp.steps) == 2 and inp.elements == 2
+
+
+def test_a_job_that_keeps_crashing_fails_after_max_attempts(store: Store, tmp_path: Path) -> None:
+    settings = make_settings(tmp_path, max_attempts=3)
+    q = JobQueue(store, settings)
+    account, service, (job_id,) = _setup(store, settings)
+    outcomes = []
+    for _ in range(3):
+        claim = q.claim_next("w")
+        assert claim is not None
+        outcomes.append(q.release(claim, "the planning process ended with signal SIGKILL"))
+    assert outcomes == ["queued", "queued", "failed"]
+    job = service.get(account, job_id)
+    assert job.status == "failed" and job.error is not None
+    assert job.error["code"] == "attempts-exhausted" and "SIGKILL" in job.error["detail"]
+    # A clean shutdown gives the job back without using up an attempt.
+    _, _, (other,) = _setup(store, settings)
+    claim = q.claim_next("w")
+    assert claim is not None and claim.job_id == other
+    assert q.release(claim, "the worker stopped", count_attempt=False) == "queued"
+    assert service.get(account, other).attempts == 0
+
+
+def test_cancel_a_queued_job_at_once_and_a_running_one_through_its_lease(store: Store, tmp_path: Path) -> None:
+    settings = make_settings(tmp_path)
+    q = JobQueue(store, settings)
+    account, service, (a, b) = _setup(store, settings, jobs=2)
+    claim = q.claim_next("w")
+    assert claim is not None and claim.job_id == a
+    assert service.cancel(account, b).status == "cancelled"
+    assert service.cancel(account, b).status == "cancelled"  # idempotent
+    running = service.cancel(account, a)
+    assert running.status == "running" and running.cancel_requested
+    assert q.record(claim, []).cancel
+    q.finish(claim, "cancelled")
+    done = service.get(account, a)
+    assert done.status == "cancelled"
+    _, _, (c,) = _setup(store, settings)
+    claim = q.claim_next("w")
+    assert claim is not None
+    q.finish(claim, "succeeded")
+    with pytest.raises(ConflictError):
+        service.cancel(account, c)
+
+
+def test_the_active_job_limit_and_ownership(store: Store, tmp_path: Path) -> None:
+    settings = make_settings(tmp_path, max_active_jobs=2)
+    account, service, (a, _b) = _setup(store, settings, jobs=2)
+    design_id = service.get(account, a).design_id
+    with pytest.raises(TooManyJobsError):
+        service.create(account, JobCreate(design_id=design_id))
+    service.cancel(account, a)
+    service.create(account, JobCreate(design_id=design_id))  # room again
+    bob = AccountService(store).ensure("bob")
+    with pytest.raises(NotFoundError):
+        service.get(bob, a)
+    with pytest.raises(NotFoundError):
+        service.create(bob, JobCreate(design_id=design_id))
+
+
+def test_event_numbers_count_per_job_without_gaps(store: Store, tmp_path: Path) -> None:
+    settings = make_settings(tmp_path)
+    q = JobQueue(store, settings)
+    account, service, (a,) = _setup(store, settings)
+    claim = q.claim_next("w")
+    assert claim is not None
+    for i in range(5):
+        q.record(claim, [{"type": "progress", "i": i}, {"type": "horizon", "n_h": 2}])
+    q.finish(claim, "succeeded")
+    events, over = service.events_after(account, a, 0)
+    assert [e.seq for e in events] == list(range(1, 14)) and over
+    assert [e.type for e in events][:2] == ["job_queued", "job_started"]
+    assert events[-1].type == "job_finished"
+    later, over = service.events_after(account, a, 10)
+    assert [e.seq for e in later] == [11, 12, 13] and over
+    assert service.get(account, a).progress.n_h == 2
