@@ -10,12 +10,15 @@ from __future__ import annotations
 import logging
 from collections.abc import AsyncIterator, Awaitable, Callable
 from contextlib import asynccontextmanager
+from typing import Any
 
 from fastapi import APIRouter, FastAPI, Request, Response
+from fastapi.openapi.utils import get_openapi
 
 from backend.api.problems import http_problem, install_problem_handlers, problem_response
 from backend.api.routes import designs, jobs, meta, plans
 from backend.api.state import ServiceState, start_services
+from backend.schemas.common import PROBLEM_MEDIA
 from backend.settings import Settings
 
 log = logging.getLogger(__name__)
@@ -30,6 +33,24 @@ def api_router() -> APIRouter:
     for module in (meta, designs, jobs, plans):
         router.include_router(module.router)
     return router
+
+
+def _clean_openapi(spec: dict[str, Any], auth: str) -> dict[str, Any]:
+    # FastAPI lists an error response under the route's own media type too (JSON, or
+    # text/event-stream for the stream); a problem is only ever application/problem+json.
+    for path in spec.get("paths", {}).values():
+        for operation in path.values():
+            if auth == "local":
+                # The single-user mode asks for no credentials; say so.
+                operation.pop("security", None)
+                operation.get("responses", {}).pop("401", None)
+            for response in operation.get("responses", {}).values():
+                content = response.get("content", {})
+                if PROBLEM_MEDIA in content:
+                    response["content"] = {PROBLEM_MEDIA: content[PROBLEM_MEDIA]}
+    if auth == "local":
+        spec.get("components", {}).pop("securitySchemes", None)
+    return spec
 
 
 def create_app(settings: Settings | None = None, state: ServiceState | None = None) -> FastAPI:
@@ -76,4 +97,19 @@ def create_app(settings: Settings | None = None, state: ServiceState | None = No
         return await call_next(request)
 
     app.include_router(api_router(), prefix="/api")
+
+    def openapi() -> dict[str, Any]:
+        if app.openapi_schema is None:
+            app.openapi_schema = _clean_openapi(
+                get_openapi(
+                    title=app.title,
+                    version=app.version,
+                    summary=app.summary,
+                    routes=app.routes,
+                ),
+                settings.auth,
+            )
+        return app.openapi_schema
+
+    app.openapi = openapi  # type: ignore[method-assign]
     return app

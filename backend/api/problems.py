@@ -15,6 +15,7 @@ from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.routing import Match
 
 from backend.errors import PROBLEM_BASE, ServiceError
 from backend.schemas.common import PROBLEM_MEDIA
@@ -79,10 +80,27 @@ async def _validation_error(_request: Request, exc: Exception) -> JSONResponse:
     return problem_response(problem)
 
 
-async def _http_error(_request: Request, exc: Exception) -> JSONResponse:
+def allowed_methods(request: Request) -> list[str]:
+    """Every method some route accepts at this path.
+
+    Starlette answers a wrong method with the ``Allow`` of the first route that matched the
+    path only, while a path here has one route per method (GET and POST /api/designs).
+    """
+    methods: set[str] = set()
+    for route in request.app.router.routes:
+        match, _ = route.matches(request.scope)
+        if match != Match.NONE:
+            methods |= set(getattr(route, "methods", None) or ())
+    return sorted(methods)
+
+
+async def _http_error(request: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, StarletteHTTPException)
     problem = http_problem(exc.status_code, str(exc.detail))
-    return problem_response(problem, dict(exc.headers or {}))
+    headers = dict(exc.headers or {})
+    if exc.status_code == 405:
+        headers["Allow"] = ", ".join(allowed_methods(request))
+    return problem_response(problem, headers)
 
 
 async def _unexpected(request: Request, exc: Exception) -> JSONResponse:

@@ -7,8 +7,9 @@ from typing import Annotated, Any
 from fastapi import Path, Query
 from pydantic import BaseModel, ConfigDict, Field
 
-#: Ids are SQLite/PostgreSQL BIGINTs; a larger number is a 422, not an overflow.
-MAX_ID = 2**63 - 1
+#: Ids fit a BIGINT and a JavaScript number exactly (2**53 - 1): a larger one is a 422, never
+#: an overflow, and the browser's pages never round an id.
+MAX_ID = 2**53 - 1
 
 IdPath = Annotated[int, Path(ge=1, le=MAX_ID, description="Resource id.")]
 Offset = Annotated[int, Query(ge=0, le=10**9, description="Items to skip.")]
@@ -42,7 +43,7 @@ PROBLEM_MEDIA = "application/problem+json"
 def problem_responses(*statuses: int) -> dict[int | str, dict[str, Any]]:
     """OpenAPI ``responses`` documenting problem answers with these statuses."""
     words = {
-        400: "Bad request",
+        400: "Malformed request (e.g. broken multipart)",
         401: "Missing or unknown token",
         404: "Not found (or not yours)",
         409: "ConflictError with the resource's state",

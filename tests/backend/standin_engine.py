@@ -5,8 +5,9 @@ supports, ``n_max`` per subgoal, with made-up motions, so that the supervisor, t
 stream and the resume logic are tested on real child processes before the engine exists.
 It honours the contract the backend relies on: events through ``on_event`` (subgoal_started,
 progress, subgoal_solved with its steps, horizon), ``resume`` continued exactly, ``cancel``
-polled between subgoals. ``MONTAGE_STANDIN_DELAY`` (seconds per subgoal) slows it down; an
-element named ``raise-error`` makes it raise when it gets there.
+polled between subgoals. ``MONTAGE_STANDIN_DELAY`` (seconds per subgoal) slows it down, and
+so does a design whose element ids start with ``slow`` (0.25 s more per subgoal); an element
+named ``raise-error`` makes it raise when it gets there.
 """
 
 from __future__ import annotations
@@ -26,6 +27,9 @@ from planner.plan import (
     PlanSummary,
     Trajectory,
 )
+
+#: Extra seconds per subgoal for designs with ``slow*`` elements (long enough to interrupt).
+SLOW_SECONDS = 0.25
 
 
 def _order(design: Design) -> list[str]:
@@ -80,6 +84,8 @@ def plan_design(
 ) -> Plan:
     """Plan ``design`` the stand-in way (see the module docstring)."""
     delay = float(os.environ.get("MONTAGE_STANDIN_DELAY", "0.01"))
+    if any(e.id.startswith("slow") for e in design.elements):
+        delay += SLOW_SECONDS
     n_h = int(params.get("n_max", 1))
     start = time.monotonic()
     steps = list(resume.steps) if resume else []

@@ -27,7 +27,9 @@ MiB = 1024 * 1024
 @pytest.fixture(scope="module")
 def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
     tmp = tmp_path_factory.mktemp("designs")
-    settings = make_settings(tmp, auth="token", executor="none", max_unpacked_bytes=4 * MiB, max_files=300)
+    settings = make_settings(
+        tmp, auth="token", executor="none", max_unpacked_bytes=4 * MiB, max_files=300
+    )
     with LiveServer(settings) as srv:
         yield srv
 
@@ -35,7 +37,9 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
 @pytest.fixture(scope="module")
 def tight(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
     tmp = tmp_path_factory.mktemp("tight")
-    settings = make_settings(tmp, auth="token", executor="none", max_upload_bytes=200_000, max_elements=5)
+    settings = make_settings(
+        tmp, auth="token", executor="none", max_upload_bytes=200_000, max_elements=5
+    )
     with LiveServer(settings) as srv:
         yield srv
 
@@ -63,14 +67,20 @@ REAL = shared_designs()
 
 @pytest.mark.skipif(not REAL, reason=f"no real designs in {SHARED_DESIGNS}")
 @pytest.mark.parametrize(("key", "filename", "data", "form"), REAL, ids=[r[0] for r in REAL])
-def test_upload_each_real_design(client: httpx.Client, key: str, filename: str, data: bytes, form: dict[str, str]) -> None:
+def test_upload_each_real_design(
+    client: httpx.Client, key: str, filename: str, data: bytes, form: dict[str, str]
+) -> None:
     expected = int(key.split("/")[0].rsplit("_", 1)[1])
     r = upload(client, data, filename, **form)
     assert r.status_code == 201, r.text
     design = r.json()
     assert r.headers["location"] == f"/api/designs/{design['id']}"
     assert design["elements"] == expected and design["summary"]["elements"] == expected
-    assert design["valid"] and design["summary"]["components"] >= 1 and design["summary"]["contacts"] > 0
+    assert (
+        design["valid"]
+        and design["summary"]["components"] >= 1
+        and design["summary"]["contacts"] > 0
+    )
     assert design["options"]["supports"] == [s for s in form.get("supports", "").split(",") if s]
     assert client.get(f"/api/designs/{design['id']}").json() == design
     got = client.get(f"/api/designs/{design['id']}/file")
@@ -106,41 +116,268 @@ def _bad_cases() -> list[tuple[str, str, bytes, dict[str, str], int, str, str | 
     dj = json.dumps({"elements": [{"id": "a", "mesh": "meshes/a.obj", "support": True}]}).encode()
     flat = b"v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3\nf 1 3 4\nf 3 2 1\nf 4 3 1\n"
     nan = obj_bytes(box((1, 1, 1))).replace(b"v -0.5", b"v nan", 1)
-    glb = (SHARED_DESIGNS / "wall_52" / "design.glb").read_bytes() if SHARED_DESIGNS.is_dir() else b"glTF"
+    glb = (
+        (SHARED_DESIGNS / "wall_52" / "design.glb").read_bytes()
+        if SHARED_DESIGNS.is_dir()
+        else b"glTF"
+    )
     row = {f"w{i}": box((1, 1, 1), (1.0 * i, 0, 0.5)) for i in range(6)}
     pose0 = {"position": [0, 0, 1.5], "quaternion_wxyz": [0, 0, 0, 0]}
     return [
-        ("unknown-format", "notes.txt", b"not a design", {}, 415, "format-unsupported", None, "notes.txt"),
-        ("zip-parent-path", "x.zip", zip_bytes({"design.json": dj, "../evil.obj": b"v 0 0 0"}), {}, 422, "zip-unsafe-path", None, "../evil.obj"),
-        ("zip-link", "x.zip", zip_bytes({"design.json": dj}, links={"meshes/a.obj": "/etc/passwd"}), {}, 422, "zip-link", None, "meshes/a.obj"),
-        ("zip-bomb", "x.zip", zip_bytes({"design.json": dj, "meshes/a.obj": b"\0" * (8 * MiB)}), {}, 413, "zip-too-large", None, "meshes/a.obj"),
-        ("zip-many-files", "x.zip", zip_bytes({f"f{i}.txt": b"" for i in range(301)}), {}, 413, "zip-too-many-files", None, None),
-        ("zip-damaged", "x.zip", zip_bytes({"design.json": dj})[:40], {}, 422, "zip-damaged", None, None),
-        ("no-design-json", "x.zip", zip_bytes({"readme.txt": b"hi"}), {}, 422, "bundle-no-design", None, "design.json"),
-        ("json-invalid", "x.zip", zip_bytes({"design.json": b"{ not json"}), {}, 422, "json-invalid", None, "design.json"),
-        ("mesh-unparsable", "x.zip", bundle({}, elements=[{"id": "slab", "mesh": "meshes/slab.ply", "support": True}], raw={"meshes/slab.ply": b"garbage"}), {}, 422, "mesh-unparsable", "slab", "elements[0].mesh"),
-        ("mesh-empty", "x.zip", bundle({}, elements=[{"id": "e7", "mesh": "meshes/e7.obj"}], raw={"meshes/e7.obj": b""}), {}, 422, "mesh-empty", "e7", None),
-        ("mesh-degenerate", "x.zip", bundle({}, elements=[{"id": "sheet", "mesh": "meshes/sheet.obj"}], raw={"meshes/sheet.obj": flat}), {}, 422, "mesh-degenerate", "sheet", None),
-        ("mesh-not-finite", "x.zip", bundle({}, elements=[{"id": "b1", "mesh": "meshes/b1.obj"}], raw={"meshes/b1.obj": nan}), {}, 422, "mesh-not-finite", "b1", None),
-        ("quaternion-zero", "x.zip", bundle(ok, elements=[{"id": "base", "mesh": "meshes/base.obj"}, {"id": "top", "mesh": "meshes/top.obj", "pose": pose0}]), {}, 422, "schema-invalid", "top", "elements[1].pose.quaternion_wxyz"),
-        ("duplicate-id", "x.zip", bundle(ok, elements=[{"id": "base", "mesh": "meshes/base.obj"}, {"id": "base", "mesh": "meshes/top.obj"}]), {}, 422, "duplicate-id", "base", "elements[1].id"),
-        ("mesh-missing", "x.zip", bundle(ok, elements=[{"id": "base", "mesh": "meshes/base.obj"}, {"id": "top", "mesh": "meshes/missing.obj"}]), {}, 422, "mesh-missing", "top", "elements[1].mesh"),
-        ("interpenetrate", "x.zip", bundle({"b": cube, "c": box((1, 1, 1), (2, 0, 0.5)), "a": box((1, 1, 1), (0.3, 0, 1.4))}), {}, 422, "elements-interpenetrate", None, None),
-        ("no-support", "x.zip", bundle(ok, site={"ground_z": -1.0}), {}, 422, "no-support", None, "elements"),
-        ("outside-site", "x.zip", bundle({**row, "typo": box((1, 1, 1), (4000.0, 0, 0.5))}), {}, 422, "element-outside-site", "typo", None),
-        ("unknown-support", "x.zip", bundle(ok), {"supports": "nope"}, 422, "support-unknown-element", "nope", None),
+        (
+            "unknown-format",
+            "notes.txt",
+            b"not a design",
+            {},
+            415,
+            "format-unsupported",
+            None,
+            "notes.txt",
+        ),
+        (
+            "zip-parent-path",
+            "x.zip",
+            zip_bytes({"design.json": dj, "../evil.obj": b"v 0 0 0"}),
+            {},
+            422,
+            "zip-unsafe-path",
+            None,
+            "../evil.obj",
+        ),
+        (
+            "zip-link",
+            "x.zip",
+            zip_bytes({"design.json": dj}, links={"meshes/a.obj": "/etc/passwd"}),
+            {},
+            422,
+            "zip-link",
+            None,
+            "meshes/a.obj",
+        ),
+        (
+            "zip-bomb",
+            "x.zip",
+            zip_bytes({"design.json": dj, "meshes/a.obj": b"\0" * (8 * MiB)}),
+            {},
+            413,
+            "zip-too-large",
+            None,
+            "meshes/a.obj",
+        ),
+        (
+            "zip-many-files",
+            "x.zip",
+            zip_bytes({f"f{i}.txt": b"" for i in range(301)}),
+            {},
+            413,
+            "zip-too-many-files",
+            None,
+            None,
+        ),
+        (
+            "zip-damaged",
+            "x.zip",
+            zip_bytes({"design.json": dj})[:40],
+            {},
+            422,
+            "zip-damaged",
+            None,
+            None,
+        ),
+        (
+            "no-design-json",
+            "x.zip",
+            zip_bytes({"readme.txt": b"hi"}),
+            {},
+            422,
+            "bundle-no-design",
+            None,
+            "design.json",
+        ),
+        (
+            "json-invalid",
+            "x.zip",
+            zip_bytes({"design.json": b"{ not json"}),
+            {},
+            422,
+            "json-invalid",
+            None,
+            "design.json",
+        ),
+        (
+            "mesh-unparsable",
+            "x.zip",
+            bundle(
+                {},
+                elements=[{"id": "slab", "mesh": "meshes/slab.ply", "support": True}],
+                raw={"meshes/slab.ply": b"garbage"},
+            ),
+            {},
+            422,
+            "mesh-unparsable",
+            "slab",
+            "elements[0].mesh",
+        ),
+        (
+            "mesh-empty",
+            "x.zip",
+            bundle(
+                {}, elements=[{"id": "e7", "mesh": "meshes/e7.obj"}], raw={"meshes/e7.obj": b""}
+            ),
+            {},
+            422,
+            "mesh-empty",
+            "e7",
+            None,
+        ),
+        (
+            "mesh-degenerate",
+            "x.zip",
+            bundle(
+                {},
+                elements=[{"id": "sheet", "mesh": "meshes/sheet.obj"}],
+                raw={"meshes/sheet.obj": flat},
+            ),
+            {},
+            422,
+            "mesh-degenerate",
+            "sheet",
+            None,
+        ),
+        (
+            "mesh-not-finite",
+            "x.zip",
+            bundle(
+                {}, elements=[{"id": "b1", "mesh": "meshes/b1.obj"}], raw={"meshes/b1.obj": nan}
+            ),
+            {},
+            422,
+            "mesh-not-finite",
+            "b1",
+            None,
+        ),
+        (
+            "quaternion-zero",
+            "x.zip",
+            bundle(
+                ok,
+                elements=[
+                    {"id": "base", "mesh": "meshes/base.obj"},
+                    {"id": "top", "mesh": "meshes/top.obj", "pose": pose0},
+                ],
+            ),
+            {},
+            422,
+            "schema-invalid",
+            "top",
+            "elements[1].pose.quaternion_wxyz",
+        ),
+        (
+            "duplicate-id",
+            "x.zip",
+            bundle(
+                ok,
+                elements=[
+                    {"id": "base", "mesh": "meshes/base.obj"},
+                    {"id": "base", "mesh": "meshes/top.obj"},
+                ],
+            ),
+            {},
+            422,
+            "duplicate-id",
+            "base",
+            "elements[1].id",
+        ),
+        (
+            "mesh-missing",
+            "x.zip",
+            bundle(
+                ok,
+                elements=[
+                    {"id": "base", "mesh": "meshes/base.obj"},
+                    {"id": "top", "mesh": "meshes/missing.obj"},
+                ],
+            ),
+            {},
+            422,
+            "mesh-missing",
+            "top",
+            "elements[1].mesh",
+        ),
+        (
+            "interpenetrate",
+            "x.zip",
+            bundle(
+                {"b": cube, "c": box((1, 1, 1), (2, 0, 0.5)), "a": box((1, 1, 1), (0.3, 0, 1.4))}
+            ),
+            {},
+            422,
+            "elements-interpenetrate",
+            None,
+            None,
+        ),
+        (
+            "no-support",
+            "x.zip",
+            bundle(ok, site={"ground_z": -1.0}),
+            {},
+            422,
+            "no-support",
+            None,
+            "elements",
+        ),
+        (
+            "outside-site",
+            "x.zip",
+            bundle({**row, "typo": box((1, 1, 1), (4000.0, 0, 0.5))}),
+            {},
+            422,
+            "element-outside-site",
+            "typo",
+            None,
+        ),
+        (
+            "unknown-support",
+            "x.zip",
+            bundle(ok),
+            {"supports": "nope"},
+            422,
+            "support-unknown-element",
+            "nope",
+            None,
+        ),
         ("glb-truncated", "design.glb", glb[: len(glb) // 3], {}, 422, "gltf-damaged", None, None),
-        ("3dm-damaged", "x.3dm", b"3D Geometry File Format  garbage" + b"\0" * 64, {}, 422, "3dm-damaged", None, "design.3dm"),
+        (
+            "3dm-damaged",
+            "x.3dm",
+            b"3D Geometry File Format  garbage" + b"\0" * 64,
+            {},
+            422,
+            "3dm-damaged",
+            None,
+            "design.3dm",
+        ),
     ]
 
 
 BAD = _bad_cases()
 
 
-@pytest.mark.parametrize(("key", "filename", "data", "form", "status", "code", "element", "field"), BAD, ids=[b[0] for b in BAD])
+@pytest.mark.parametrize(
+    ("key", "filename", "data", "form", "status", "code", "element", "field"),
+    BAD,
+    ids=[b[0] for b in BAD],
+)
 def test_bad_uploads_are_problems_naming_the_element(
-    client: httpx.Client, key: str, filename: str, data: bytes, form: dict[str, str],
-    status: int, code: str, element: str | None, field: str | None,
+    client: httpx.Client,
+    key: str,
+    filename: str,
+    data: bytes,
+    form: dict[str, str],
+    status: int,
+    code: str,
+    element: str | None,
+    field: str | None,
 ) -> None:
     body = _problem(upload(client, data, filename, **form), status, code)
     if element is not None:
@@ -163,15 +400,21 @@ def test_limits_of_size_and_elements(tight: LiveServer) -> None:
 
 
 def test_form_fields_are_checked(client: httpx.Client) -> None:
-    body = _problem(upload(client, wall_zip(2, 1), "w.zip", supports="a b"), 422, "supports-invalid")
+    body = _problem(
+        upload(client, wall_zip(2, 1), "w.zip", supports="a b"), 422, "supports-invalid"
+    )
     assert body["field"] == "supports"
-    body = _problem(upload(client, wall_zip(2, 1), "w.zip", overlaps="sometimes"), 422, "request-invalid")
+    body = _problem(
+        upload(client, wall_zip(2, 1), "w.zip", overlaps="sometimes"), 422, "request-invalid"
+    )
     assert body["errors"]
     _problem(client.post("/api/designs", data={"name": "no file"}), 422, "request-invalid")
 
 
 def test_list_pages_newest_first(client: httpx.Client) -> None:
-    ids = [upload(client, wall_zip(2, 1), f"w{i}.zip", name=f"wall {i}").json()["id"] for i in range(3)]
+    ids = [
+        upload(client, wall_zip(2, 1), f"w{i}.zip", name=f"wall {i}").json()["id"] for i in range(3)
+    ]
     page = client.get("/api/designs", params={"limit": 2}).json()
     assert page["count"] == 3 and [d["id"] for d in page["data"]] == ids[::-1][:2]
     assert page["data"][0]["name"] == "wall 2"
@@ -180,12 +423,16 @@ def test_list_pages_newest_first(client: httpx.Client) -> None:
     _problem(client.get("/api/designs", params={"limit": 0}), 422, "request-invalid")
 
 
-def test_nobody_reads_or_deletes_another_accounts_design(server: LiveServer, client: httpx.Client) -> None:
+def test_nobody_reads_or_deletes_another_accounts_design(
+    server: LiveServer, client: httpx.Client
+) -> None:
     design = upload(client, wall_zip(2, 1)).json()
     other = server.state.accounts.create_token("mallory")
     with server.client(other) as c:
         for method, path in (("GET", ""), ("GET", "/file"), ("DELETE", "")):
-            _problem(c.request(method, f"/api/designs/{design['id']}{path}"), 404, "design-not-found")
+            _problem(
+                c.request(method, f"/api/designs/{design['id']}{path}"), 404, "design-not-found"
+            )
         assert c.get("/api/designs").json()["count"] == 0
         _problem(c.post("/api/jobs", json={"design_id": design["id"]}), 404, "design-not-found")
     with server.client() as anonymous:
@@ -208,14 +455,19 @@ def test_delete_a_design_unless_a_job_is_active(client: httpx.Client) -> None:
 
 
 def test_ids_out_of_range_are_422_not_500(client: httpx.Client) -> None:
-    for path in ("/api/designs/0", f"/api/designs/{2**63}", "/api/jobs/-1", "/api/designs/abc"):
+    for path in ("/api/designs/0", f"/api/designs/{2**53}", "/api/jobs/-1", "/api/designs/abc"):
         _problem(client.get(path), 422, "request-invalid")
 
 
 def test_openapi_schemas_and_the_free_root(server: LiveServer) -> None:
     with server.client() as c:
         spec = c.get("/api/openapi.json").json()
-        assert {"/api/designs", "/api/jobs", "/api/jobs/{job_id}/events", "/api/jobs/{job_id}/plan"} <= set(spec["paths"])
+        assert {
+            "/api/designs",
+            "/api/jobs",
+            "/api/jobs/{job_id}/events",
+            "/api/jobs/{job_id}/plan",
+        } <= set(spec["paths"])
         assert all(p.startswith("/api/") for p in spec["paths"])
         assert c.get("/api/schemas/design").json()["type"] == "object"
         assert c.get("/api/schemas/plan").json()["title"] == "montage.plan/1"

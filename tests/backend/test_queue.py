@@ -24,7 +24,9 @@ from backend.store import Store
 
 def _setup(store: Store, settings: Settings, jobs: int = 1) -> tuple[int, JobService, list[int]]:
     account = AccountService(store).ensure("alice")
-    design = DesignService(store, settings).upload(account, wall_zip(2, 1), "w.zip", DesignOptions())
+    design = DesignService(store, settings).upload(
+        account, wall_zip(2, 1), "w.zip", DesignOptions()
+    )
     service = JobService(store, settings, notify=lambda: None)
     ids = [service.create(account, JobCreate(design_id=design.id)).id for _ in range(jobs)]
     return account, service, ids
@@ -43,7 +45,9 @@ def test_four_processes_claim_each_job_exactly_once(store: Store, tmp_path: Path
         "    print(c.job_id, flush=True)\n"
     )
     procs = [
-        subprocess.Popen([sys.executable, "-c", code, store.url, f"p{i}"], stdout=subprocess.PIPE, text=True)
+        subprocess.Popen(
+            [sys.executable, "-c", code, store.url, f"p{i}"], stdout=subprocess.PIPE, text=True
+        )
         for i in range(4)
     ]
     claimed = [int(line) for p in procs for line in p.communicate(timeout=60)[0].split()]
@@ -51,7 +55,9 @@ def test_four_processes_claim_each_job_exactly_once(store: Store, tmp_path: Path
     assert sorted(claimed) == sorted(ids)  # every job once, none twice
 
 
-def test_an_expired_lease_is_reaped_and_the_old_owner_is_fenced_off(store: Store, tmp_path: Path) -> None:
+def test_an_expired_lease_is_reaped_and_the_old_owner_is_fenced_off(
+    store: Store, tmp_path: Path
+) -> None:
     settings = make_settings(tmp_path, lease_seconds=0.3, heartbeat_seconds=0.1)
     q = JobQueue(store, settings)
     _, service, (job_id,) = _setup(store, settings)
@@ -75,7 +81,9 @@ def service_account(store: Store) -> int:
     return AccountService(store).ensure("alice")
 
 
-def test_steps_are_stored_once_however_often_they_are_reported(store: Store, tmp_path: Path) -> None:
+def test_steps_are_stored_once_however_often_they_are_reported(
+    store: Store, tmp_path: Path
+) -> None:
     settings = make_settings(tmp_path)
     q = JobQueue(store, settings)
     _setup(store, settings)
@@ -109,7 +117,9 @@ def test_a_job_that_keeps_crashing_fails_after_max_attempts(store: Store, tmp_pa
     assert service.get(account, other).attempts == 0
 
 
-def test_cancel_a_queued_job_at_once_and_a_running_one_through_its_lease(store: Store, tmp_path: Path) -> None:
+def test_cancel_a_queued_job_at_once_and_a_running_one_through_its_lease(
+    store: Store, tmp_path: Path
+) -> None:
     settings = make_settings(tmp_path)
     q = JobQueue(store, settings)
     account, service, (a, b) = _setup(store, settings, jobs=2)

@@ -46,7 +46,9 @@ def test_concurrent_read_then_write_transactions_do_not_fail(store: Store) -> No
                 with store.write() as s:
                     acc = s.scalars(select(m.Account).where(m.Account.name == "counter")).one()
                     n = s.scalar(select(func.count()).select_from(m.ApiToken)) or 0
-                    s.add(m.ApiToken(account_id=acc.id, token_sha256=f"{threading.get_ident()}-{n}"))
+                    s.add(
+                        m.ApiToken(account_id=acc.id, token_sha256=f"{threading.get_ident()}-{n}")
+                    )
         except BaseException as exc:
             errors.append(exc)
 
@@ -66,8 +68,15 @@ def test_insert_ignore_stores_each_key_once(store: Store) -> None:
         s.add(acc)
         s.flush()
         design = m.Design(
-            account_id=acc.id, name="d", filename="d.zip", source_format="bundle",
-            content_hash="h", size_bytes=1, elements=2, options={}, summary={},
+            account_id=acc.id,
+            name="d",
+            filename="d.zip",
+            source_format="bundle",
+            content_hash="h",
+            size_bytes=1,
+            elements=2,
+            options={},
+            summary={},
         )
         s.add(design)
         s.flush()
@@ -78,7 +87,9 @@ def test_insert_ignore_stores_each_key_once(store: Store) -> None:
     table = m.PlanStep.__table__
     row = {"job_id": job_id, "element": "e", "subgoal": 0, "data": "{}"}
     with store.write() as s:
-        assert store.insert_ignore(s, table, [{**row, "step_order": 0}], ["job_id", "step_order"]) == 1  # type: ignore[arg-type]
+        assert (
+            store.insert_ignore(s, table, [{**row, "step_order": 0}], ["job_id", "step_order"]) == 1
+        )  # type: ignore[arg-type]
     with store.write() as s:
         rows = [{**row, "step_order": 0}, {**row, "step_order": 1}]
         assert store.insert_ignore(s, table, rows, ["job_id", "step_order"]) == 1  # type: ignore[arg-type]

@@ -26,7 +26,7 @@ RETRY_MS = 1000
     "",
     status_code=status.HTTP_201_CREATED,
     response_model=JobPublic,
-    responses=problem_responses(401, 404, 422, 429),
+    responses=problem_responses(400, 401, 404, 422, 429),
 )
 def create_job(
     request: JobCreate, account: AccountDep, jobs: JobsDep, response: Response
@@ -83,13 +83,12 @@ async def job_events(
     jobs: JobsDep,
     state: StateDep,
     job_id: Annotated[int, Depends(_owned_job)],
+    # Plain types with defaults: a header cannot be null, so the schema must not say it can.
     last_event_id: Annotated[
-        str | None,
-        Header(pattern=r"^\d{1,18}$", description="Resume after this event (set by browsers)."),
-    ] = None,
-    after: Annotated[
-        int | None, Query(ge=0, le=MAX_ID, description="Resume after this event id.")
-    ] = None,
+        str,
+        Header(pattern=r"^\d{1,16}$", description="Resume after this event (set by browsers)."),
+    ] = "0",
+    after: Annotated[int, Query(ge=0, le=MAX_ID, description="Resume after this event id.")] = 0,
 ) -> AsyncIterator[ServerSentEvent]:
     """The job's events as server-sent events, from the first (or after ``Last-Event-ID``).
 
@@ -98,7 +97,7 @@ async def job_events(
     see it end, and the client reconnects with ``Last-Event-ID``.
     """
     settings = state.settings
-    last = max(after or 0, int(last_event_id or 0))
+    last = max(after, int(last_event_id))
     deadline = time.monotonic() + settings.sse_max_seconds
     first = True
     while True:

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Any
 
 from fastapi import APIRouter, Query
-from fastapi.responses import Response, StreamingResponse
+from fastapi.responses import JSONResponse, StreamingResponse
 
 from backend.api.deps import AccountDep, PlansDep
 from backend.schemas.common import IdPath, Limit, Offset, problem_responses
@@ -14,10 +14,12 @@ from backend.schemas.plans import Plan, StepsPublic
 router = APIRouter(prefix="/jobs/{job_id}/plan", tags=["plans"])
 
 
-class PlanJSON(Response):
-    """The plan's JSON text as assembled by the service (not re-serialised)."""
+class PlanJSON(JSONResponse):
+    """The plan's JSON text as assembled by the service (not serialised again)."""
 
-    media_type = "application/json"
+    def render(self, content: Any) -> bytes:
+        """Text goes out as it is; anything else as JSON."""
+        return content.encode() if isinstance(content, str) else super().render(content)
 
 
 @router.get(

@@ -1,0 +1,122 @@
+"""Jobs survive crashes: a SIGKILLed planning child, a SIGKILLed server, a restarted server.
+
+Each job must finish with every step stored exactly once, and the run after the crash must
+continue from the stored steps rather than plan them again.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import httpx
+import pytest
+from backend_helpers import (
+    LiveServer,
+    ServerProcess,
+    child_env,
+    child_pids,
+    free_port,
+    make_settings,
+    read_events,
+    upload,
+    wait_for,
+    wait_job,
+    wall_zip,
+)
+
+ELEMENTS = 8
+NAMES = [f"slow{i}" for i in range(ELEMENTS)]
+
+
+def _start_slow_job(c: httpx.Client) -> tuple[dict[str, Any], dict[str, Any]]:
+    design = upload(c, wall_zip(4, 2, names=NAMES)).json()
+    job = c.post("/api/jobs", json={"design_id": design["id"]}).json()
+    return design, job
+
+
+def _placed(c: httpx.Client, job_id: int) -> int:
+    placed: int = c.get(f"/api/jobs/{job_id}").json()["progress"]["placed"]
+    return placed
+
+
+def _check_exactly_once_and_resumed(
+    c: httpx.Client, job_id: int, placed_before: int
+) -> list[tuple[int, str, dict[str, Any]]]:
+    plan = c.get(f"/api/jobs/{job_id}/plan").json()
+    assert plan["status"] == "complete"
+    assert [s["order"] for s in plan["steps"]] == list(range(ELEMENTS))
+    assert sorted(s["element"] for s in plan["steps"]) == sorted(NAMES)
+    events = read_events(c, job_id)
+    starts = [i for i, e in enumerate(events) if e[1] == "job_started"]
+    assert len(starts) >= 2
+    resumed = [
+        s["order"] for e in events[starts[-1] :] if e[1] == "subgoal_solved" for s in e[2]["steps"]
+    ]
+    # The last run planned only what had not been stored: it resumed.
+    assert resumed and min(resumed) >= placed_before
+    return events
+
+
+@pytest.fixture
+def server(tmp_path: Path) -> Iterator[LiveServer]:
+    with LiveServer(make_settings(tmp_path, executor="embedded")) as srv:
+        yield srv
+
+
+def test_a_sigkilled_child_is_restarted_and_resumes(server: LiveServer) -> None:
+    with server.client() as c:
+        _, job = _start_slow_job(c)
+        wait_for(lambda: _placed(c, job["id"]) >= 3)
+        (pid,) = wait_for(lambda: child_pids(job["id"]))
+        os.kill(pid, signal.SIGKILL)
+        before = _placed(c, job["id"])
+        done = wait_job(c, job["id"], timeout=60)
+        assert done["status"] == "succeeded" and done["attempts"] == 2
+        events = _check_exactly_once_and_resumed(c, job["id"], before)
+        (requeued,) = [e for e in events if e[1] == "job_requeued"]
+        assert "signal SIGKILL" in requeued[2]["reason"]
+
+
+def _process(tmp_path: Path) -> ServerProcess:
+    env = child_env(
+        MONTAGE_ENGINE="standin_engine:plan_design",
+        MONTAGE_LEASE_SECONDS="3",
+        MONTAGE_HEARTBEAT_SECONDS="0.5",
+        MONTAGE_REAP_SECONDS="0.5",
+        MONTAGE_POLL_SECONDS="0.2",
+    )
+    url = f"sqlite:///{tmp_path / 'montage.sqlite'}"
+    return ServerProcess(
+        tmp_path, free_port(), env, "--database-url", url, "--no-preload", "--log-level", "warning"
+    )
+
+
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM], ids=["sigkill", "sigterm"])
+def test_the_server_restarted_mid_job_finishes_it(tmp_path: Path, sig: signal.Signals) -> None:
+    proc = _process(tmp_path).start()
+    try:
+        with httpx.Client(base_url=proc.url, timeout=30) as c:
+            _, job = _start_slow_job(c)
+            wait_for(lambda: _placed(c, job["id"]) >= 3)
+            wait_for(lambda: child_pids(job["id"]))
+            proc.kill(sig)
+            # The orphaned child notices that its supervisor is gone and exits.
+            wait_for(lambda: not child_pids(job["id"]), timeout=10)
+            proc.start()
+            placed_before = _placed(c, job["id"])
+            assert 3 <= placed_before < ELEMENTS
+            done = wait_job(c, job["id"], timeout=60)
+            assert done["status"] == "succeeded", proc.log()
+            # SIGKILL: the lease expired and the reaper requeued it (one more attempt);
+            # SIGTERM: the server gave the job back on shutdown without using up an attempt.
+            assert done["attempts"] == (2 if sig == signal.SIGKILL else 1)
+            events = _check_exactly_once_and_resumed(c, job["id"], placed_before)
+            reasons = [e[2]["reason"] for e in events if e[1] == "job_requeued"]
+            assert len(reasons) == 1
+            assert ("expired" in reasons[0]) if sig == signal.SIGKILL else ("stopped" in reasons[0])
+    finally:
+        proc.stop()
