@@ -12,7 +12,7 @@ a declared joint (or the design says overlaps are joints), whose joinery the mes
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import manifold3d
 import numpy as np
@@ -25,53 +25,80 @@ from planner.design import GROUND, Array, Contact, Element, Interface, JointMode
 from planner.errors import GeometryError
 
 
-@dataclass(frozen=True, eq=False)
-class Facet:
-    """A planar face of an element at its target pose: unit normal, offset, 2-D outline."""
+@dataclass(eq=False)
+class Facets:
+    """The planar faces of one element at its target pose, with outlines made on demand.
 
-    normal: Array  # (3,) outward
-    offset: float  # plane: normal · x = offset
-    u: Array  # (3,) in-plane basis
-    v: Array  # (3,)
-    outline: Polygon | MultiPolygon  # in (u, v) coordinates
-    lo: Array  # (3,) bounds of the facet's vertices
+    Triangles are grouped by plane (normal and offset equal to about 1e-6); a group's outline
+    is the union of its triangles in the plane's (u, v) coordinates, computed only when the
+    group meets another element's face, which few groups do.
+
+    Attributes:
+        normals: (f, 3) outward unit normals.
+        offsets: (f,) plane offsets: ``normal · x = offset``.
+        u, v: (f, 3) in-plane bases.
+        lo, hi: (f, 3) bounds of each group's vertices.
+        groups: triangle indices of each group.
+        triangles: (m, 3, 3) the element's triangles, world frame.
+    """
+
+    normals: Array
+    offsets: Array
+    u: Array
+    v: Array
+    lo: Array
     hi: Array
+    groups: list[np.ndarray]
+    triangles: Array
+    _outlines: dict[int, Polygon | MultiPolygon] = field(default_factory=dict)
+
+    def outline(self, k: int) -> Polygon | MultiPolygon:
+        """The outline of group k, in its (u, v) coordinates."""
+        if k not in self._outlines:
+            uv = np.stack(
+                [
+                    self.triangles[self.groups[k]] @ self.u[k],
+                    self.triangles[self.groups[k]] @ self.v[k],
+                ],
+                axis=-1,
+            )
+            polys = [Polygon(t) for t in uv]
+            self._outlines[k] = shapely.union_all([p for p in polys if p.area > 1e-12]).buffer(0)
+        return self._outlines[k]
 
 
-def _basis(n: Array) -> tuple[Array, Array]:
-    a = np.array([1.0, 0, 0]) if abs(n[0]) < 0.9 else np.array([0, 1.0, 0])
+def _bases(n: Array) -> tuple[Array, Array]:
+    """(f, 3) in-plane unit vectors u, v for normals n (f, 3)."""
+    a = np.where(np.abs(n[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
     u = np.cross(n, a)
-    u /= np.linalg.norm(u)
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
     return u, np.cross(n, u)
 
 
-def element_facets(element: Element) -> list[Facet]:
-    """The planar faces of an element at its target pose (coplanar triangles merged)."""
-    mesh = trimesh.Trimesh(element.vertices_world, element.faces, process=True)
-    groups: list[np.ndarray] = [np.asarray(f) for f in mesh.facets]
-    in_facet = np.zeros(len(mesh.faces), dtype=bool)
-    for g in groups:
-        in_facet[g] = True
-    groups += [np.array([i]) for i in np.flatnonzero(~in_facet)]
-    facets = []
-    for g in groups:
-        areas = mesh.area_faces[g]
-        if areas.sum() <= 1e-12:
-            continue
-        n = (mesh.face_normals[g] * areas[:, None]).sum(axis=0)
-        n /= np.linalg.norm(n)
-        tri = mesh.vertices[mesh.faces[g]]  # (k, 3, 3)
-        u, v = _basis(n)
-        uv = np.stack([tri @ u, tri @ v], axis=-1)  # (k, 3, 2)
-        polys = [Polygon(t) for t, a in zip(uv, areas, strict=True) if a > 1e-12]
-        outline = shapely.union_all(polys).buffer(0)
-        if outline.is_empty:
-            continue
-        pts = tri.reshape(-1, 3)
-        facets.append(
-            Facet(n, float(pts.mean(axis=0) @ n), u, v, outline, pts.min(axis=0), pts.max(axis=0))
-        )
-    return facets
+def element_facets(element: Element) -> Facets:
+    """The planar faces of an element at its target pose (coplanar triangles grouped)."""
+    tri = element.vertices_world[element.faces]  # (m, 3, 3)
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    area2 = np.linalg.norm(cross, axis=1)
+    keep = area2 > 2e-12
+    tri, cross, area2 = tri[keep], cross[keep], area2[keep]
+    normals = cross / area2[:, None]
+    offsets = np.einsum("ij,ij->i", normals, tri[:, 0])
+    keys = np.round(np.column_stack([normals, offsets]) * 1e6).astype(np.int64)
+    _, label = np.unique(keys, axis=0, return_inverse=True)
+    label = label.ravel()
+    order = np.argsort(label, kind="stable")
+    cuts = np.flatnonzero(np.diff(label[order])) + 1
+    groups = np.split(order, cuts)
+    w = area2[:, None]
+    n = np.stack([(normals[g] * w[g]).sum(axis=0) for g in groups])
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    pts = [tri[g].reshape(-1, 3) for g in groups]
+    off = np.array([float(p.mean(axis=0) @ nk) for p, nk in zip(pts, n, strict=True)])
+    u, v = _bases(n)
+    lo = np.stack([p.min(axis=0) for p in pts])
+    hi = np.stack([p.max(axis=0) for p in pts])
+    return Facets(n, off, u, v, lo, hi, groups, tri)
 
 
 def candidate_pairs(boxes: Array, margin: float) -> list[tuple[int, int]]:
@@ -90,39 +117,37 @@ def candidate_pairs(boxes: Array, margin: float) -> list[tuple[int, int]]:
     return sorted(pairs)
 
 
-def _to_3d(poly: Polygon, f: Facet, offset: float) -> Array:
+def _to_3d(poly: Polygon, u: Array, v: Array, n: Array, offset: float) -> Array:
     xy = np.asarray(poly.exterior.coords)[:-1]
-    return xy[:, :1] * f.u + xy[:, 1:2] * f.v + offset * f.normal
+    return xy[:, :1] * u + xy[:, 1:2] * v + offset * n
 
 
-def face_interfaces(fa: list[Facet], fb: list[Facet]) -> list[Interface]:
-    """Interfaces between two elements' facets; normals point from a into b."""
+def face_interfaces(fa: Facets, fb: Facets) -> list[Interface]:
+    """Interfaces between two elements' faces; normals point from a into b."""
     cos_tol = np.cos(K.CONTACT_ANGLE_TOLERANCE)
     tol = K.CONTACT_PLANE_TOLERANCE
+    # b's plane is -n_b · x = -offset_b, so coplanar opposite faces have offset_a ≈ -offset_b.
+    match = (fa.normals @ fb.normals.T < -cos_tol) & (
+        np.abs(fa.offsets[:, None] + fb.offsets[None, :]) <= tol
+    )
+    match &= np.all(fa.lo[:, None] <= fb.hi[None] + tol, axis=2)
+    match &= np.all(fb.lo[None] <= fa.hi[:, None] + tol, axis=2)
     found: list[Interface] = []
-    for a in fa:
-        for b in fb:
-            if a.normal @ b.normal > -cos_tol:
+    for i, j in zip(*np.nonzero(match), strict=True):
+        u, v, n, off = fa.u[i], fa.v[i], fa.normals[i], fa.offsets[i]
+        M = np.array([[fb.u[j] @ u, fb.v[j] @ u], [fb.u[j] @ v, fb.v[j] @ v]])
+        b_in_a = shapely.affinity.affine_transform(
+            fb.outline(j), [M[0, 0], M[0, 1], M[1, 0], M[1, 1], 0, 0]
+        )
+        overlap = shapely.intersection(fa.outline(i), b_in_a).buffer(0)
+        for part in _polygons(overlap):
+            if part.area < K.CONTACT_MIN_AREA:
                 continue
-            if abs(a.offset + b.offset) > tol:  # b's plane: -n·x = -offset_b
-                continue
-            if np.any(a.lo > b.hi + tol) or np.any(b.lo > a.hi + tol):
-                continue
-            overlap = shapely.intersection(a.outline, _reproject(b, a)).buffer(0)
-            for part in _polygons(overlap):
-                if part.area < K.CONTACT_MIN_AREA:
-                    continue
-                poly = _to_3d(shapely.geometry.polygon.orient(part, 1.0), a, a.offset)
-                c = part.centroid
-                point = c.x * a.u + c.y * a.v + a.offset * a.normal
-                found.append(Interface(poly, a.normal.copy(), point, float(part.area)))
+            poly = _to_3d(shapely.geometry.polygon.orient(part, 1.0), u, v, n, off)
+            c = part.centroid
+            point = c.x * u + c.y * v + off * n
+            found.append(Interface(poly, n.copy(), point, float(part.area)))
     return found
-
-
-def _reproject(b: Facet, a: Facet) -> Polygon | MultiPolygon:
-    """b's outline (in b's plane coordinates) expressed in a's plane coordinates."""
-    M = np.array([[b.u @ a.u, b.v @ a.u], [b.u @ a.v, b.v @ a.v]])
-    return shapely.affinity.affine_transform(b.outline, [M[0, 0], M[0, 1], M[1, 0], M[1, 1], 0, 0])
 
 
 def _polygons(g: object) -> list[Polygon]:
@@ -143,32 +168,54 @@ def _manifold(e: Element) -> manifold3d.Manifold | None:
     return None if m.status() != manifold3d.Error.NoError or m.is_empty() else m
 
 
-def overlap(ma: manifold3d.Manifold, mb: manifold3d.Manifold) -> tuple[float, Array, Array]:
-    """Depth (m) of the intersection of two solids, its centre (3,) and thinnest axis (3,).
+@dataclass(frozen=True)
+class Overlap:
+    """The intersection of two solids, measured by its minimum-volume bounding box.
 
-    The depth is the intersection's mean thickness across its minimum-volume bounding box:
-    its volume over the area of the box's largest face. For two boxes pushed into each other
-    by d it is d; for slivers along edges where faces meet at a kink it stays near zero.
+    Attributes:
+        depth: mean thickness, m: the volume over the area of the box's largest face. For
+            two boxes pushed into each other by d it is d; for slivers along edges where
+            faces meet at a kink it stays near zero.
+        T_world_box: (4, 4) the box frame, its axes sorted thinnest first.
+        extents: (3,) the box's extents along those axes.
     """
+
+    depth: float
+    T_world_box: Array
+    extents: Array
+
+
+def overlap(ma: manifold3d.Manifold, mb: manifold3d.Manifold) -> Overlap | None:
+    """The overlap of two solids, or None when they do not overlap."""
     inter = ma ^ mb
     if inter.is_empty() or inter.volume() < 1e-12:
-        return 0.0, np.zeros(3), np.zeros(3)
+        return None
     out = inter.to_mesh()
     solid = trimesh.Trimesh(np.asarray(out.vert_properties[:, :3], dtype=float), out.tri_verts)
     with np.errstate(invalid="ignore", divide="ignore"):  # slivers have ~zero volume
         obb = solid.bounding_box_oriented
-    extents = np.asarray(obb.primitive.extents)
-    k = int(np.argmin(extents))
-    largest_face = float(np.prod(np.delete(extents, k)))
-    T = np.asarray(obb.primitive.transform)
-    return inter.volume() / max(largest_face, 1e-12), T[:3, 3].copy(), T[:3, k].copy()
+    extents = np.asarray(obb.primitive.extents, dtype=float)
+    order = np.argsort(extents)
+    T = np.asarray(obb.primitive.transform, dtype=float).copy()
+    T[:3, :3] = T[:3, order]
+    if np.linalg.det(T[:3, :3]) < 0:
+        T[:3, 2] *= -1
+    largest_face = float(extents[order[1]] * extents[order[2]])
+    return Overlap(inter.volume() / max(largest_face, 1e-12), T, extents[order])
 
 
-def _joint_interface(ea: Element, centre: Array, axis: Array) -> Interface:
-    """A stand-in interface for an overlap joint: the overlap's mid-section, normal a → b."""
-    n = axis if (centre - ea.com_world) @ axis >= 0 else -axis
-    u, v = _basis(n)
-    return Interface(np.array([centre + 0.01 * (u + v)]), n, centre, 0.0)
+def _joint_interface(ea: Element, ov: Overlap) -> Interface:
+    """The interface of an overlap joint (a lap the meshes leave uncut): the overlap box's
+    mid-section, a rectangle across its thinnest axis, with the normal pointing a → b."""
+    centre = ov.T_world_box[:3, 3]
+    n, u, v = ov.T_world_box[:3, 0], ov.T_world_box[:3, 1], ov.T_world_box[:3, 2]
+    if (centre - ea.com_world) @ n < 0:
+        n, v = -n, -v  # keep (n, u, v) right-handed, so the polygon runs counter-clockwise
+    hu, hv = ov.extents[1] / 2, ov.extents[2] / 2
+    poly = np.stack(
+        [centre + su * hu * u + sv * hv * v for su, sv in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+    )
+    return Interface(poly, n.copy(), centre.copy(), float(ov.extents[1] * ov.extents[2]))
 
 
 def detect_contacts(
@@ -185,7 +232,7 @@ def detect_contacts(
     """
     boxes = np.stack([e.aabb_world for e in elements])
     pairs = candidate_pairs(boxes, K.CONTACT_PLANE_TOLERANCE)
-    facets: dict[int, list[Facet]] = {}
+    facets: dict[int, Facets] = {}
     solids: dict[int, manifold3d.Manifold | None] = {}
     contacts: list[Contact] = []
     for n, (i, j) in enumerate(pairs):
@@ -200,8 +247,7 @@ def detect_contacts(
             if k not in facets:
                 facets[k] = element_facets(elements[k])
         ifaces = face_interfaces(facets[i], facets[j])
-        depth = 0.0
-        section: tuple[Array, Array] | None = None
+        ov: Overlap | None = None
         inner = np.minimum(boxes[i, 1], boxes[j, 1]) - np.maximum(boxes[i, 0], boxes[j, 0])
         if np.all(inner > K.PENETRATION_TOLERANCE):
             for k in (i, j):
@@ -209,8 +255,8 @@ def detect_contacts(
                     solids[k] = _manifold(elements[k])
             sa, sb = solids[i], solids[j]
             if sa is not None and sb is not None:
-                depth, centre, axis = overlap(sa, sb)
-                section = (centre, axis)
+                ov = overlap(sa, sb)
+        depth = ov.depth if ov is not None else 0.0
         if depth > K.PENETRATION_TOLERANCE and declared is None and not overlaps_are_joints:
             raise GeometryError(
                 f"elements {ea.id!r} and {eb.id!r} interpenetrate by {depth * 1000:.0f} mm "
@@ -225,8 +271,8 @@ def detect_contacts(
         is_joint = declared is not None or depth > K.PENETRATION_TOLERANCE
         if not ifaces and not is_joint:
             continue
-        if not ifaces and section is not None:
-            ifaces = [_joint_interface(ea, *section)]
+        if not ifaces and ov is not None:
+            ifaces = [_joint_interface(ea, ov)]
         if not ifaces:
             continue
         joint_type, model = declared if declared is not None else (None, None)
@@ -253,17 +299,25 @@ def ground_contacts(
     for e in elements:
         if e.aabb_world[0, 2] > ground_z + K.CONTACT_PLANE_TOLERANCE:
             continue
+        f = element_facets(e)
+        down = (f.normals[:, 2] <= -cos_tol) & (
+            np.abs(-f.offsets - ground_z) <= K.CONTACT_PLANE_TOLERANCE
+        )
         ifaces = []
-        for f in element_facets(e):
-            if f.normal[2] > -cos_tol or abs(-f.offset - ground_z) > K.CONTACT_PLANE_TOLERANCE:
-                continue
-            for part in _polygons(f.outline):
+        for k in np.flatnonzero(down):
+            for part in _polygons(f.outline(int(k))):
                 if part.area < K.CONTACT_MIN_AREA:
                     continue
-                poly = _to_3d(shapely.geometry.polygon.orient(part, 1.0), f, f.offset)
+                poly = _to_3d(
+                    shapely.geometry.polygon.orient(part, 1.0),
+                    f.u[k],
+                    f.v[k],
+                    f.normals[k],
+                    f.offsets[k],
+                )
                 poly[:, 2] = ground_z
                 c = part.centroid
-                point = c.x * f.u + c.y * f.v + f.offset * f.normal
+                point = c.x * f.u[k] + c.y * f.v[k] + f.offsets[k] * f.normals[k]
                 point[2] = ground_z
                 ifaces.append(Interface(poly, np.array([0.0, 0.0, -1.0]), point, float(part.area)))
         if ifaces:

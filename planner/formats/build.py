@@ -90,11 +90,10 @@ def _element(raw: RawElement, design: RawDesign, warnings: list[str]) -> Element
             f"element {raw.id!r}: the mesh is not closed; its volume and centre of mass are "
             "taken from its convex hull"
         )
-    extents = solid.bounding_box_oriented.primitive.extents
-    if solid.volume < K.MIN_ELEMENT_VOLUME or extents.min() < K.MIN_ELEMENT_THICKNESS:
+    if solid.volume < K.MIN_ELEMENT_VOLUME:
         raise MeshError(
-            f"the mesh is degenerate: volume {solid.volume:.3g} m³, thinnest extent "
-            f"{extents.min() * 1000:.3g} mm; an element needs a solid body",
+            f"the mesh is degenerate: its volume is {solid.volume:.3g} m³; an element needs "
+            "a solid body",
             element=raw.id,
             field=f"{raw.field}.mesh",
             code="mesh-degenerate",
