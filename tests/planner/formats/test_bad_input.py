@@ -8,6 +8,7 @@ import stat
 import zipfile
 from pathlib import Path
 
+import numpy as np
 import pytest
 from helpers import box, obj_bytes, zip_folder
 
@@ -214,7 +215,11 @@ def test_overlap_declared_as_joint_is_accepted(make_bundle) -> None:
     joints = [{"a": "a", "b": "b", "type": "lap"}]
     design = load_design(make_bundle(meshes, joints=joints))
     (c,) = design.contacts
-    assert c.kind == "joint" and c.joint_type == "lap" and c.depth > 0.05
+    assert c.kind == "joint" and c.joint_type == "lap" and c.depth == pytest.approx(0.1)
+    (iface,) = c.interfaces
+    assert iface.area == pytest.approx(0.7)  # the lap's section: 0.7 m × 1 m
+    np.testing.assert_allclose(iface.normal, [0, 0, -1], atol=1e-6)  # from a (above) into b
+    np.testing.assert_allclose(iface.point, [0.15, 0, 0.95], atol=1e-6)
 
 
 def test_touching_within_tolerance_is_not_an_overlap(make_bundle) -> None:
