@@ -1,0 +1,174 @@
+"""The scale-out path: the API with ``--executor celery`` on PostgreSQL, ``montage worker``
+processes on Redis; jobs finish, a SIGKILLed child resumes, claims never collide on PostgreSQL.
+
+Needs the services of ``tests/backend/services.sh`` (marker ``services``): each test gets a
+database of its own on that PostgreSQL server, and the broker's database is flushed.
+"""
+
+from __future__ import annotations
+
+import os
+import secrets
+import signal
+import subprocess
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+
+import httpx
+import pytest
+from backend_helpers import (
+    REPO,
+    ServerProcess,
+    child_env,
+    child_pids,
+    free_port,
+    read_events,
+    upload,
+    wait_for,
+    wait_job,
+    wall_zip,
+)
+
+REDIS = os.environ.get("MONTAGE_TEST_REDIS_URL")
+POSTGRES = os.environ.get("MONTAGE_TEST_POSTGRES_URL")
+
+pytestmark = [
+    pytest.mark.services,
+    pytest.mark.skipif(
+        not (REDIS and POSTGRES),
+        reason="needs MONTAGE_TEST_REDIS_URL and MONTAGE_TEST_POSTGRES_URL: "
+        'eval "$(bash tests/backend/services.sh start)"',
+    ),
+]
+
+
+@pytest.fixture
+def pg_url() -> Iterator[str]:
+    """A PostgreSQL database of this test's own."""
+    import psycopg
+
+    assert POSTGRES is not None
+    name = f"montage_{secrets.token_hex(4)}"
+    admin = POSTGRES.replace("postgresql+psycopg://", "postgresql://")
+    with psycopg.connect(admin, autocommit=True) as conn:
+        conn.execute(f'CREATE DATABASE "{name}"')
+    yield POSTGRES.rsplit("/", 1)[0] + "/" + name
+    with psycopg.connect(admin, autocommit=True) as conn:
+        conn.execute(f'DROP DATABASE "{name}" WITH (FORCE)')
+
+
+@pytest.fixture
+def broker() -> str:
+    """The test Redis, its database 5 emptied."""
+    import redis
+
+    assert REDIS is not None
+    url = REDIS.rsplit("/", 1)[0] + "/5"
+    redis.Redis.from_url(url).flushdb()
+    return url
+
+
+def _env() -> dict[str, str]:
+    return child_env(
+        MONTAGE_ENGINE="standin_engine:plan_design",
+        MONTAGE_LEASE_SECONDS="3",
+        MONTAGE_HEARTBEAT_SECONDS="0.5",
+        MONTAGE_REAP_SECONDS="0.5",
+    )
+
+
+@pytest.fixture
+def cluster(tmp_path: Path, pg_url: str, broker: str) -> Iterator[tuple[ServerProcess, list[subprocess.Popen[bytes]]]]:
+    """The API (celery executor) and two workers of concurrency 2."""
+    common = ["--database-url", pg_url, "--broker-url", broker, "--log-level", "warning"]
+    api = ServerProcess(tmp_path, free_port(), _env(), "--executor", "celery", "--no-preload", *common)
+    api.start()
+    workers = []
+    for i in range(2):
+        log = open(tmp_path / f"worker-{i}.log", "wb")  # noqa: SIM115
+        workers.append(
+            subprocess.Popen(
+                [sys.executable, "-m", "backend.cli", "worker", "--concurrency", "2", *common],
+                env=_env(), cwd=REPO, stdout=log, stderr=subprocess.STDOUT,
+                start_new_session=True,  # its pool processes are in its group: stopped together
+            )
+        )
+    yield api, workers
+    api.stop()
+    for w in workers:
+        os.killpg(w.pid, signal.SIGTERM)
+    for w in workers:
+        try:
+            w.wait(20)
+        except subprocess.TimeoutExpired:
+            os.killpg(w.pid, signal.SIGKILL)
+            w.wait(10)
+
+
+def test_celery_workers_run_jobs_from_postgresql(cluster: tuple[ServerProcess, list[subprocess.Popen[bytes]]]) -> None:
+    api, _ = cluster
+    with httpx.Client(base_url=api.url, timeout=60) as c:
+        assert c.get("/api/health").json()["executor"] == "celery"
+        design = upload(c, wall_zip(3, 2)).json()
+        jobs = [c.post("/api/jobs", json={"design_id": design["id"], "params": {"n_max": 2}}).json() for _ in range(3)]
+        for job in jobs:
+            done = wait_job(c, job["id"], timeout=90)
+            assert done["status"] == "succeeded", api.log()
+            plan = c.get(f"/api/jobs/{job['id']}/plan").json()
+            assert [s["order"] for s in plan["steps"]] == list(range(6))
+            events = read_events(c, job["id"])
+            assert events[-1][1] == "job_finished" and "celery" in events[1][2]["worker"]
+
+
+def test_a_sigkilled_child_under_celery_resumes(cluster: tuple[ServerProcess, list[subprocess.Popen[bytes]]]) -> None:
+    api, _ = cluster
+    names = [f"slow{i}" for i in range(6)]
+    with httpx.Client(base_url=api.url, timeout=60) as c:
+        design = upload(c, wall_zip(3, 2, names=names)).json()
+        job = c.post("/api/jobs", json={"design_id": design["id"]}).json()
+        wait_for(lambda: c.get(f"/api/jobs/{job['id']}").json()["progress"]["placed"] >= 2, timeout=60)
+        (pid,) = wait_for(lambda: child_pids(job["id"]))
+        os.kill(pid, signal.SIGKILL)
+        done = wait_job(c, job["id"], timeout=90)
+        assert done["status"] == "succeeded" and done["attempts"] == 2
+        plan = c.get(f"/api/jobs/{job['id']}/plan").json()
+        assert [s["order"] for s in plan["steps"]] == list(range(6))
+
+
+def test_four_processes_claim_each_job_once_on_postgresql(pg_url: str, tmp_path: Path) -> None:
+    from backend_helpers import make_settings
+    from backend.schemas.designs import DesignOptions
+    from backend.schemas.jobs import JobCreate
+    from backend.services.accounts import AccountService
+    from backend.services.designs import DesignService
+    from backend.services.jobs import JobService
+    from backend.store import Store
+    from backend.store.migrate import check
+
+    store = Store(pg_url)
+    try:
+        store.migrate()
+        check(store)  # the migrations match the models on PostgreSQL too
+        settings = make_settings(tmp_path, database_url=pg_url, max_active_jobs=10_000)
+        account = AccountService(store).ensure("alice")
+        design = DesignService(store, settings).upload(account, wall_zip(2, 1), "w.zip", DesignOptions())
+        service = JobService(store, settings, notify=lambda: None)
+        ids = [service.create(account, JobCreate(design_id=design.id)).id for _ in range(300)]
+    finally:
+        store.dispose()
+    code = (
+        "import sys\n"
+        "from backend.store import Store\n"
+        "from backend.settings import Settings\n"
+        "from backend.services.queue import JobQueue\n"
+        "q = JobQueue(Store(sys.argv[1]), Settings(lease_seconds=60))\n"
+        "while (c := q.claim_next(sys.argv[2])) is not None:\n"
+        "    print(c.job_id, flush=True)\n"
+    )
+    procs = [
+        subprocess.Popen([sys.executable, "-c", code, pg_url, f"p{i}"], stdout=subprocess.PIPE, text=True, cwd=REPO)
+        for i in range(4)
+    ]
+    claimed = [int(line) for p in procs for line in p.communicate(timeout=120)[0].split()]
+    assert sorted(claimed) == sorted(ids)
