@@ -79,10 +79,14 @@ def _env() -> dict[str, str]:
 
 
 @pytest.fixture
-def cluster(tmp_path: Path, pg_url: str, broker: str) -> Iterator[tuple[ServerProcess, list[subprocess.Popen[bytes]]]]:
+def cluster(
+    tmp_path: Path, pg_url: str, broker: str
+) -> Iterator[tuple[ServerProcess, list[subprocess.Popen[bytes]]]]:
     """The API (celery executor) and two workers of concurrency 2."""
     common = ["--database-url", pg_url, "--broker-url", broker, "--log-level", "warning"]
-    api = ServerProcess(tmp_path, free_port(), _env(), "--executor", "celery", "--no-preload", *common)
+    api = ServerProcess(
+        tmp_path, free_port(), _env(), "--executor", "celery", "--no-preload", *common
+    )
     api.start()
     workers = []
     for i in range(2):
@@ -90,7 +94,10 @@ def cluster(tmp_path: Path, pg_url: str, broker: str) -> Iterator[tuple[ServerPr
         workers.append(
             subprocess.Popen(
                 [sys.executable, "-m", "backend.cli", "worker", "--concurrency", "2", *common],
-                env=_env(), cwd=REPO, stdout=log, stderr=subprocess.STDOUT,
+                env=_env(),
+                cwd=REPO,
+                stdout=log,
+                stderr=subprocess.STDOUT,
                 start_new_session=True,  # its pool processes are in its group: stopped together
             )
         )
@@ -106,12 +113,17 @@ def cluster(tmp_path: Path, pg_url: str, broker: str) -> Iterator[tuple[ServerPr
             w.wait(10)
 
 
-def test_celery_workers_run_jobs_from_postgresql(cluster: tuple[ServerProcess, list[subprocess.Popen[bytes]]]) -> None:
+def test_celery_workers_run_jobs_from_postgresql(
+    cluster: tuple[ServerProcess, list[subprocess.Popen[bytes]]],
+) -> None:
     api, _ = cluster
     with httpx.Client(base_url=api.url, timeout=60) as c:
         assert c.get("/api/health").json()["executor"] == "celery"
         design = upload(c, wall_zip(3, 2)).json()
-        jobs = [c.post("/api/jobs", json={"design_id": design["id"], "params": {"n_max": 2}}).json() for _ in range(3)]
+        jobs = [
+            c.post("/api/jobs", json={"design_id": design["id"], "params": {"n_max": 2}}).json()
+            for _ in range(3)
+        ]
         for job in jobs:
             done = wait_job(c, job["id"], timeout=90)
             assert done["status"] == "succeeded", api.log()
@@ -121,13 +133,17 @@ def test_celery_workers_run_jobs_from_postgresql(cluster: tuple[ServerProcess, l
             assert events[-1][1] == "job_finished" and "celery" in events[1][2]["worker"]
 
 
-def test_a_sigkilled_child_under_celery_resumes(cluster: tuple[ServerProcess, list[subprocess.Popen[bytes]]]) -> None:
+def test_a_sigkilled_child_under_celery_resumes(
+    cluster: tuple[ServerProcess, list[subprocess.Popen[bytes]]],
+) -> None:
     api, _ = cluster
     names = [f"slow{i}" for i in range(6)]
     with httpx.Client(base_url=api.url, timeout=60) as c:
         design = upload(c, wall_zip(3, 2, names=names)).json()
         job = c.post("/api/jobs", json={"design_id": design["id"]}).json()
-        wait_for(lambda: c.get(f"/api/jobs/{job['id']}").json()["progress"]["placed"] >= 2, timeout=60)
+        wait_for(
+            lambda: c.get(f"/api/jobs/{job['id']}").json()["progress"]["placed"] >= 2, timeout=60
+        )
         (pid,) = wait_for(lambda: child_pids(job["id"]))
         os.kill(pid, signal.SIGKILL)
         done = wait_job(c, job["id"], timeout=90)
@@ -138,6 +154,7 @@ def test_a_sigkilled_child_under_celery_resumes(cluster: tuple[ServerProcess, li
 
 def test_four_processes_claim_each_job_once_on_postgresql(pg_url: str, tmp_path: Path) -> None:
     from backend_helpers import make_settings
+
     from backend.schemas.designs import DesignOptions
     from backend.schemas.jobs import JobCreate
     from backend.services.accounts import AccountService
@@ -152,7 +169,9 @@ def test_four_processes_claim_each_job_once_on_postgresql(pg_url: str, tmp_path:
         check(store)  # the migrations match the models on PostgreSQL too
         settings = make_settings(tmp_path, database_url=pg_url, max_active_jobs=10_000)
         account = AccountService(store).ensure("alice")
-        design = DesignService(store, settings).upload(account, wall_zip(2, 1), "w.zip", DesignOptions())
+        design = DesignService(store, settings).upload(
+            account, wall_zip(2, 1), "w.zip", DesignOptions()
+        )
         service = JobService(store, settings, notify=lambda: None)
         ids = [service.create(account, JobCreate(design_id=design.id)).id for _ in range(300)]
     finally:
@@ -167,7 +186,12 @@ def test_four_processes_claim_each_job_once_on_postgresql(pg_url: str, tmp_path:
         "    print(c.job_id, flush=True)\n"
     )
     procs = [
-        subprocess.Popen([sys.executable, "-c", code, pg_url, f"p{i}"], stdout=subprocess.PIPE, text=True, cwd=REPO)
+        subprocess.Popen(
+            [sys.executable, "-c", code, pg_url, f"p{i}"],
+            stdout=subprocess.PIPE,
+            text=True,
+            cwd=REPO,
+        )
         for i in range(4)
     ]
     claimed = [int(line) for p in procs for line in p.communicate(timeout=120)[0].split()]
