@@ -8,6 +8,7 @@ that does not validate, an unknown route, a wrong method) the same shape.
 from __future__ import annotations
 
 import logging
+import re
 from typing import Any
 
 from fastapi import FastAPI, Request
@@ -15,7 +16,6 @@ from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
-from starlette.routing import Match
 
 from backend.errors import PROBLEM_BASE, ServiceError
 from backend.schemas.common import PROBLEM_MEDIA
@@ -81,16 +81,23 @@ async def _validation_error(_request: Request, exc: Exception) -> JSONResponse:
 
 
 def allowed_methods(request: Request) -> list[str]:
-    """Every method some route accepts at this path.
+    """Every method the published API documents at this path.
 
     Starlette answers a wrong method with the ``Allow`` of the first route that matched the
     path only, while a path here has one route per method (GET and POST /api/designs).
     """
+    app = request.app
+    table: list[tuple[re.Pattern[str], set[str]]] | None = getattr(app.state, "allow_table", None)
+    if table is None:
+        table = []
+        for path, operations in app.openapi().get("paths", {}).items():
+            pattern = re.compile("^" + re.sub(r"\\\{[^/]+?\\\}", "[^/]+", re.escape(path)) + "$")
+            table.append((pattern, {m.upper() for m in operations}))
+        app.state.allow_table = table
     methods: set[str] = set()
-    for route in request.app.router.routes:
-        match, _ = route.matches(request.scope)
-        if match != Match.NONE:
-            methods |= set(getattr(route, "methods", None) or ())
+    for pattern, ops in table:
+        if pattern.match(request.url.path):
+            methods |= ops
     return sorted(methods)
 
 

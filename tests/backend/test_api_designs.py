@@ -28,7 +28,7 @@ MiB = 1024 * 1024
 def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
     tmp = tmp_path_factory.mktemp("designs")
     settings = make_settings(
-        tmp, auth="token", executor="none", max_unpacked_bytes=4 * MiB, max_files=300
+        tmp, auth="token", executor="none", max_unpacked_bytes=4 * MiB, max_files=1000
     )
     with LiveServer(settings) as srv:
         yield srv
@@ -167,7 +167,7 @@ def _bad_cases() -> list[tuple[str, str, bytes, dict[str, str], int, str, str | 
         (
             "zip-many-files",
             "x.zip",
-            zip_bytes({f"f{i}.txt": b"" for i in range(301)}),
+            zip_bytes({f"f{i}.txt": b"" for i in range(1001)}),
             {},
             413,
             "zip-too-many-files",
@@ -475,4 +475,5 @@ def test_openapi_schemas_and_the_free_root(server: LiveServer) -> None:
         for path in ("/", "/viser", "/viser/"):  # left to the frontend
             _problem(c.get(path), 404, "not-found")
         r = c.put("/api/designs")
-        assert r.status_code == 405 and "POST" in r.headers["allow"]
+        assert r.status_code == 405 and r.headers["allow"] == "GET, POST"
+        assert c.delete("/api/jobs/1/plan").headers["allow"] == "GET"

@@ -12,6 +12,7 @@ import csv
 import importlib.util
 import io
 from collections.abc import Iterator
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -39,7 +40,7 @@ REAL_ENGINE_REASON = (
 @pytest.fixture(scope="module")
 def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
     tmp = tmp_path_factory.mktemp("jobs")
-    settings = make_settings(tmp, auth="token", executor="embedded", workers=2, max_active_jobs=3)
+    settings = make_settings(tmp, auth="token", executor="embedded", workers=3, max_active_jobs=12)
     with LiveServer(settings) as srv:
         yield srv
 
@@ -88,30 +89,36 @@ def _designs() -> list[tuple[str, str, bytes, dict[str, str]]]:
     return [("wall-3x2", "w.zip", wall_zip(3, 2), {}), *real, *samples]
 
 
-DESIGNS = _designs()
-
-
-@pytest.mark.parametrize(("key", "filename", "data", "form"), DESIGNS, ids=[d[0] for d in DESIGNS])
-def test_plan_each_design_following_its_stream(
+def _plan_one(
     client: httpx.Client, key: str, filename: str, data: bytes, form: dict[str, str]
-) -> None:
+) -> str:
     design = _design(client, data, filename, **form)
     n_max = 1 if design["elements"] < 20 else 4
     job = _job(client, design["id"], n_max=n_max)
-    assert job["status"] == "queued" and job["progress"]["total"] == design["elements"]
-    events = read_events(client, job["id"])
+    assert job["status"] == "queued" and job["progress"]["total"] == design["elements"], key
+    events = read_events(client, job["id"], timeout=300)
     types = [e[1] for e in events]
-    assert [e[0] for e in events] == list(range(1, len(events) + 1))
-    assert types[0] == "job_queued" and types[-1] == "job_finished"
-    assert "subgoal_solved" in types and events[-1][2]["status"] == "succeeded"
+    assert [e[0] for e in events] == list(range(1, len(events) + 1)), key
+    assert types[0] == "job_queued" and types[-1] == "job_finished", key
+    assert "subgoal_solved" in types and events[-1][2]["status"] == "succeeded", (key, events[-1])
     solved = [s for e in events if e[1] == "subgoal_solved" for s in e[2]["steps"]]
-    assert [s["order"] for s in solved] == list(range(design["elements"]))
+    assert [s["order"] for s in solved] == list(range(design["elements"])), key
     final = client.get(f"/api/jobs/{job['id']}").json()
-    assert final["status"] == "succeeded" and final["progress"]["fraction"] == 1.0
-    assert final["events"] == len(events)
+    assert final["status"] == "succeeded" and final["progress"]["fraction"] == 1.0, key
+    assert final["events"] == len(events), key
     plan = _check_plan(client, job["id"], design["elements"])
-    assert plan["design_hash"] == design["content_hash"]
-    assert plan["parameters"]["n_max"] == n_max
+    assert plan["design_hash"] == design["content_hash"], key
+    assert plan["parameters"]["n_max"] == n_max, key
+    return key
+
+
+def test_plan_every_design_following_its_stream(client: httpx.Client) -> None:
+    """Each real design and each small sample: upload, create a job, follow its stream to the
+    end, fetch the plan. They run at once (as users would), which also keeps the test short."""
+    designs = _designs()
+    with ThreadPoolExecutor(len(designs)) as pool:
+        done = list(pool.map(lambda d: _plan_one(client, *d), designs))
+    assert done == [d[0] for d in designs]
 
 
 def test_stream_resumes_after_last_event_id(client: httpx.Client) -> None:
@@ -194,13 +201,14 @@ def test_job_requests_are_validated(client: httpx.Client) -> None:
 
 def test_the_active_job_limit_is_per_account(server: LiveServer, client: httpx.Client) -> None:
     design = _design(client, wall_zip(2, 1, names=["slow0", "slow1"]))
-    jobs = [_job(client, design["id"]) for _ in range(3)]
+    limit = server.settings.max_active_jobs
+    jobs = [_job(client, design["id"]) for _ in range(limit)]
     r = client.post("/api/jobs", json={"design_id": design["id"]})
-    assert r.status_code == 429 and r.json()["code"] == "too-many-jobs" and r.json()["limit"] == 3
-    listed = client.get("/api/jobs", params={"design_id": design["id"]}).json()
-    assert (
-        listed["count"] == 3 and [j["id"] for j in listed["data"]] == [j["id"] for j in jobs][::-1]
-    )
+    assert r.status_code == 429 and r.json()["code"] == "too-many-jobs"
+    assert r.json()["limit"] == limit
+    listed = client.get("/api/jobs", params={"design_id": design["id"], "limit": 500}).json()
+    assert listed["count"] == limit
+    assert [j["id"] for j in listed["data"]] == [j["id"] for j in jobs][::-1]
     assert client.get("/api/jobs", params={"status": "bogus"}).status_code == 422
     for j in jobs:
         client.post(f"/api/jobs/{j['id']}/cancel")

@@ -84,9 +84,9 @@ def test_a_sigkilled_child_is_restarted_and_resumes(server: LiveServer) -> None:
 def _process(tmp_path: Path) -> ServerProcess:
     env = child_env(
         MONTAGE_ENGINE="standin_engine:plan_design",
-        MONTAGE_LEASE_SECONDS="3",
-        MONTAGE_HEARTBEAT_SECONDS="0.5",
-        MONTAGE_REAP_SECONDS="0.5",
+        MONTAGE_LEASE_SECONDS="2",
+        MONTAGE_HEARTBEAT_SECONDS="0.4",
+        MONTAGE_REAP_SECONDS="0.3",
         MONTAGE_POLL_SECONDS="0.2",
     )
     url = f"sqlite:///{tmp_path / 'montage.sqlite'}"
@@ -95,28 +95,30 @@ def _process(tmp_path: Path) -> ServerProcess:
     )
 
 
-@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM], ids=["sigkill", "sigterm"])
-def test_the_server_restarted_mid_job_finishes_it(tmp_path: Path, sig: signal.Signals) -> None:
+def test_the_server_killed_or_stopped_mid_job_finishes_it_after_a_restart(tmp_path: Path) -> None:
+    """First SIGKILL (a crash: the lease expires and the reaper requeues the job, one more
+    attempt), then SIGTERM (a clean stop: the job is given back at once, no attempt used)."""
     proc = _process(tmp_path).start()
     try:
         with httpx.Client(base_url=proc.url, timeout=30) as c:
-            _, job = _start_slow_job(c)
-            wait_for(lambda: _placed(c, job["id"]) >= 3)
-            wait_for(lambda: child_pids(job["id"]))
-            proc.kill(sig)
-            # The orphaned child notices that its supervisor is gone and exits.
-            wait_for(lambda: not child_pids(job["id"]), timeout=10)
-            proc.start()
-            placed_before = _placed(c, job["id"])
-            assert 3 <= placed_before < ELEMENTS
-            done = wait_job(c, job["id"], timeout=60)
-            assert done["status"] == "succeeded", proc.log()
-            # SIGKILL: the lease expired and the reaper requeued it (one more attempt);
-            # SIGTERM: the server gave the job back on shutdown without using up an attempt.
-            assert done["attempts"] == (2 if sig == signal.SIGKILL else 1)
-            events = _check_exactly_once_and_resumed(c, job["id"], placed_before)
-            reasons = [e[2]["reason"] for e in events if e[1] == "job_requeued"]
-            assert len(reasons) == 1
-            assert ("expired" in reasons[0]) if sig == signal.SIGKILL else ("stopped" in reasons[0])
+            for sig, attempts, reason in (
+                (signal.SIGKILL, 2, "expired"),
+                (signal.SIGTERM, 1, "stopped"),
+            ):
+                _, job = _start_slow_job(c)
+                wait_for(lambda job=job: _placed(c, job["id"]) >= 3)
+                wait_for(lambda job=job: child_pids(job["id"]))
+                proc.kill(sig)
+                # An orphaned child notices that its supervisor is gone and exits.
+                wait_for(lambda job=job: not child_pids(job["id"]), timeout=10)
+                proc.start()
+                placed_before = _placed(c, job["id"])
+                assert 3 <= placed_before < ELEMENTS
+                done = wait_job(c, job["id"], timeout=60)
+                assert done["status"] == "succeeded", proc.log()
+                assert done["attempts"] == attempts, sig
+                events = _check_exactly_once_and_resumed(c, job["id"], placed_before)
+                reasons = [e[2]["reason"] for e in events if e[1] == "job_requeued"]
+                assert len(reasons) == 1 and reason in reasons[0], (sig, reasons)
     finally:
         proc.stop()

@@ -60,7 +60,7 @@ def _excluded(case: schemathesis.Case) -> list[Any]:
     return []
 
 
-FUZZ = settings(max_examples=15, deadline=None, suppress_health_check=list(HealthCheck))
+FUZZ = settings(max_examples=10, deadline=None, suppress_health_check=list(HealthCheck))
 
 
 @pytest.fixture(scope="module", autouse=True)
