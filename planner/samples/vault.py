@@ -1,0 +1,84 @@
+"""A semicircular barrel vault in running bond, springing from the ground.
+
+Each course of voussoirs runs along the vault's axis (y) between two radial joint planes,
+which are shared whole by the neighbouring courses; the blocks of a course are offset by half
+a block from the next course's, with half blocks at the ends, so the bed joints overlap
+partly and the head joints never line up. Dry joints; the two lowest courses rest on the
+ground with horizontal beds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from planner.samples._blocks import extents, hexahedron, running_bond
+from planner.samples._spec import make_design
+from planner.samples._types import GeneratedDesign, param, require
+
+
+@dataclass(frozen=True)
+class VaultParams:
+    """Parameters of :func:`build_vault`."""
+
+    courses: int = param(9, "Voussoir courses around the semicircle (odd: a crown course).")
+    blocks: int = param(5, "Full blocks per course along the axis.")
+    block_length: float = param(0.8, "Length of a full block along the axis, y (m).")
+    span: float = param(3.0, "Clear span, the intrados' diameter (m).")
+    thickness: float = param(0.35, "Radial thickness of the vault (m).")
+
+    def __post_init__(self) -> None:
+        require(
+            {
+                "courses": 3 <= self.courses <= 200,
+                "blocks": 1 <= self.blocks <= 200,
+                "block_length": self.block_length > 0,
+                "span": self.span > 0,
+                "thickness": 0 < self.thickness < self.span,
+            },
+            self,
+        )
+
+
+def build_vault(p: VaultParams) -> GeneratedDesign:
+    """Generate the vault: blocks ``k<course>-b<index>`` from the right springing over."""
+    r_in, r_out = p.span / 2, p.span / 2 + p.thickness
+    angles = np.pi * np.arange(p.courses + 1) / p.courses
+    trig = [(float(np.cos(a)), float(np.sin(a))) for a in angles]
+    trig[0], trig[-1] = (1.0, 0.0), (-1.0, 0.0)
+    half_length = p.blocks * p.block_length / 2
+    meshes, supports = {}, []
+    for k in range(p.courses):
+        (c0, s0), (c1, s1) = trig[k], trig[k + 1]
+        ring = [
+            (r_in * c0, r_in * s0),
+            (r_out * c0, r_out * s0),
+            (r_out * c1, r_out * s1),
+            (r_in * c1, r_in * s1),
+        ]
+        for i, (y0, y1) in enumerate(running_bond(p.blocks, k, p.block_length)):
+            corners = [[x, y - half_length, z] for y in (y0, y1) for x, z in ring]
+            key = f"k{k:02d}-b{i:02d}"
+            meshes[key] = hexahedron(np.array(corners))
+            if k in (0, p.courses - 1):
+                supports.append(key)
+    lo, hi = extents(list(meshes.values()))
+    figures = {
+        "elements": len(meshes),
+        "courses": p.courses,
+        "clear_span_m": p.span,
+        "length_m": float(hi[1] - lo[1]),
+        "height_m": float(hi[2]),
+    }
+    return make_design(
+        name=f"vault-{len(meshes)}",
+        generator="vault",
+        parameters=asdict(p),
+        seed=None,
+        material="stone",
+        joint_model="dry",
+        meshes=meshes,
+        supports=supports,
+        figures=figures,
+    )

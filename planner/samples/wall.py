@@ -1,0 +1,73 @@
+"""A straight masonry wall in running bond: courses stacked exactly, half blocks at the ends.
+
+Each course rests on the one below with coplanar bed joints offset by half a block; head
+joints inside a course are exact shared faces. Dry joints; the first course stands on the
+ground.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+from planner.samples._blocks import box, extents, running_bond
+from planner.samples._spec import make_design
+from planner.samples._types import GeneratedDesign, param, require
+
+
+@dataclass(frozen=True)
+class WallParams:
+    """Parameters of :func:`build_wall`."""
+
+    courses: int = param(9, "Number of courses.")
+    blocks: int = param(4, "Full blocks per course (offset courses hold one more piece).")
+    block_length: float = param(0.8, "Length of a full block along the wall, x (m).")
+    block_height: float = param(0.3, "Height of a course (m).")
+    thickness: float = param(0.3, "Thickness of the wall, y (m).")
+    material: str = param("stone", "Material of the blocks (stone or brick).")
+
+    def __post_init__(self) -> None:
+        require(
+            {
+                "courses": 1 <= self.courses <= 200,
+                "blocks": 1 <= self.blocks <= 200,
+                "block_length": self.block_length > 0,
+                "block_height": self.block_height > 0,
+                "thickness": self.thickness > 0,
+                "material": self.material in ("stone", "brick"),
+            },
+            self,
+        )
+
+
+def build_wall(p: WallParams) -> GeneratedDesign:
+    """Generate the wall: blocks ``c<course>-b<index>`` from the bottom course up, along +x."""
+    meshes = {}
+    supports = []
+    half_length = p.blocks * p.block_length / 2
+    for c in range(p.courses):
+        z0, z1 = c * p.block_height, (c + 1) * p.block_height
+        for i, (x0, x1) in enumerate(running_bond(p.blocks, c, p.block_length)):
+            key = f"c{c:02d}-b{i:02d}"
+            corner = [x0 - half_length, -p.thickness / 2, z0]
+            meshes[key] = box(corner, [x1 - half_length, p.thickness / 2, z1])
+            if c == 0:
+                supports.append(key)
+    lo, hi = extents(list(meshes.values()))
+    figures = {
+        "elements": len(meshes),
+        "courses": p.courses,
+        "length_m": float(hi[0] - lo[0]),
+        "height_m": float(hi[2]),
+        "half_blocks": 2 * (p.courses // 2),
+    }
+    return make_design(
+        name=f"wall-{len(meshes)}",
+        generator="wall",
+        parameters=asdict(p),
+        seed=None,
+        material=p.material,
+        joint_model="dry",
+        meshes=meshes,
+        supports=supports,
+        figures=figures,
+    )
