@@ -36,6 +36,7 @@ class Facets:
     Attributes:
         normals: (f, 3) outward unit normals.
         offsets: (f,) plane offsets: ``normal · x = offset``.
+        centres: (f, 3) mean of each group's vertices (a point in its plane).
         u, v: (f, 3) in-plane bases.
         lo, hi: (f, 3) bounds of each group's vertices.
         groups: triangle indices of each group.
@@ -44,6 +45,7 @@ class Facets:
 
     normals: Array
     offsets: Array
+    centres: Array
     u: Array
     v: Array
     lo: Array
@@ -94,11 +96,12 @@ def element_facets(element: Element) -> Facets:
     n = np.stack([(normals[g] * w[g]).sum(axis=0) for g in groups])
     n /= np.linalg.norm(n, axis=1, keepdims=True)
     pts = [tri[g].reshape(-1, 3) for g in groups]
-    off = np.array([float(p.mean(axis=0) @ nk) for p, nk in zip(pts, n, strict=True)])
+    centres = np.stack([p.mean(axis=0) for p in pts])
+    off = np.einsum("ij,ij->i", centres, n)
     u, v = _bases(n)
     lo = np.stack([p.min(axis=0) for p in pts])
     hi = np.stack([p.max(axis=0) for p in pts])
-    return Facets(n, off, u, v, lo, hi, groups, tri)
+    return Facets(n, off, centres, u, v, lo, hi, groups, tri)
 
 
 def candidate_pairs(boxes: Array, margin: float) -> list[tuple[int, int]]:
@@ -126,10 +129,11 @@ def face_interfaces(fa: Facets, fb: Facets) -> list[Interface]:
     """Interfaces between two elements' faces; normals point from a into b."""
     cos_tol = np.cos(K.CONTACT_ANGLE_TOLERANCE)
     tol = K.CONTACT_PLANE_TOLERANCE
-    # b's plane is -n_b · x = -offset_b, so coplanar opposite faces have offset_a ≈ -offset_b.
-    match = (fa.normals @ fb.normals.T < -cos_tol) & (
-        np.abs(fa.offsets[:, None] + fb.offsets[None, :]) <= tol
-    )
+    # Coplanar: each face's centre lies within tol of the other's plane (both ways, since the
+    # normals may differ by up to the angle tolerance).
+    a_to_b = np.abs(fa.centres @ fb.normals.T - fb.offsets[None, :])  # (fa, fb)
+    b_to_a = np.abs(fb.centres @ fa.normals.T - fa.offsets[None, :]).T
+    match = (fa.normals @ fb.normals.T < -cos_tol) & (a_to_b <= tol) & (b_to_a <= tol)
     match &= np.all(fa.lo[:, None] <= fb.hi[None] + tol, axis=2)
     match &= np.all(fb.lo[None] <= fa.hi[:, None] + tol, axis=2)
     found: list[Interface] = []
