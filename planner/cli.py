@@ -101,7 +101,7 @@ def cmd_schema(args: argparse.Namespace) -> int:
 
 def cmd_samples(args: argparse.Namespace) -> int:
     """``montage samples NAME [--param VALUE] -o FILE``: generate a sample bundle."""
-    from planner.samples import SAMPLES, generate_bundle
+    from planner.samples import SAMPLES, SampleParameterError, generate_bundle
 
     if args.name not in SAMPLES:
         print(f"unknown sample {args.name!r}; choose from {', '.join(SAMPLES)}", file=sys.stderr)
@@ -115,8 +115,9 @@ def cmd_samples(args: argparse.Namespace) -> int:
             params[key.replace("-", "_")] = value
     try:
         generate_bundle(args.name, Path(args.output), **params)
-    except TypeError as exc:
-        print(f"bad parameter for {args.name}: {exc}", file=sys.stderr)
+    except (TypeError, SampleParameterError) as exc:
+        known = ", ".join(p.name for p in SAMPLES[args.name].parameters())
+        print(f"bad parameter for {args.name}: {exc} (parameters: {known})", file=sys.stderr)
         return 2
     print(f"wrote {args.output}")
     return 0

@@ -64,3 +64,18 @@ def test_console_script_runs_without_a_traceback(tmp_path: Path) -> None:
         text=True,
     )
     assert proc.returncode == 1 and "no such file" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_samples_regenerates_the_committed_bundle(tmp_path: Path) -> None:
+    from helpers import REPO
+
+    out = tmp_path / "arch.zip"
+    assert main(["samples", "arch", "-o", str(out)]) == 0
+    assert out.read_bytes() == (REPO / "samples" / "arch-15.zip").read_bytes()
+
+
+def test_samples_bad_parameter(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    assert main(["samples", "pavilion", "-o", str(tmp_path / "p.zip"), "-p", "segments=-5"]) == 2
+    err = capsys.readouterr().err
+    assert "bad parameter for pavilion" in err and "segments" in err
+    assert main(["samples", "castle", "-o", str(tmp_path / "c.zip")]) == 2
