@@ -169,3 +169,25 @@ def test_zip_and_folder_are_the_same_bundle(make_bundle, stack, tmp_path: Path) 
     b = load_design(zip_folder(folder, tmp_path / "b.zip"))
     assert a.content_hash == b.content_hash
     assert [e.id for e in a.elements] == [e.id for e in b.elements]
+
+
+@pytest.mark.parametrize(
+    ("bundle", "elements", "contacts", "on_ground"),
+    [
+        ("pavilion-376.zip", 376, 1006, 14),
+        ("arch-15.zip", 15, 14, 2),
+        ("wall-40.zip", 40, 95, 4),
+        ("dome-120.zip", 120, 220, 20),
+        ("vault-49.zip", 49, 120, 10),
+    ],
+)
+def test_committed_samples_load_as_one_connected_structure(
+    bundle: str, elements: int, contacts: int, on_ground: int
+) -> None:
+    from helpers import REPO
+
+    design = _load(REPO / "samples" / bundle)
+    assert len(design.elements) == elements and len(design.contacts) == contacts
+    assert len(design.components) == 1 and not design.warnings
+    assert sum(e.on_ground for e in design.elements) == on_ground
+    assert all(c.kind == "face" and c.area > 0 for c in design.contacts)
