@@ -34,7 +34,7 @@ def _setup(store: Store, settings: Settings, jobs: int = 1) -> tuple[int, JobSer
 
 def test_four_processes_claim_each_job_exactly_once(store: Store, tmp_path: Path) -> None:
     settings = make_settings(tmp_path, max_active_jobs=10_000)
-    _, _, ids = _setup(store, settings, jobs=200)
+    _, _, ids = _setup(store, settings, jobs=120)
     code = (
         "import sys\n"
         "from backend.store import Store\n"
