@@ -16,7 +16,7 @@ import os
 import time
 from collections import deque
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Literal
 
 from planner import Design
 from planner.plan import (
@@ -92,7 +92,7 @@ def plan_design(
     placed = {st.element for st in steps}
     subgoal = steps[-1].subgoal + 1 if steps else 0
     todo = [e for e in _order(design) if e not in placed]
-    status = "complete"
+    status: Literal["complete", "cancelled"] = "complete"
     on_event({"type": "horizon", "n_h": n_h, "subgoal": subgoal})
     for i in range(0, len(todo), n_h):
         if cancel():
@@ -131,5 +131,5 @@ def plan_design(
         robots={"crane": {"joint_names": [f"q{i}" for i in range(6)]}},
         steps=steps,
         summary=summary,
-        status=status,  # type: ignore[arg-type]
+        status=status,
     )

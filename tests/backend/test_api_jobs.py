@@ -83,7 +83,7 @@ def _check_plan(client: httpx.Client, job_id: int, elements: int) -> dict[str, A
 
 def _designs() -> list[tuple[str, str, bytes, dict[str, str]]]:
     real = [d for d in shared_designs() if d[0].endswith("/folder")]
-    samples = [
+    samples: list[tuple[str, str, bytes, dict[str, str]]] = [
         (p.name, p.name, p.read_bytes(), {}) for p in sample_files() if "pavilion" not in p.name
     ]
     return [("wall-3x2", "w.zip", wall_zip(3, 2), {}), *real, *samples]

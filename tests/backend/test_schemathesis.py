@@ -85,7 +85,7 @@ class _Bearer:
         return TOKEN
 
     def set(self, case: schemathesis.Case, data: str, context: Any) -> None:
-        case.headers = {**(case.headers or {}), "Authorization": f"Bearer {data}"}
+        case.headers["Authorization"] = f"Bearer {data}"
 
 
 @token_schema.parametrize()

@@ -89,10 +89,10 @@ def test_insert_ignore_stores_each_key_once(store: Store) -> None:
     with store.write() as s:
         assert (
             store.insert_ignore(s, table, [{**row, "step_order": 0}], ["job_id", "step_order"]) == 1
-        )  # type: ignore[arg-type]
+        )
     with store.write() as s:
         rows = [{**row, "step_order": 0}, {**row, "step_order": 1}]
-        assert store.insert_ignore(s, table, rows, ["job_id", "step_order"]) == 1  # type: ignore[arg-type]
+        assert store.insert_ignore(s, table, rows, ["job_id", "step_order"]) == 1
     with store.read() as s:
         assert s.scalar(select(func.count()).select_from(m.PlanStep)) == 2
 
