@@ -44,17 +44,23 @@ class NlpConfig:
     """Clearance (m) the NLP keeps between robots, held elements and obstacles on top of
     nothing: it absorbs the solver's tolerance so the exact coal check passes."""
 
-    obstacle_slots: int = 8
-    """Obstacles (placed elements, keep-out boxes) each switching configuration's robot
-    capsules are kept clear of; fixed so one compiled NLP serves every element."""
+    obstacle_slots: int = 10
+    """(Capsule, obstacle) pairs per waypoint and agent kept apart: the nearest pairs of the
+    guess, plus any coal finds colliding; fixed so one compiled NLP serves every element."""
 
-    element_slots: int = 6
-    """Obstacles each carried element is kept clear of (separating planes), per switch."""
+    element_slots: int = 4
+    """Obstacles each carried element is kept clear of (separating planes), per waypoint."""
 
-    prefilter_radius: float = 1.5
-    """An obstacle enters a slot when it is within this distance (m) of what moves at that
-    switch in the initial guess; coal re-checks all obstacles on the solution and adds the
-    ones that collide before solving again."""
+    robot_pairs: int = 3
+    """(Crane capsule, mobile robot capsule) pairs per waypoint kept apart."""
+
+    element_capsules: int = 4
+    """Robot capsules per waypoint kept clear of each element that is held or being placed."""
+
+    prefilter_radius: float = 1.0
+    """A pair enters a slot when its two parts are within this distance (m) in the initial
+    guess; coal re-checks everything on the solution and adds the pairs that collide before
+    solving again."""
 
     max_faces: int = 16
     """Face planes kept per obstacle and per carried element (the hull's largest faces)."""
@@ -71,15 +77,43 @@ class NlpConfig:
     handover_radius: float = 0.5
     """preHandover: the element's origin is at most this far (horizontally) from its target's."""
 
-    approach_depth: float = 0.15
-    """A grasp by touch pushes along the tool's approach axis: the point this far behind the
-    tool-centre point stays outside the element by 80 % of it, so the tool stands on a face."""
+    touch_inset: float = 0.03
+    """A touch puts the tool-centre point on a face at least this far (m) inside its edges."""
+
+    approach_angle_mobile: float = 0.15
+    """The mobile robot's grasp by touch pushes along its tool's approach axis, at most this
+    angle (rad) from the face's inward normal: a gripper tip tilted by θ sinks r(1 - cos θ)
+    into the face, 0.6 mm at 0.15 rad for the 5 cm default tip, within the scene's tolerance
+    once the element is placed and the tip still rests on it."""
+
+    approach_angle_crane: float = 1.2
+    """The same for the crane's hook (rad): it hangs plumb, so it takes elements on any face
+    that looks up, tilted elements included."""
+
+    touch_tolerance: float = 1e-3
+    """The exact check accepts a touch when the tool-centre point is this close (m) to the
+    element's surface."""
+
+    fit_tolerance: float = 1e-4
+    """The exact check accepts fitPose when position (m) and angle (rad) errors are below this."""
 
     path_weight: float = 1.0
     """Weight of f_path, the squared joint steps between consecutive switching configurations."""
 
     ipopt_max_iter: int = 150
     """IPOPT's iteration limit per solve."""
+
+    compile_dir: str | None = None
+    """Directory where the NLPs are compiled to machine code (C, by the system's compiler)
+    and cached by the hash of their code; None runs them in CasADi's virtual machine.
+    Compiling a P_seq problem takes minutes once; the compiled one solves faster."""
+
+    ipopt_print_level: int = 0
+    """IPOPT's print level (0: silent; 5: one line per iteration, for debugging)."""
+
+    ipopt_max_wall_time: float = 1.0
+    """IPOPT stops a single solve after this many seconds: a deadline or cancel token is
+    honoured between solves, so this bounds how late a bound can notice it."""
 
     ipopt_tol: float = 1e-6
     """IPOPT's convergence tolerance (and constraint-violation tolerance, m)."""

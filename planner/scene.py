@@ -31,6 +31,10 @@ from planner.robots.shapes import Shape
 
 Array = NDArray[np.float64]
 
+#: An element whose pose is this close to its target (m, and per rotation-matrix entry) is at
+#: its target: 0.1 mm, far below any placement tolerance and far above fitPose's residual.
+TARGET_TOLERANCE = 1e-4
+
 
 @dataclass(frozen=True, eq=False)
 class Hull:
@@ -212,6 +216,7 @@ class _Moving:
     element: str | None = None
     holders: tuple[Robot, ...] = ()
     aabb: Array = field(default_factory=lambda: np.zeros((2, 3)))
+    at_target: bool = False
 
 
 class Scene:
@@ -370,7 +375,10 @@ class Scene:
         return SegmentCheck(True, n_steps + 1)
 
     def element_check(self, element_id: str, T_world_element: Array) -> Validity:
-        """Is an element at a pose free of the placed elements, keep-outs and the ground?"""
+        """Is an element at a pose free of the placed elements, keep-outs and the ground?
+
+        At its own target pose only keep-outs and the ground count (see ``TARGET_TOLERANCE``).
+        """
         m = self._held(element_id, T_world_element, ())
         hits = self._static_hits(m, False) + self._ground_hit(m)
         return Validity(not hits, tuple(hits))
@@ -378,6 +386,11 @@ class Scene:
     # ---- internals -----------------------------------------------------------------------
 
     def _held(self, eid: str, T: Array, holders: tuple[Robot, ...]) -> _Moving:
+        T_target = self.design.element(eid).T_world_element
+        at_target = bool(
+            np.abs(T[:3, 3] - T_target[:3, 3]).max() <= TARGET_TOLERANCE
+            and np.abs(T[:3, :3] - T_target[:3, :3]).max() <= TARGET_TOLERANCE
+        )
         obj = self._held_objs[eid]
         obj.setTransform(_tf(T))
         obj.computeAABB()
@@ -389,6 +402,7 @@ class Scene:
             element=eid,
             holders=holders,
             aabb=np.stack([box.min(axis=0), box.max(axis=0)]),
+            at_target=at_target,
         )
 
     def _moving(self, state: State) -> list[_Moving]:
@@ -462,6 +476,17 @@ class Scene:
         return req
 
     def _static_hits(self, m: _Moving, stop_at_first: bool) -> list[Collision]:
+        if m.at_target:
+            # Where the design puts it, an element only meets keep-out zones: its neighbours
+            # were checked against it by the design loader with the real meshes, and their
+            # hulls may overlap where the elements are not convex.
+            out = []
+            for name in self._static_candidates(m, 0.0):
+                if name.startswith("keep-out:"):
+                    c = self._collide(m.name, m.obj, name, self._static[name], m.tolerance)
+                    if c is not None:
+                        out.append(c)
+            return out
         cb = coal.CollisionCallBackDefault()
         cb.data.request.security_margin = -m.tolerance
         self._manager.collide(m.obj, cb)

@@ -111,11 +111,20 @@ robots:
         origin: {xyz: [1.6, 0, 0]}
         limits: {lower: -1.5708, upper: 1.5708}
     shapes:
-      - name: chassis
+      # The chassis is a rounded slab: two capsules side by side (1.2 m long, 1.0 m wide, 0.5 m
+      # high, 2 cm above the ground). Capsules are what the NLP keeps clear exactly.
+      - name: chassis_left
         link: theta
-        type: box
-        size: [1.2, 0.8, 0.5]
-        origin: {xyz: [0, 0, 0.27]}
+        type: capsule
+        radius: 0.25
+        length: 0.7
+        origin: {xyz: [0, 0.25, 0.27], rpy: [0, 1.5708, 0]}
+      - name: chassis_right
+        link: theta
+        type: capsule
+        radius: 0.25
+        length: 0.7
+        origin: {xyz: [0, -0.25, 0.27], rpy: [0, 1.5708, 0]}
       # The mast spans from the carriage down to the ground at any lift height (its part
       # below the chassis top is inside the chassis or under the ground, both allowed).
       - name: mast
@@ -126,8 +135,8 @@ robots:
         origin: {xyz: [0, 0, {ref: height, times: -0.5, plus: -0.5}]}
       - name: carriage
         link: lift
-        type: box
-        size: [0.3, 0.3, 0.3]
+        type: sphere
+        radius: 0.16
         origin: {xyz: [0.05, 0, 0]}
       - name: upper_arm
         link: shoulder
@@ -148,11 +157,15 @@ robots:
       approach: [1, 0, 0]
       shapes: [gripper]
     allowed_collisions:
-      - [chassis, "@ground"]
+      - [chassis_left, "@ground"]
+      - [chassis_right, "@ground"]
+      - [chassis_left, chassis_right]
       - [mast, "@ground"]
-      - [mast, chassis]
+      - [mast, chassis_left]
+      - [mast, chassis_right]
       - [mast, carriage]
       - [mast, upper_arm]
-      - [carriage, chassis]
+      - [carriage, chassis_left]
+      - [carriage, chassis_right]
       - [carriage, upper_arm]
       - [upper_arm, gripper]

@@ -60,6 +60,7 @@ class Robot:
         role: ``crane`` or ``mobile``.
         joint_names: (n_dof,) joint names, root first.
         joint_kinds: (n_dof,) ``prismatic`` or ``revolute``.
+        axes: (n_dof, 3) unit joint axes, each in its joint's frame.
         lower, upper: (n_dof,) joint limits (m or rad).
         home: (n_dof,) home configuration.
         weights: (n_dof,) weights of each joint's motion in the path cost.
@@ -76,6 +77,7 @@ class Robot:
     role: Role
     joint_names: tuple[str, ...]
     joint_kinds: tuple[str, ...]
+    axes: Array
     lower: Array
     upper: Array
     home: Array
@@ -106,6 +108,25 @@ class Robot:
         """(n_shapes, 4, 4) world poses of the collision shapes at ``q`` (n_dof,)."""
         bodies = self.kinematics.body_poses(q)
         return np.stack([bodies[s.link] @ s.T_link_shape for s in self.shapes])
+
+    def base_joints(self) -> tuple[int, int] | None:
+        """Indices of the joints that translate the robot's base along world x and y.
+
+        They are the leading prismatic joints of the chain whose axes are x and y (the first
+        joint's frame is the base placement); None when the chain does not start that way.
+        """
+        ix = iy = None
+        R = np.eye(3)
+        for i, (kind, axis) in enumerate(zip(self.joint_kinds, self.axes, strict=True)):
+            if kind != "prismatic":
+                break
+            R = R @ np.asarray(self.model.jointPlacements[i + 1].rotation)
+            a = R @ axis
+            if abs(a[0]) > 1 - 1e-9:
+                ix = i
+            elif abs(a[1]) > 1 - 1e-9:
+                iy = i
+        return None if ix is None or iy is None else (ix, iy)
 
     def within_limits(self, q: Array, tol: float = 1e-6) -> bool:
         """True when every joint of ``q`` (n_dof,) is inside its limits (± tol)."""
@@ -230,6 +251,7 @@ def _robot(spec: RobotSpec, extent: DesignExtent) -> Robot:
         role=spec.role,
         joint_names=tuple(j.name for j in joints),
         joint_kinds=tuple(j.kind for j in joints),
+        axes=np.stack([j.axis for j in joints]),
         lower=lower,
         upper=upper,
         home=home,

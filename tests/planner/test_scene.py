@@ -86,9 +86,17 @@ def _brute(scene: Scene, state: State, tol: SceneConfig) -> set[frozenset[str]]:
         coal.collide(a, b, req, res)
         return res.isCollision()
 
+    at_target = {
+        name
+        for name, o, kind, _ in objs
+        if kind == "held"
+        and np.allclose(_pose(o), design.element(name[5:]).T_world_element, atol=1e-4, rtol=0)
+    }
     for name, o, kind, info in objs:
         for sname, so in statics:
             if kind == "held" and sname == f"element:{name[5:]}":
+                continue
+            if name in at_target and sname.startswith("element:"):
                 continue
             if hit(o, so, tol_of(kind)):
                 hits.add(frozenset((name, sname)))
@@ -111,6 +119,13 @@ def _brute(scene: Scene, state: State, tol: SceneConfig) -> set[frozenset[str]]:
         if hit(oa, ob, t):
             hits.add(frozenset((na, nb)))
     return hits
+
+
+def _pose(o: coal.CollisionObject) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = o.getRotation()
+    T[:3, 3] = o.getTranslation()
+    return T
 
 
 def _tf(T):
@@ -148,6 +163,11 @@ def _random_state(scene: Scene, rng: np.random.Generator) -> State:
             held[r.name] = Held(eid, T)
     if len(held) == 2 and rng.random() < 0.5:  # a handover: both hold the same element
         held["mobile"] = Held(held["crane"].element, held["mobile"].T_tool_element)
+    if held and rng.random() < 0.3:  # an element being placed: held at its target
+        name, h = next(iter(held.items()))
+        T_tool = scene.fleet.robot(name).tool_pose(q[name])
+        T_target = scene.design.element(h.element).T_world_element
+        held[name] = Held(h.element, np.linalg.inv(T_tool) @ T_target)
     return State(q, held)
 
 

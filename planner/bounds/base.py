@@ -1,0 +1,161 @@
+"""The shared interface of the bounds of hierarchy (5): P_stab ≺ P_pose ≺ P_seq ≺ P_RRT ≺ P_full.
+
+Every bound is a pure function ``(problem, config, deadline) -> BoundResult`` (§IV-F): it
+returns a status with its reason and the data that shows it, and never raises for a planning
+failure. ``INFEASIBLE`` means the bound's own budget (t_max, §IV-E) ran out or a necessary
+condition failed; ``TIMEOUT`` means the caller's deadline or cancel token stopped it first.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.scene import Collision
+
+Array = NDArray[np.float64]
+
+
+class CancelToken:
+    """A flag a worker sets to stop a running bound (thread-safe)."""
+
+    def __init__(self) -> None:
+        """A token that is not cancelled."""
+        self._event = threading.Event()
+
+    def cancel(self) -> None:
+        """Ask every bound that watches this token to stop."""
+        self._event.set()
+
+    @property
+    def cancelled(self) -> bool:
+        """True once :meth:`cancel` was called."""
+        return self._event.is_set()
+
+
+@dataclass(frozen=True)
+class Deadline:
+    """When a bound must stop: a monotonic-clock instant and an optional cancel token.
+
+    Attributes:
+        at: ``time.monotonic()`` value after which the bound stops (inf: never).
+        token: a cancel token, or None.
+    """
+
+    at: float = math.inf
+    token: CancelToken | None = None
+
+    @classmethod
+    def after(cls, seconds: float, token: CancelToken | None = None) -> Deadline:
+        """A deadline ``seconds`` from now."""
+        return cls(time.monotonic() + seconds, token)
+
+    @classmethod
+    def never(cls, token: CancelToken | None = None) -> Deadline:
+        """No time limit (only the token, if any)."""
+        return cls(math.inf, token)
+
+    def remaining(self) -> float:
+        """Seconds left (0 when expired or cancelled)."""
+        if self.cancelled:
+            return 0.0
+        return max(0.0, self.at - time.monotonic())
+
+    @property
+    def cancelled(self) -> bool:
+        """The token was cancelled."""
+        return self.token is not None and self.token.cancelled
+
+    def expired(self) -> bool:
+        """The time is up or the token was cancelled."""
+        return self.cancelled or time.monotonic() >= self.at
+
+
+class BoundStatus(Enum):
+    """The answer of a bound."""
+
+    FEASIBLE = "feasible"
+    INFEASIBLE = "infeasible"
+    TIMEOUT = "timeout"
+
+
+@dataclass(frozen=True)
+class Failure:
+    """The data that shows why a bound failed (what a review page draws).
+
+    Attributes:
+        element: id of the element the failure is about, or None.
+        action: the action at which it failed (``pick``, ``handover``, …), or None.
+        waypoint: the waypoint (1-based switch number) at which it failed, or None.
+        configuration: agent → (n_dof,) the configuration that failed there, or None.
+        collisions: what collided there (coal's exact check).
+        limit_violations: joints outside their limits there.
+        nlp_status: IPOPT's return status of the last solve ('' when none ran).
+        violation: largest constraint violation of the last solve (NaN when none ran).
+        constraint: name of the constraint rows with that violation.
+    """
+
+    element: str | None = None
+    action: str | None = None
+    waypoint: int | None = None
+    configuration: Mapping[str, Array] | None = None
+    collisions: tuple[Collision, ...] = ()
+    limit_violations: tuple[str, ...] = ()
+    nlp_status: str = ""
+    violation: float = float("nan")
+    constraint: str = ""
+
+
+@dataclass(frozen=True)
+class BoundResult:
+    """The answer of one bound.
+
+    Attributes:
+        bound: ``pose``, ``seq``, … (which bound answered).
+        status: feasible, infeasible or timeout.
+        reason: the answer in words, naming the element(s); empty when feasible.
+        configurations: agent → (n_waypoints + 1, n_dof) joint values at the start and at
+            each waypoint of the bound (P_pose: the final one; P_seq: each switch), or None.
+        waypoints: label of each waypoint (``"pick 12"``, …), in order.
+        element_poses: element id → (n_waypoints, 4, 4) poses while it is an object of the
+            NLP (NaN elsewhere).
+        grasps: element id → agent → (4, 4) T_tool_element of each grasp (Table I stable).
+        cost: the objective (f_path) of the solution, NaN when there is none.
+        restarts: attempts after the first (§IV-E).
+        attempts: NLP attempts made.
+        wall_time: seconds on the wall clock.
+        cpu_time: seconds of this process's CPU.
+        failure: the data of the last failure, None when feasible.
+    """
+
+    bound: str
+    status: BoundStatus
+    reason: str = ""
+    configurations: Mapping[str, Array] | None = None
+    waypoints: tuple[str, ...] = ()
+    element_poses: Mapping[str, Array] = field(default_factory=dict)
+    grasps: Mapping[str, Mapping[str, Array]] = field(default_factory=dict)
+    cost: float = float("nan")
+    restarts: int = 0
+    attempts: int = 0
+    wall_time: float = 0.0
+    cpu_time: float = 0.0
+    failure: Failure | None = None
+
+    @property
+    def feasible(self) -> bool:
+        """The bound found a solution."""
+        return self.status is BoundStatus.FEASIBLE
+
+    def final_configuration(self) -> dict[str, Array] | None:
+        """agent → (n_dof,) the configuration at the last waypoint (the next subgoal's start)."""
+        if self.configurations is None:
+            return None
+        return {name: q[-1].copy() for name, q in self.configurations.items()}

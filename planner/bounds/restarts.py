@@ -1,0 +1,189 @@
+"""Stochastic restarts under a time budget (paper §IV-E, §V-D.4), shared by P_pose and P_seq.
+
+The first attempt is warm-started from the previous subgoal. Each further attempt samples the
+mobile robot's base translation uniformly in a square around the target and derives the rest
+(the crane is not randomised). A bound that has no solution after ``t_max`` seconds is
+infeasible; one stopped by the caller's deadline or cancel token first is a timeout.
+
+Before any NLP, necessary conditions give crisp answers that name the element: a target out
+of every robot's reach, a target that overlaps a placed element, a start that collides.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.bounds.base import BoundResult, BoundStatus, Deadline, Failure
+from planner.config import PlannerConfig, RestartConfig
+from planner.nlp.construction import BoundKind
+from planner.nlp.skeleton import ELEMENT_ACTIONS
+from planner.nlp.solve import AttemptReport, ConstructionAttempt, ConstructionTask
+from planner.problem import BoundProblem
+from planner.scene import State
+
+Array = NDArray[np.float64]
+log = logging.getLogger(__name__)
+
+_NAMES = {"pose": "P_pose", "seq": "P_seq"}
+
+
+def construction_bound(
+    problem: BoundProblem,
+    kind: BoundKind,
+    config: PlannerConfig,
+    restarts: RestartConfig,
+    deadline: Deadline,
+) -> BoundResult:
+    """P_pose or P_seq of a problem, with prechecks and restarts."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    bound = _NAMES[kind]
+
+    def result(status: BoundStatus, reason: str, **kw: object) -> BoundResult:
+        return BoundResult(
+            kind,
+            status,
+            reason,
+            wall_time=time.perf_counter() - t0,
+            cpu_time=time.process_time() - c0,
+            **kw,  # type: ignore[arg-type]
+        )
+
+    if deadline.expired():
+        return result(BoundStatus.TIMEOUT, f"{bound}: the deadline passed before it started")
+    pre = precheck(problem, bound)
+    if pre is not None:
+        return result(BoundStatus.INFEASIBLE, pre[0], failure=pre[1])
+    task = ConstructionTask(
+        kind,
+        problem.skeleton.elements,
+        problem.placed,
+        problem.start,
+        problem.place_hint,
+    )
+    attempt = ConstructionAttempt(problem.workspace, task, config)
+    targets = [problem.design.element(e).com_world[:2] for e in problem.skeleton.elements]
+    rng = np.random.default_rng(restarts.seed)
+    budget_end = time.monotonic() + restarts.t_max
+    last: AttemptReport | None = None
+    n = 0
+    while n < restarts.max_attempts:
+        if deadline.expired():
+            return _failed(
+                result, bound, problem, BoundStatus.TIMEOUT, "the deadline passed", n, last
+            )
+        if time.monotonic() >= budget_end:
+            break
+        sample = (
+            None if n == 0 else targets[-1] + rng.uniform(-1, 1, 2) * restarts.sample_half_width
+        )
+        stop: Callable[[], bool] = lambda: deadline.expired() or time.monotonic() >= budget_end  # noqa: E731
+        report = attempt.run(sample, stop)
+        n += 1
+        if report.ok:
+            return result(
+                BoundStatus.FEASIBLE,
+                "",
+                configurations=report.q,
+                waypoints=_labels(kind, problem),
+                element_poses=report.element_poses,
+                grasps=report.grasps,
+                cost=report.cost,
+                restarts=n - 1,
+                attempts=n,
+            )
+        last = report
+        log.debug("%s attempt %d for %s: %s", bound, n, problem.skeleton.elements, report.reason)
+    if deadline.expired():
+        return _failed(result, bound, problem, BoundStatus.TIMEOUT, "the deadline passed", n, last)
+    why = f"t_max = {restarts.t_max:g} s" if n < restarts.max_attempts else f"{n} attempts"
+    return _failed(
+        result, bound, problem, BoundStatus.INFEASIBLE, f"no solution within {why}", n, last
+    )
+
+
+def _failed(
+    result: Callable[..., BoundResult],
+    bound: str,
+    problem: BoundProblem,
+    status: BoundStatus,
+    words: str,
+    n: int,
+    last: AttemptReport | None,
+) -> BoundResult:
+    elements = ", ".join(repr(e) for e in problem.skeleton.elements)
+    reason = f"{bound}: placing element {elements}: {words} ({n} attempts)"
+    failure = None
+    if last is not None:
+        reason += f"; last attempt: {last.reason}"
+        conf = None
+        if last.q is not None and last.waypoint is not None:
+            conf = {k: v[last.waypoint].copy() for k, v in last.q.items()}
+        failure = Failure(
+            element=last.element or problem.skeleton.elements[-1],
+            action=last.action,
+            waypoint=last.waypoint,
+            configuration=conf,
+            collisions=last.collisions,
+            limit_violations=last.limit_violations,
+            nlp_status=last.nlp_status,
+            violation=last.violation,
+            constraint=last.worst,
+        )
+    return result(
+        status,
+        reason,
+        restarts=max(0, n - 1),
+        attempts=n,
+        failure=failure or Failure(element=problem.skeleton.elements[-1]),
+    )
+
+
+def _labels(kind: BoundKind, problem: BoundProblem) -> tuple[str, ...]:
+    if kind == "pose":
+        return (f"final: place {problem.skeleton.elements[-1]}",)
+    return tuple(f"{a} {e}" for e in problem.skeleton.elements for a in ELEMENT_ACTIONS)
+
+
+def precheck(problem: BoundProblem, bound: str) -> tuple[str, Failure] | None:
+    """Necessary conditions before any NLP: reach, free targets, a valid start.
+
+    Returns (reason, failure data) when one fails, None when all hold.
+    """
+    ws = problem.workspace
+    unreachable = ws.unreachable()
+    for eid in problem.skeleton.elements:
+        if eid in unreachable:
+            return f"{bound}: {unreachable[eid]}", Failure(element=eid)
+    scene = problem.scene
+    scene.sync(problem.placed)
+    earlier: list[str] = []
+    try:
+        for eid in problem.skeleton.elements:
+            v = scene.element_check(eid, problem.design.element(eid).T_world_element)
+            if not v.valid:
+                return (
+                    f"{bound}: the target of element {eid!r} is occupied: {v.reason}",
+                    Failure(element=eid, collisions=v.collisions),
+                )
+            scene.add_placed([eid])
+            earlier.append(eid)
+    finally:
+        scene.remove_placed(earlier)
+    v = scene.check(State(problem.start))
+    if not v.valid:
+        eid = problem.skeleton.elements[0]
+        return (
+            f"{bound}: the start configuration before element {eid!r} is invalid: {v.reason}",
+            Failure(
+                element=eid,
+                configuration=dict(problem.start),
+                collisions=v.collisions,
+                limit_violations=v.limit_violations,
+            ),
+        )
+    return None

@@ -1,0 +1,225 @@
+"""The numbers of one NLP instance: element and obstacle data packed into parameter blocks.
+
+Hulls come from :class:`planner.scene.Scene` (the geometry coal checks); padding follows
+:mod:`planner.nlp.construction`: missing faces become planes ``PAD`` behind the polytope that
+never bind, missing vertices repeat the first, empty obstacle slots hold a plane set that puts
+everything ``PAD`` away (robots) or an ``active = 0`` flag (separating planes).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.design import Design
+from planner.nlp.construction import PAD, NlpShape
+from planner.scene import Hull, Scene
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class Polytope:
+    """A convex obstacle in the world frame.
+
+    Attributes:
+        name: scene name (``element:ID`` or ``keep-out:NAME``).
+        planes: (f, 4) face planes ``[n, d]`` (inside ``n·x <= d``), largest faces first.
+        vertices: (v, 3) vertices.
+        box: (2, 3) bounding box.
+    """
+
+    name: str
+    planes: Array
+    vertices: Array
+    box: Array
+
+
+def hull_planes_world(hull: Hull, T_world_element: Array) -> Array:
+    """(f, 4) hull face planes moved to the world, largest faces first."""
+    R, p = T_world_element[:3, :3], T_world_element[:3, 3]
+    n = hull.planes[:, :3] @ R.T
+    d = hull.planes[:, 3] + n @ p
+    order = np.argsort(-hull.areas, kind="stable")
+    return np.column_stack([n, d])[order]
+
+
+def element_polytope(scene: Scene, element_id: str, T_world_element: Array) -> Polytope:
+    """An element's hull at a pose as a polytope."""
+    hull = scene.hulls[element_id]
+    V = hull.vertices @ T_world_element[:3, :3].T + T_world_element[:3, 3]
+    return Polytope(
+        f"element:{element_id}",
+        hull_planes_world(hull, T_world_element),
+        V,
+        np.stack([V.min(axis=0), V.max(axis=0)]),
+    )
+
+
+def box_polytope(name: str, box: Array) -> Polytope:
+    """An axis-aligned box (2, 3) as a polytope."""
+    lo, hi = box
+    planes = []
+    for i in range(3):
+        e = np.zeros(3)
+        e[i] = 1.0
+        planes += [np.append(e, hi[i]), np.append(-e, -lo[i])]
+    corners = np.array(
+        [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+    )
+    return Polytope(name, np.array(planes), corners, np.asarray(box, dtype=float))
+
+
+def pad_planes(planes: Array, n_faces: int, k: float) -> tuple[Array, float]:
+    """(n_faces, 4) planes (truncated to the largest, padded with non-binding ones) and the
+    smooth-max bias ln(count)/k."""
+    use = planes[:n_faces]
+    out = np.zeros((n_faces, 4))
+    out[: len(use)] = use
+    # A padding plane 0·x <= PAD: its value -PAD never contributes to the smooth maximum.
+    out[len(use) :, 3] = PAD
+    return out, math.log(len(use)) / k
+
+
+def pad_vertices(vertices: Array, n_vertices: int) -> Array:
+    """(3, n_vertices) vertices, repeated to fill (or the extreme ones kept if too many)."""
+    V = np.asarray(vertices, dtype=float)
+    if len(V) > n_vertices:
+        # Keep the vertices farthest from the centroid first: they carry the shape.
+        order = np.argsort(-np.linalg.norm(V - V.mean(axis=0), axis=1))
+        V = V[order[:n_vertices]]
+    reps = np.concatenate([V, np.repeat(V[:1], n_vertices - len(V), axis=0)])
+    return reps.T.copy()
+
+
+def stock_pose(design: Design, scene: Scene, element_id: str) -> Array:
+    """(4, 4) pose in which an element is delivered: its target orientation, centre of mass
+    over the stock area's centre, lowest point on the stock floor (§V-C: one at a time)."""
+    e = design.element(element_id)
+    hull = scene.hulls[element_id]
+    R = e.T_world_element[:3, :3]
+    com_local = np.linalg.solve(R, e.com_world - e.T_world_element[:3, 3])
+    V = hull.vertices @ R.T
+    sc = np.asarray(design.site.stock_center, dtype=float)
+    p = np.array([sc[0], sc[1], sc[2] - V[:, 2].min()]) - np.append(R[:2] @ com_local, 0.0)
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = p
+    return T
+
+
+@dataclass(frozen=True, eq=False)
+class ElementData:
+    """The parameter values of one skeleton element.
+
+    Attributes:
+        id: element id.
+        planes: (F, 4) padded hull planes in the element frame.
+        bias: smooth-max bias of those planes.
+        vertices: (3, V) padded hull vertices in the element frame.
+        com: (3,) centre of mass in the element frame.
+        T_stock: (4, 4) pose at the stock area.
+        T_target: (4, 4) target pose.
+        target_top: highest point of the hull at the target (m).
+        stock_z: height of the stock floor (m).
+    """
+
+    id: str
+    planes: Array
+    bias: float
+    vertices: Array
+    com: Array
+    T_stock: Array
+    T_target: Array
+    target_top: float
+    stock_z: float
+
+
+def element_data(
+    design: Design, scene: Scene, element_id: str, shape: NlpShape, k: float
+) -> ElementData:
+    """The parameter values of an element for an NLP of ``shape``."""
+    e = design.element(element_id)
+    hull = scene.hulls[element_id]
+    order = np.argsort(-hull.areas, kind="stable")
+    planes, bias = pad_planes(hull.planes[order], shape.n_faces, k)
+    T = e.T_world_element
+    com = np.linalg.solve(T[:3, :3], e.com_world - T[:3, 3])
+    Vw = hull.vertices @ T[:3, :3].T + T[:3, 3]
+    return ElementData(
+        element_id,
+        planes,
+        bias,
+        pad_vertices(hull.vertices, shape.n_vertices),
+        com,
+        stock_pose(design, scene, element_id),
+        T.copy(),
+        float(Vw[:, 2].max()),
+        float(design.site.stock_center[2]),
+    )
+
+
+def element_params(j: int, d: ElementData) -> dict[str, Array]:
+    """Parameter blocks ``elem/{j}/…`` of a skeleton element."""
+    return {
+        f"elem/{j}/planes": d.planes,
+        f"elem/{j}/bias": np.array([[d.bias]]),
+        f"elem/{j}/verts": d.vertices,
+        f"elem/{j}/com": d.com.reshape(3, 1),
+        f"elem/{j}/stock_R": d.T_stock[:3, :3],
+        f"elem/{j}/stock_p": d.T_stock[:3, 3].reshape(3, 1),
+        f"elem/{j}/target_R": d.T_target[:3, :3],
+        f"elem/{j}/target_p": d.T_target[:3, 3].reshape(3, 1),
+        f"elem/{j}/target_top": np.array([[d.target_top]]),
+        f"elem/{j}/stock_z": np.array([[d.stock_z]]),
+    }
+
+
+def robot_slot_params(obstacles: list[Polytope], shape: NlpShape, k: float) -> tuple[Array, Array]:
+    """(S·F, 4) planes and (S, 1) biases of the robots' obstacle slots at one waypoint."""
+    S, F = shape.robot_slots, shape.n_faces
+    planes = np.zeros((S * F, 4))
+    bias = np.zeros((S, 1))
+    for s in range(S):
+        if s < len(obstacles):
+            P, b = pad_planes(obstacles[s].planes, F, k)
+        else:
+            # An empty slot: one plane every point is PAD outside of.
+            P = np.zeros((F, 4))
+            P[:, 3] = -PAD
+            b = math.log(F) / k
+        planes[s * F : (s + 1) * F] = P
+        bias[s, 0] = b
+    return planes, bias
+
+
+def element_slot_params(obstacles: list[Polytope], shape: NlpShape) -> tuple[Array, Array]:
+    """(3, SE·V) vertices and (SE, 1) activity flags of a carried element's obstacle slots."""
+    SE, V = shape.element_slots, shape.n_vertices
+    verts = np.zeros((3, SE * V))
+    active = np.zeros((SE, 1))
+    for s, ob in enumerate(obstacles[:SE]):
+        verts[:, s * V : (s + 1) * V] = pad_vertices(ob.vertices, V)
+        active[s, 0] = 1.0
+    return verts, active
+
+
+def separating_guess(
+    element_vertices_world: Array, obstacles: list[Polytope], shape: NlpShape
+) -> Array:
+    """(4, SE) separating planes between a carried element and its obstacle slots: the plane
+    through the midpoint of the centroids, normal to their difference."""
+    out = np.zeros((4, shape.element_slots))
+    c_e = element_vertices_world.mean(axis=0)
+    out[2] = 1.0
+    for s, ob in enumerate(obstacles[: shape.element_slots]):
+        c_o = ob.vertices.mean(axis=0)
+        w = c_e - c_o
+        nw = np.linalg.norm(w)
+        w = w / nw if nw > 1e-9 else np.array([0.0, 0.0, 1.0])
+        out[:3, s] = w
+        out[3, s] = w @ (c_e + c_o) / 2
+    return out

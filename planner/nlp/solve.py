@@ -1,0 +1,601 @@
+"""One attempt at a construction NLP: guess, obstacle slots, IPOPT, exact check by coal.
+
+§III-B bounds are lower bounds only if their answers are honest: a solution the NLP accepts
+but coal rejects is not a solution. So every IPOPT result is replayed in the collision world at
+every waypoint (joint limits, collisions with the tolerance of :class:`planner.scene.Scene`,
+touch and fitPose residuals). A collision with an obstacle the NLP did not carry (the slots are
+filled with the obstacles nearest to the guess) adds that obstacle and solves again from the
+current iterate, KOMO's way of activating collision pairs; any other rejection fails the
+attempt, and the bound restarts (§IV-E).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.config import PlannerConfig
+from planner.nlp.construction import (
+    PAD,
+    BoundKind,
+    CapsuleDef,
+    ConstructionNlp,
+    NlpShape,
+    Waypoint,
+    pair_slots,
+)
+from planner.nlp.guess import construction_guess
+from planner.nlp.instance import (
+    ElementData,
+    Polytope,
+    element_data,
+    element_params,
+    element_slot_params,
+    pad_planes,
+    separating_guess,
+)
+from planner.nlp.komo import KomoSolution
+from planner.nlp.workspace import Workspace
+from planner.scene import Collision, Held, State
+
+Array = NDArray[np.float64]
+log = logging.getLogger(__name__)
+
+#: Re-solves per attempt after coal found a collision with an obstacle outside the slots.
+MAX_REFINEMENTS = 3
+
+
+@dataclass(frozen=True)
+class AttemptReport:
+    """The outcome of one attempt.
+
+    Attributes:
+        ok: the solution passed the exact check.
+        reason: what went wrong, in words (empty when ok).
+        q: agent → (T + 1, n_dof) joint values at the start and at waypoints 1 … T.
+        element_poses: element id → (T, 4, 4) poses (NaN where the element is not an object).
+        grasps: element id → agent → (4, 4) T_tool_element of each grasp.
+        cost: objective value.
+        nlp_status: IPOPT's return status of the last solve.
+        violation: largest constraint violation of the last solve.
+        worst: name of the constraint rows with that violation.
+        waypoint: waypoint of the rejection (1-based), or None.
+        action: the action switching there, or None.
+        element: id of the element of that action, or None.
+        collisions: what coal found there.
+        limit_violations: joints outside their limits there.
+        solves: IPOPT solves in this attempt.
+        iterations: IPOPT iterations in this attempt.
+        base_xy: (2,) the mobile robot's base translation the guess used.
+    """
+
+    ok: bool
+    reason: str
+    q: Mapping[str, Array] | None = None
+    element_poses: Mapping[str, Array] = field(default_factory=dict)
+    grasps: Mapping[str, Mapping[str, Array]] = field(default_factory=dict)
+    cost: float = float("nan")
+    nlp_status: str = ""
+    violation: float = float("nan")
+    worst: str = ""
+    waypoint: int | None = None
+    action: str | None = None
+    element: str | None = None
+    collisions: tuple[Collision, ...] = ()
+    limit_violations: tuple[str, ...] = ()
+    solves: int = 0
+    iterations: int = 0
+    base_xy: Array = field(default_factory=lambda: np.zeros(2))
+
+
+@dataclass(frozen=True)
+class ConstructionTask:
+    """The inputs of a construction NLP (numbers only).
+
+    Attributes:
+        kind: ``pose`` or ``seq``.
+        elements: skeleton element ids, in order.
+        placed: ids of the elements standing before the skeleton.
+        start: agent → (n_dof,) configuration at the start.
+        place_hint: agent → (n_dof,) a configuration placing the last element (e.g. P_pose's
+            solution), used by the warm start instead of deriving one.
+    """
+
+    kind: BoundKind
+    elements: tuple[str, ...]
+    placed: frozenset[str]
+    start: Mapping[str, Array]
+    place_hint: Mapping[str, Array] | None = None
+
+
+def _box_gap(a: Array, b: Array) -> float:
+    gap = np.maximum(0.0, np.maximum(a[0] - b[1], b[0] - a[1]))
+    return float(np.linalg.norm(gap))
+
+
+def _capsule_bound(a: Array, b: Array, planes: Array) -> float:
+    """max_i min(n_i·a - d_i, n_i·b - d_i): a lower bound on a segment's distance to a polytope."""
+    va = planes[:, :3] @ a - planes[:, 3]
+    vb = planes[:, :3] @ b - planes[:, 3]
+    return float(np.max(np.minimum(va, vb)))
+
+
+def _nearest_pairs(
+    caps: Sequence[CapsuleDef],
+    ends: Array,
+    pool: Sequence[Polytope],
+    radius: float,
+    count: int,
+    forced: set[tuple[str, str]],
+) -> list[tuple[int, Polytope]]:
+    """The ``count`` (capsule, obstacle) pairs nearest to each other, forced pairs first."""
+    lo = (ends.min(axis=1) - np.array([c.radius for c in caps])[:, None]).min(axis=0) - radius
+    hi = (ends.max(axis=1) + np.array([c.radius for c in caps])[:, None]).max(axis=0) + radius
+    scored = []
+    for ob in pool:
+        if np.any(ob.box[0] > hi) or np.any(ob.box[1] < lo):
+            if not any(o == ob.name for _, o in forced):
+                continue
+        for i, c in enumerate(caps):
+            gap = _capsule_bound(ends[i, 0], ends[i, 1], ob.planes) - c.radius
+            if (c.shape, ob.name) in forced:
+                scored.append((-np.inf, i, ob))
+            elif gap <= radius:
+                scored.append((gap, i, ob))
+    scored.sort(key=lambda s: (s[0], s[1], s[2].name))
+    return [(i, ob) for _, i, ob in scored[:count]]
+
+
+def _robot_pairs(
+    caps_a: Sequence[CapsuleDef],
+    ends_a: Array,
+    caps_b: Sequence[CapsuleDef],
+    ends_b: Array,
+    radius: float,
+    count: int,
+    forced: set[tuple[str, str]],
+) -> list[tuple[int, int]]:
+    """The ``count`` nearest (crane capsule, mobile capsule) pairs, forced pairs first."""
+    s = np.linspace(0, 1, 7)
+    scored = []
+    for i, ca_ in enumerate(caps_a):
+        pa = ends_a[i, 0] + s[:, None] * (ends_a[i, 1] - ends_a[i, 0])
+        for j, cb in enumerate(caps_b):
+            pb = ends_b[j, 0] + s[:, None] * (ends_b[j, 1] - ends_b[j, 0])
+            gap = (
+                float(np.min(np.linalg.norm(pa[:, None] - pb[None], axis=2)))
+                - ca_.radius
+                - cb.radius
+            )
+            if (ca_.shape, cb.shape) in forced:
+                scored.append((-np.inf, i, j))
+            elif gap <= radius:
+                scored.append((gap, i, j))
+    scored.sort()
+    return [(i, j) for _, i, j in scored[:count]]
+
+
+def _select(
+    boxes: Sequence[Array], pool: Sequence[Polytope], radius: float, count: int, forced: set[str]
+) -> list[Polytope]:
+    """The ``count`` obstacles of ``pool`` nearest to the boxes (within radius), forced first."""
+    scored = []
+    for ob in pool:
+        gap = min(_box_gap(b, ob.box) for b in boxes)
+        if ob.name in forced:
+            scored.append((-1.0, ob.name, ob))
+        elif gap <= radius:
+            scored.append((gap, ob.name, ob))
+    scored.sort(key=lambda s: (s[0], s[1]))
+    return [s[2] for s in scored[:count]]
+
+
+class ConstructionAttempt:
+    """Solves one task from one guess, refining its obstacle slots with coal's findings."""
+
+    def __init__(self, ws: Workspace, task: ConstructionTask, config: PlannerConfig) -> None:
+        """Prepare the compiled NLP and the element data of a task."""
+        self.ws, self.task, self.config = ws, task, config
+        cfg = config.nlp
+        self.shape: NlpShape = ws.shape(task.kind, len(task.elements), cfg)
+        self.cnlp: ConstructionNlp = ws.construction(self.shape, cfg)
+        self.data: list[ElementData] = [
+            element_data(ws.design, ws.scene, eid, self.shape, cfg.smooth_k)
+            for eid in task.elements
+        ]
+        self.crane, self.mobile = ws.fleet.crane.name, ws.fleet.mobile.name
+        base: dict[str, Array] = {"ground_z": np.array([[ws.scene.ground_z]])}
+        for name in (self.crane, self.mobile):
+            base[f"q0/{name}"] = np.asarray(task.start[name], dtype=float).reshape(-1, 1)
+        for j, d in enumerate(self.data):
+            base.update(element_params(j, d))
+        self.base_params = base
+        self.skeleton_place = self._place_waypoints()
+        self._p_blocks = self.cnlp.komo.p.index()
+
+    def _place_waypoints(self) -> list[int]:
+        if self.shape.kind == "pose":
+            return [0] * (len(self.task.elements) - 1) + [1]
+        return [4 * j + 4 for j in range(len(self.task.elements))]
+
+    def _pool(self, t: int) -> list[Polytope]:
+        """Obstacles that exist at waypoint t: placed elements, earlier skeleton elements, keep-outs."""
+        ids = set(self.task.placed)
+        for j, eid in enumerate(self.task.elements):
+            if self.skeleton_place[j] < t or (
+                self.shape.kind == "pose" and j < len(self.task.elements) - 1
+            ):
+                ids.add(eid)
+        return [self.ws.polytope(i) for i in sorted(ids)] + self.ws.keep_outs()
+
+    def run(self, base_xy: Array | None, should_stop: Callable[[], bool]) -> AttemptReport:
+        """One attempt: ``base_xy`` (2,) is the restart sample, None for the warm start."""
+        cfg = self.config.nlp
+        obstacles_final = self._pool(len(self.cnlp.waypoints) + 1)
+        hint = self.task.place_hint if base_xy is None else None
+        guess = construction_guess(
+            self.cnlp,
+            self.data,
+            [self.ws.scene.hulls[e] for e in self.task.elements],
+            self.task.start,
+            base_xy,
+            {n: self.ws.ik(n) for n in (self.crane, self.mobile)},
+            obstacles_final,
+            self.ws.scene.ground_z,
+            cfg,
+            self._placing_valid,
+            None if hint is None else hint.get(self.mobile),
+        )
+        xv: dict[str, Array] = {}
+        for name in (self.crane, self.mobile):
+            for t in range(1, self.cnlp.komo_steps + 1):
+                xv[f"q/{name}/{t}"] = guess.q[name][t - 1].reshape(-1, 1)
+        x = self.cnlp.komo.x.pack(xv)
+        forced: dict[tuple[int, str], set[tuple[str, str]]] = {}
+        solves = iterations = 0
+        report = AttemptReport(False, "not solved", base_xy=guess.base_xy)
+        for _ in range(MAX_REFINEMENTS + 1):
+            p, x, fixed = self._slots(x, forced)
+            if should_stop():
+                return AttemptReport(False, "stopped", solves=solves, base_xy=guess.base_xy)
+            sol = self.cnlp.komo.solve(x, p, should_stop, fixed)
+            solves += 1
+            iterations += sol.iterations
+            x = sol.x
+            if sol.violation > 10 * cfg.ipopt_tol:
+                return AttemptReport(
+                    False,
+                    f"the NLP found no feasible point (IPOPT {sol.status}; rows {sol.worst} "
+                    f"violated by {sol.violation:.3g})",
+                    cost=sol.cost,
+                    nlp_status=sol.status,
+                    violation=sol.violation,
+                    worst=sol.worst,
+                    solves=solves,
+                    iterations=iterations,
+                    base_xy=guess.base_xy,
+                )
+            report, missing = self._verify(sol, p)
+            report = _with(report, solves=solves, iterations=iterations, base_xy=guess.base_xy)
+            if report.ok or not missing:
+                return report
+            for key, names in missing.items():
+                forced.setdefault(key, set()).update(names)
+        return report
+
+    def _placing_valid(self, q: Array, element_id: str) -> bool:
+        """Is the mobile robot at ``q`` clear of the world, the element at its target included
+        (its tool may touch that element)?"""
+        scene = self.ws.scene
+        extra = [element_id] if element_id not in scene.placed else []
+        scene.add_placed(extra)
+        try:
+            v = scene.check(State({self.mobile: q}))
+        finally:
+            scene.remove_placed(extra)
+        robot = self.ws.fleet.mobile
+        for c in v.collisions:
+            names = {c.a, c.b}
+            if f"element:{element_id}" in names and any(
+                f"{self.mobile}/{s}" in names for s in robot.tool_shapes
+            ):
+                continue
+            if any(n.startswith(f"{self.mobile}/") for n in names):
+                return False
+        return not v.limit_violations
+
+    def _slots(
+        self, x: Array, forced: Mapping[tuple[int, str], set[tuple[str, str]]]
+    ) -> tuple[Array, Array, Array]:
+        """Fill the pair slots from the geometry at ``x``.
+
+        Returns (p, x with separating-plane guesses, mask of variables to hold fixed).
+        """
+        cfg = self.config.nlp
+        shape = self.shape
+        layout_p, layout_x = self.cnlp.komo.p, self.cnlp.komo.x
+        p0 = layout_p.pack(self.base_params)
+        geo = self.cnlp.evaluate(x, p0)
+        values = dict(self.base_params)
+        xv = layout_x.unpack(x)
+        fixed = np.zeros(layout_x.size, dtype=bool)
+        xblocks = layout_x.index()
+        radius = cfg.prefilter_radius
+        self._chosen = {}
+        for wp in self.cnlp.waypoints:
+            t = wp.t
+            pool = self._pool(t)
+            for name in (self.crane, self.mobile):
+                if t in self.cnlp.idle[name]:
+                    continue
+                caps = self.cnlp.capsules[name]
+                ends = geo[f"caps/{name}"][t - 1]
+                S = pair_slots(shape, len(caps))
+                pairs = _nearest_pairs(caps, ends, pool, radius, S, forced.get((t, name), set()))
+                sel = np.zeros((len(caps), S))
+                planes = np.zeros((S * shape.n_faces, 4))
+                planes[:, 3] = -PAD
+                bias = np.zeros((S, 1))
+                need = np.zeros((S, 1))
+                for s_, (ci, ob) in enumerate(pairs):
+                    sel[ci, s_] = 1.0
+                    P, b = pad_planes(ob.planes, shape.n_faces, cfg.smooth_k)
+                    planes[s_ * shape.n_faces : (s_ + 1) * shape.n_faces] = P
+                    bias[s_, 0] = b
+                    need[s_, 0] = caps[ci].radius + cfg.margin
+                values[f"pairs/{name}/{t}/sel"] = sel
+                values[f"pairs/{name}/{t}/planes"] = planes
+                values[f"pairs/{name}/{t}/bias"] = bias
+                values[f"pairs/{name}/{t}/need"] = need
+                self._chosen[(t, name)] = {(caps[ci].shape, ob.name) for ci, ob in pairs}
+            self._element_capsules(wp, geo, values, cfg.margin)
+            self._touch_face(wp, geo, values)
+            if f"rpairs/{t}/need" not in self._p_blocks:
+                continue
+            rp = _robot_pairs(
+                self.cnlp.capsules[self.crane],
+                geo[f"caps/{self.crane}"][t - 1],
+                self.cnlp.capsules[self.mobile],
+                geo[f"caps/{self.mobile}"][t - 1],
+                radius,
+                shape.robot_pairs,
+                forced.get((t, "robots"), set()),
+            )
+            sel_c = np.zeros((len(self.cnlp.capsules[self.crane]), shape.robot_pairs))
+            sel_m = np.zeros((len(self.cnlp.capsules[self.mobile]), shape.robot_pairs))
+            need_r = np.full((shape.robot_pairs, 1), -1.0)
+            flip = np.zeros((shape.robot_pairs, 1))
+            for s_, (ci, mi) in enumerate(rp):
+                sel_c[ci, s_] = sel_m[mi, s_] = 1.0
+                cc, cm = self.cnlp.capsules[self.crane][ci], self.cnlp.capsules[self.mobile][mi]
+                need_r[s_, 0] = (cc.radius + cm.radius + cfg.margin) ** 2
+                flip[s_, 0] = float(np.linalg.norm(cc.b - cc.a) > np.linalg.norm(cm.b - cm.a))
+            values[f"rpairs/{t}/flip"] = flip
+            values[f"rpairs/{t}/sel_crane"] = sel_c
+            values[f"rpairs/{t}/sel_mobile"] = sel_m
+            values[f"rpairs/{t}/need"] = need_r
+            self._chosen[(t, "robots")] = {
+                (
+                    self.cnlp.capsules[self.crane][ci].shape,
+                    self.cnlp.capsules[self.mobile][mi].shape,
+                )
+                for ci, mi in rp
+            }
+            for pr in wp.present:
+                if not pr.moving:
+                    continue
+                T_e = geo[f"element/{pr.index}"][t - 1]
+                V = (
+                    self.ws.scene.hulls[self.task.elements[pr.index]].vertices @ T_e[:3, :3].T
+                    + T_e[:3, 3]
+                )
+                box = np.stack([V.min(axis=0), V.max(axis=0)])
+                key = (t, f"element/{pr.index}")
+                want = {o for _, o in forced.get(key, set())}
+                chosen = _select([box], pool, radius, shape.element_slots, want)
+                verts, active = element_slot_params(chosen, shape)
+                values[f"eslots/{t}/{pr.index}/verts"] = verts
+                values[f"eslots/{t}/{pr.index}/active"] = active
+                name = f"sep/{t}/{pr.index}"
+                xv[name] = separating_guess(V, chosen, shape)
+                blk = xblocks[name]
+                mask = np.zeros(blk.shape, dtype=bool)
+                mask[:, len(chosen) :] = True  # empty slots: their planes are held
+                fixed[blk.start : blk.start + blk.size] = mask.ravel(order="F")
+                self._chosen[key] = {("", ob.name) for ob in chosen}
+        return layout_p.pack(values), layout_x.pack(xv), fixed
+
+    def _touch_face(self, wp: Waypoint, geo: Mapping[str, Array], values: dict[str, Array]) -> None:
+        """The face a touch at this waypoint is made on: the one the tool point is on now."""
+        name = f"touch/{wp.action}/{wp.element}"
+        if f"{name}/face" not in self._p_blocks:
+            return
+        agent = self.crane if wp.action == "pick" else self.mobile
+        d = self.data[wp.element]
+        T_e = geo[f"element/{wp.element}"][wp.t - 1]
+        tcp = geo[f"tool/{agent}"][wp.t - 1][:3, 3]
+        if wp.action == "handover":
+            # The grasp taken at the handover places the element: take its face from the
+            # placing configuration, where the guess puts the tool on the chosen face.
+            T_e = d.T_target
+            tcp = geo[f"tool/{agent}"][self.skeleton_place[wp.element] - 1][:3, 3]
+        local = np.linalg.solve(T_e[:3, :3], tcp - T_e[:3, 3])
+        vals = d.planes[:, :3] @ local - d.planes[:, 3]
+        i = int(np.argmax(vals))
+        mask = np.ones((len(d.planes), 1))
+        mask[i] = 0.0
+        values[f"{name}/face"] = d.planes[i].reshape(4, 1)
+        values[f"{name}/mask"] = mask
+
+    def _element_capsules(
+        self, wp: Waypoint, geo: Mapping[str, Array], values: dict[str, Array], margin: float
+    ) -> None:
+        """Fill the (capsule, present element) slots with the capsules nearest each element."""
+        t = wp.t
+        caps = [
+            (n, i, c)
+            for n in (self.crane, self.mobile)
+            for i, c in enumerate(self.cnlp.capsules[n])
+        ]
+        SC = self.shape.element_capsules
+        for pr in wp.present:
+            T_e = geo[f"element/{pr.index}"][t - 1]
+            eid = self.task.elements[pr.index]
+            hull = self.ws.scene.hulls[eid]
+            planes = np.column_stack(
+                [
+                    hull.planes[:, :3] @ T_e[:3, :3].T,
+                    hull.planes[:, 3] + (hull.planes[:, :3] @ T_e[:3, :3].T) @ T_e[:3, 3],
+                ]
+            )
+            scored = []
+            for k_, (name, i, c) in enumerate(caps):
+                if c.tool and name in pr.touching:
+                    continue
+                e = geo[f"caps/{name}"][t - 1, i]
+                scored.append((_capsule_bound(e[0], e[1], planes) - c.radius, k_, c))
+            scored.sort(key=lambda s_: (s_[0], s_[1]))
+            sel = np.zeros((len(caps), SC))
+            need = np.full((SC, 1), -PAD)
+            for s_, (_, k_, c) in enumerate(scored[:SC]):
+                sel[k_, s_] = 1.0
+                need[s_, 0] = c.radius + margin
+            values[f"ecaps/{t}/{pr.index}/sel"] = sel
+            values[f"ecaps/{t}/{pr.index}/need"] = need
+
+    def _verify(
+        self, sol: KomoSolution, p: Array
+    ) -> tuple[AttemptReport, dict[tuple[int, str], set[str]]]:
+        """Replay the solution in the collision world; collisions with unslotted obstacles."""
+        cfg = self.config
+        scene = self.ws.scene
+        geo = self.cnlp.evaluate(sol.x, p)
+        xv = self.cnlp.komo.x.unpack(sol.x)
+        names = (self.crane, self.mobile)
+        T = self.cnlp.komo_steps
+        q = self.cnlp.joint_values(sol.x, self.task.start)
+        poses = {eid: geo[f"element/{j}"] for j, eid in enumerate(self.task.elements)}
+        grasps: dict[str, dict[str, Array]] = {}
+        extra: list[str] = []
+        try:
+            for wp in self.cnlp.waypoints:
+                t = wp.t
+                now = {
+                    e
+                    for j, e in enumerate(self.task.elements)
+                    if self.skeleton_place[j] < t
+                    or (self.shape.kind == "pose" and j < len(self.task.elements) - 1)
+                }
+                add = sorted(now - scene.placed - self.task.placed)
+                scene.add_placed(add)
+                extra += add
+                held: dict[str, Held] = {}
+                for pr in wp.present:
+                    eid = self.task.elements[pr.index]
+                    for agent in sorted(pr.touching):
+                        T_tool = geo[f"tool/{agent}"][t - 1]
+                        G = np.linalg.solve(T_tool, poses[eid][t - 1])
+                        held[agent] = Held(eid, G)
+                        grasps.setdefault(eid, {}).setdefault(agent, G)
+                        gap = self._touch_gap(eid, poses[eid][t - 1], T_tool[:3, 3])
+                        if abs(gap) > cfg.nlp.touch_tolerance:
+                            return self._reject(
+                                sol,
+                                q,
+                                poses,
+                                grasps,
+                                wp,
+                                f"{agent}'s tool is {gap * 1e3:.0f} mm from the surface of {eid!r} it should touch",
+                            ), {}
+                state = State({n: q[n][t] for n in names}, held)
+                v = scene.check(state)
+                if wp.action == "place" and wp.element >= 0:
+                    eid = self.task.elements[wp.element]
+                    err = self._fit_error(poses[eid][t - 1], self.data[wp.element].T_target)
+                    if self.shape.kind == "seq" and err > cfg.nlp.fit_tolerance:
+                        return self._reject(
+                            sol,
+                            q,
+                            poses,
+                            grasps,
+                            wp,
+                            f"{eid!r} ends {err * 1e3:.2f} mm / mrad off its target",
+                        ), {}
+                if not v.valid:
+                    missing = self._missing(t, v.collisions)
+                    report = self._reject(
+                        sol, q, poses, grasps, wp, f"coal rejects it: {v.reason}", v
+                    )
+                    return report, missing
+        finally:
+            scene.remove_placed(extra)
+        return AttemptReport(
+            True, "", q, poses, grasps, sol.cost, sol.status, sol.violation, sol.worst
+        ), {}
+
+    def _reject(self, sol: KomoSolution, q, poses, grasps, wp, words: str, v=None) -> AttemptReport:
+        eid = self.task.elements[wp.element] if wp.element >= 0 else None
+        return AttemptReport(
+            False,
+            f"at {wp.action or 'waypoint'} (waypoint {wp.t}) {words}",
+            q,
+            poses,
+            grasps,
+            sol.cost,
+            sol.status,
+            sol.violation,
+            sol.worst,
+            wp.t,
+            wp.action,
+            eid,
+            v.collisions if v is not None else (),
+            v.limit_violations if v is not None else (),
+        )
+
+    def _missing(
+        self, t: int, collisions: Sequence[Collision]
+    ) -> dict[tuple[int, str], set[tuple[str, str]]]:
+        """Pairs coal found colliding that the NLP did not carry, by (waypoint, slot group)."""
+        out: dict[tuple[int, str], set[tuple[str, str]]] = {}
+        names = {self.crane, self.mobile}
+        for c in collisions:
+            for mover, other in ((c.a, c.b), (c.b, c.a)):
+                key: tuple[int, str] | None = None
+                pair: tuple[str, str] = ("", "")
+                if other.startswith(("element:", "keep-out:")):
+                    if mover.startswith("held:"):
+                        eid = mover[5:]
+                        if eid in self.task.elements:
+                            key = (t, f"element/{self.task.elements.index(eid)}")
+                            pair = ("", other)
+                    elif mover.split("/")[0] in names:
+                        agent, shape = mover.split("/", 1)
+                        key, pair = (t, agent), (shape, other)
+                elif mover.startswith(f"{self.crane}/") and other.startswith(f"{self.mobile}/"):
+                    key = (t, "robots")
+                    pair = (mover.split("/", 1)[1], other.split("/", 1)[1])
+                if key is not None and pair not in self._chosen.get(key, set()):
+                    out.setdefault(key, set()).add(pair)
+        return out
+
+    def _touch_gap(self, eid: str, T_e: Array, tcp: Array) -> float:
+        hull = self.ws.scene.hulls[eid]
+        local = np.linalg.solve(T_e[:3, :3], tcp - T_e[:3, 3])
+        return float(np.max(hull.planes[:, :3] @ local - hull.planes[:, 3]))
+
+    @staticmethod
+    def _fit_error(T: Array, T_target: Array) -> float:
+        dp = float(np.linalg.norm(T[:3, 3] - T_target[:3, 3]))
+        E = T[:3, :3].T @ T_target[:3, :3]
+        angle = float(np.arccos(np.clip((np.trace(E) - 1) / 2, -1.0, 1.0)))
+        return max(dp, angle)
+
+
+def _with(r: AttemptReport, **changes: object) -> AttemptReport:
+    from dataclasses import replace
+
+    return replace(r, **changes)  # type: ignore[arg-type]
