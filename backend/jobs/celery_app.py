@@ -97,6 +97,11 @@ class CeleryExecutor:
                 # The reaper and the next job's wake-up will make up for a lost one.
                 log.exception("could not send a wake-up to the broker")
 
+    @property
+    def owners(self) -> tuple[str, ...]:
+        """None here: the workers are other processes."""
+        return ()
+
     def stop(self, timeout: float = 10.0) -> None:
         """Stop the sender after what is pending."""
         self._wakeups.put(None)

@@ -12,6 +12,7 @@ import os
 import secrets
 import socket
 import threading
+from collections.abc import Collection
 from typing import Protocol
 
 from backend.jobs.supervisor import Supervisor
@@ -26,6 +27,29 @@ def worker_name(slot: str) -> str:
     return f"{socket.gethostname()}:{os.getpid()}:{slot}:{secrets.token_hex(3)}"
 
 
+def owner_gone(owner: str, mine: Collection[str] = ()) -> bool:
+    """True when a lease owner named a process of this host that no longer runs.
+
+    ``mine`` are this process's own owners: another owner with this process's pid was an
+    earlier process (a container restarted with the same pid). An owner of another host, or
+    whose pid is alive (perhaps reused), is not judged: its lease will tell.
+    """
+    host, _, rest = owner.partition(":")
+    pid_text = rest.split(":", 1)[0]
+    if host != socket.gethostname() or not pid_text.isdigit():
+        return False
+    pid = int(pid_text)
+    if pid == os.getpid():
+        return owner not in mine
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    except PermissionError:
+        return False
+    return False
+
+
 class Executor(Protocol):
     """Runs queued jobs somewhere."""
 
@@ -37,6 +61,11 @@ class Executor(Protocol):
 
     def stop(self, timeout: float = 10.0) -> None:
         """Stop taking jobs; running jobs go back to the queue."""
+
+    @property
+    def owners(self) -> Collection[str]:
+        """The lease owners of this process's workers."""
+        ...
 
 
 class NoExecutor:
@@ -51,6 +80,11 @@ class NoExecutor:
     def stop(self, timeout: float = 10.0) -> None:
         """Nothing to stop."""
 
+    @property
+    def owners(self) -> Collection[str]:
+        """None."""
+        return ()
+
 
 class EmbeddedExecutor:
     """``settings.workers`` supervisor threads in this process, each running one child at a time."""
@@ -61,6 +95,12 @@ class EmbeddedExecutor:
         self._wake = threading.Event()
         self._stop = threading.Event()
         self._threads: list[threading.Thread] = []
+        self._owners = [worker_name(f"w{i}") for i in range(settings.workers)]
+
+    @property
+    def owners(self) -> Collection[str]:
+        """The lease owners of the supervisor threads."""
+        return tuple(self._owners)
 
     def start(self) -> None:
         """Start the supervisor threads."""
@@ -76,7 +116,7 @@ class EmbeddedExecutor:
         self._wake.set()
 
     def _loop(self, slot: int) -> None:
-        owner = worker_name(f"w{slot}")
+        owner = self._owners[slot]
         supervisor = Supervisor(self.queue, self.settings, stop=self._stop)
         while not self._stop.is_set():
             try:
@@ -106,7 +146,7 @@ class EmbeddedExecutor:
 
 
 class Reaper:
-    """Requeues jobs whose lease expired, every ``reap_seconds``, and wakes the executor."""
+    """Requeues jobs of dead workers every ``reap_seconds`` and wakes the executor."""
 
     def __init__(self, queue: JobQueue, settings: Settings, executor: Executor) -> None:
         self.queue = queue
@@ -122,10 +162,13 @@ class Reaper:
     def _loop(self) -> None:
         while not self._stop.wait(self.settings.reap_seconds):
             try:
-                for _ in self.queue.reap():
+                for _ in self.queue.reap(gone=self._gone):
                     self.executor.notify()
             except Exception:
                 log.exception("reaper failed")
+
+    def _gone(self, owner: str) -> bool:
+        return owner_gone(owner, self.executor.owners)
 
     def stop(self) -> None:
         """Stop the thread."""

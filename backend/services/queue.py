@@ -10,7 +10,7 @@ insert-or-ignore on (job, order): a resumed run that reports a step again stores
 from __future__ import annotations
 
 import logging
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from datetime import timedelta
 from typing import Any, cast
@@ -267,22 +267,39 @@ class JobQueue:
         log.warning("job %d released (%s): now %s", claim.job_id, reason, status)
         return status
 
-    def reap(self) -> list[int]:
-        """Requeue running jobs whose lease expired (their worker died); returns their ids."""
+    def reap(self, gone: Callable[[str], bool] | None = None) -> list[int]:
+        """Requeue running jobs whose worker died; returns their ids.
+
+        A worker is dead when its lease expired, or, sooner, when ``gone(owner)`` says its
+        process no longer runs and it has missed two heartbeats (a restarted server need not
+        wait out the lease of the process it replaces).
+        """
         now = m.utcnow()
+        quiet = now - timedelta(seconds=2 * self.settings.heartbeat_seconds)
         with self.store.write() as s:
             jobs = s.scalars(
-                select(m.Job)
-                .where(m.Job.status == m.RUNNING, m.Job.lease_expires_at < now)
-                .with_for_update(skip_locked=True)
+                select(m.Job).where(m.Job.status == m.RUNNING).with_for_update(skip_locked=True)
             ).all()
             requeued = []
+            reaped = 0
             for job in jobs:
-                reason = f"the lease of {job.lease_owner} expired (no heartbeat)"
+                owner = job.lease_owner or "?"
+                if job.lease_expires_at is not None and job.lease_expires_at < now:
+                    reason = f"the lease of {owner} expired (no heartbeat)"
+                elif (
+                    gone is not None
+                    and job.heartbeat_at is not None
+                    and job.heartbeat_at < quiet
+                    and gone(owner)
+                ):
+                    reason = f"the worker process of {owner} is gone"
+                else:
+                    continue
+                reaped += 1
                 if self._requeue_or_fail(s, job, reason) == m.QUEUED:
                     requeued.append(job.id)
-        if jobs:
-            log.warning("reaper: %d expired lease(s), requeued %s", len(jobs), requeued)
+        if reaped:
+            log.warning("reaper: %d job(s) of dead workers, requeued %s", reaped, requeued)
         return requeued
 
     def queued(self) -> int:

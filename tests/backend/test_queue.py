@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import socket
 import subprocess
 import sys
 import time
@@ -12,6 +14,7 @@ from backend_helpers import make_settings, wall_zip
 from standin_engine import _step
 
 from backend.errors import ConflictError, NotFoundError, TooManyJobsError
+from backend.jobs.executor import owner_gone, worker_name
 from backend.schemas.designs import DesignOptions
 from backend.schemas.jobs import JobCreate
 from backend.services.accounts import AccountService
@@ -172,3 +175,26 @@ def test_event_numbers_count_per_job_without_gaps(store: Store, tmp_path: Path) 
     later, over = service.events_after(account, a, 10)
     assert [e.seq for e in later] == [11, 12, 13] and over
     assert service.get(account, a).progress.n_h == 2
+
+
+def test_a_dead_local_worker_is_reaped_before_its_lease_expires(
+    store: Store, tmp_path: Path
+) -> None:
+    settings = make_settings(tmp_path, lease_seconds=600, heartbeat_seconds=0.05)
+    q = JobQueue(store, settings)
+    _, _, (job_id,) = _setup(store, settings)
+    dead = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True
+    )
+    owner = f"{socket.gethostname()}:{dead.stdout.strip()}:w0:abcdef"
+    assert owner_gone(owner)
+    assert not owner_gone(f"{socket.gethostname()}:{os.getppid()}:w0:abcdef")  # alive
+    assert not owner_gone(f"elsewhere:{dead.stdout.strip()}:w0:abcdef")  # not ours to judge
+    mine = worker_name("w0")
+    assert not owner_gone(mine, mine=[mine])
+    assert owner_gone(mine, mine=[])  # this pid, but an earlier process (a restarted container)
+    claim = q.claim_next(owner)
+    assert claim is not None
+    assert q.reap() == []  # the lease has ten minutes left
+    time.sleep(0.15)  # two heartbeats missed
+    assert q.reap(gone=owner_gone) == [job_id]

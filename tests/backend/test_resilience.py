@@ -96,14 +96,15 @@ def _process(tmp_path: Path) -> ServerProcess:
 
 
 def test_the_server_killed_or_stopped_mid_job_finishes_it_after_a_restart(tmp_path: Path) -> None:
-    """First SIGKILL (a crash: the lease expires and the reaper requeues the job, one more
-    attempt), then SIGTERM (a clean stop: the job is given back at once, no attempt used)."""
+    """First SIGKILL (a crash: the restarted server sees that the old worker process is gone
+    and requeues the job, one more attempt), then SIGTERM (a clean stop: the job is given back
+    at once, no attempt used)."""
     proc = _process(tmp_path).start()
     try:
         with httpx.Client(base_url=proc.url, timeout=30) as c:
             for sig, attempts, reason in (
-                (signal.SIGKILL, 2, "expired"),
-                (signal.SIGTERM, 1, "stopped"),
+                (signal.SIGKILL, 2, ("is gone", "expired")),  # whichever the reaper saw first
+                (signal.SIGTERM, 1, ("stopped",)),
             ):
                 _, job = _start_slow_job(c)
                 wait_for(lambda job=job: _placed(c, job["id"]) >= 3)
@@ -119,6 +120,6 @@ def test_the_server_killed_or_stopped_mid_job_finishes_it_after_a_restart(tmp_pa
                 assert done["attempts"] == attempts, sig
                 events = _check_exactly_once_and_resumed(c, job["id"], placed_before)
                 reasons = [e[2]["reason"] for e in events if e[1] == "job_requeued"]
-                assert len(reasons) == 1 and reason in reasons[0], (sig, reasons)
+                assert len(reasons) == 1 and any(r in reasons[0] for r in reason), (sig, reasons)
     finally:
         proc.stop()
