@@ -57,9 +57,6 @@ class Settings(BaseSettings):
         description="Design files stored for the local account at start-up (skipped when the "
         "account already holds a design with the same content).",
     )
-    frontend_dir: Path | None = Field(
-        default=None, description="Static pages served at / (mounted by the frontend package)."
-    )
 
     # --- jobs --------------------------------------------------------------------------------
     executor: Literal["embedded", "celery", "none"] = Field(

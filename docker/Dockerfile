@@ -22,7 +22,6 @@ COPY pyproject.toml README.md alembic.ini ./
 COPY planner ./planner
 COPY backend ./backend
 COPY frontend ./frontend
-COPY samples ./samples
 RUN pip install .
 
 RUN useradd --create-home --uid 10001 montage && mkdir -p /data && chown montage /data

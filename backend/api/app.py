@@ -1,12 +1,15 @@
 """The FastAPI application: the API under ``/api``, problems for every error.
 
-``/`` and ``/viser`` are left to the frontend (static pages and the 3D review's websocket
-proxy), which mounts them on the app this returns; no API route lives there, and nothing
-is mounted at ``/`` as StaticFiles (it would answer the API's wrong-method requests).
+``/`` and ``/viser`` belong to the frontend (the static pages and the 3D review's websocket
+proxy): when the ``frontend`` package has a module ``frontend.web`` with an ``APIRouter``
+named ``router``, it is included after the API, so that ``/api`` always wins. No API route
+lives outside ``/api``, and nothing is mounted at ``/`` as StaticFiles (it would answer the
+API's wrong-method requests with its own ``Allow``).
 """
 
 from __future__ import annotations
 
+import importlib.util
 import logging
 from collections.abc import AsyncIterator, Awaitable, Callable
 from contextlib import asynccontextmanager
@@ -53,6 +56,13 @@ def _clean_openapi(spec: dict[str, Any], auth: str) -> dict[str, Any]:
     return spec
 
 
+def _include_frontend(app: FastAPI) -> None:
+    if importlib.util.find_spec("frontend.web") is None:
+        return
+    web = importlib.import_module("frontend.web")
+    app.include_router(web.router)
+
+
 def create_app(settings: Settings | None = None, state: ServiceState | None = None) -> FastAPI:
     """The application. Its lifespan starts the services (migrations, workers, reaper) unless a
     ``state`` is given, and stops them on shutdown."""
@@ -97,6 +107,7 @@ def create_app(settings: Settings | None = None, state: ServiceState | None = No
         return await call_next(request)
 
     app.include_router(api_router(), prefix="/api")
+    _include_frontend(app)
 
     def openapi() -> dict[str, Any]:
         if app.openapi_schema is None:

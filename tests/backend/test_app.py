@@ -1,0 +1,35 @@
+"""The app leaves ``/`` to the frontend: a ``frontend.web.router`` is included after the API."""
+
+from __future__ import annotations
+
+import importlib.machinery
+import sys
+import types
+from pathlib import Path
+
+import pytest
+from backend_helpers import LiveServer, make_settings
+from fastapi import APIRouter
+from fastapi.responses import HTMLResponse
+
+
+def test_the_frontend_router_mounts_at_the_root(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    router = APIRouter()
+
+    @router.get("/", response_class=HTMLResponse)
+    def index() -> str:
+        return "<h1>Montage</h1>"
+
+    @router.get("/api/health")
+    def shadow() -> dict[str, str]:  # must never win over the API
+        return {"status": "frontend"}
+
+    web = types.ModuleType("frontend.web")
+    web.__spec__ = importlib.machinery.ModuleSpec("frontend.web", None)
+    web.router = router  # type: ignore[attr-defined]
+    monkeypatch.setitem(sys.modules, "frontend.web", web)
+    with LiveServer(make_settings(tmp_path, executor="none")) as srv, srv.client() as c:
+        assert c.get("/").text == "<h1>Montage</h1>"
+        assert c.get("/api/health").json()["status"] == "ok"
