@@ -117,6 +117,7 @@ def summary(records: list[dict[str, Any]]) -> dict[str, Any]:
             "restarts_total": int(sum(r["restarts"] for r in rows)),
             "wall_s": stats([r["wall_s"] for r in warm]),
             "cpu_s": stats([r["cpu_s"] for r in warm]),
+            "ipopt_iterations": stats([float(r["iterations"]) for r in warm]),
             "wall_s_feasible": stats([r["wall_s"] for r in warm if r["status"] == "feasible"]),
             "first_solve_wall_s": [r["wall_s"] for r in rows if r["first_of_shape"]],
             "statuses": {
@@ -142,14 +143,19 @@ def main(argv: list[str] | None = None) -> int:
         default=str(Path.home() / ".cache" / "montage" / "nlp"),
         help="where compiled NLPs are cached ('' to run in CasADi's virtual machine)",
     )
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--verbose", action="store_true", help="log every failed attempt")
+    parser.add_argument(
+        "--nlp", default="{}", help="NlpConfig fields as JSON, e.g. '{\"margin\": 0.03}'"
+    )
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
+    if args.verbose:
+        logging.getLogger("planner.bounds").setLevel(logging.DEBUG)
 
     t_load = time.perf_counter()
     design = load_design(args.design)
     load_s = time.perf_counter() - t_load
-    nlp = NlpConfig(compile_dir=args.compile_dir or None)
+    nlp = NlpConfig(compile_dir=args.compile_dir or None, **json.loads(args.nlp))
     config = PlannerConfig(nlp=nlp)
     order = build_order(design)
     if args.limit:
@@ -210,6 +216,7 @@ def _record(r: BoundResult, first: bool) -> dict[str, Any]:
         "wall_s": r.wall_time,
         "cpu_s": r.cpu_time,
         "attempts": r.attempts,
+        "iterations": r.iterations,
         "restarts": r.restarts,
         "cost": None if not np.isfinite(r.cost) else r.cost,
         "reason": r.reason,

@@ -48,7 +48,7 @@ class NlpConfig:
     """(Capsule, obstacle) pairs per waypoint and agent kept apart: the nearest pairs of the
     guess, plus any coal finds colliding; fixed so one compiled NLP serves every element."""
 
-    element_slots: int = 4
+    element_slots: int = 3
     """Obstacles each carried element is kept clear of (separating planes), per waypoint."""
 
     robot_pairs: int = 3
@@ -110,6 +110,9 @@ class NlpConfig:
 
     ipopt_print_level: int = 0
     """IPOPT's print level (0: silent; 5: one line per iteration, for debugging)."""
+
+    ipopt_mu_init: float = 0.01
+    """IPOPT's initial barrier parameter: small, because the guesses start near feasibility."""
 
     ipopt_max_wall_time: float = 1.0
     """IPOPT stops a single solve after this many seconds: a deadline or cancel token is

@@ -130,6 +130,7 @@ class BoundResult:
         cost: the objective (f_path) of the solution, NaN when there is none.
         restarts: attempts after the first (§IV-E).
         attempts: NLP attempts made.
+        iterations: IPOPT iterations over all attempts.
         wall_time: seconds on the wall clock.
         cpu_time: seconds of this process's CPU.
         failure: the data of the last failure, None when feasible.
@@ -145,6 +146,7 @@ class BoundResult:
     cost: float = float("nan")
     restarts: int = 0
     attempts: int = 0
+    iterations: int = 0
     wall_time: float = 0.0
     cpu_time: float = 0.0
     failure: Failure | None = None

@@ -71,6 +71,7 @@ def construction_bound(
     budget_end = time.monotonic() + restarts.t_max
     last: AttemptReport | None = None
     n = 0
+    iterations = 0
     while n < restarts.max_attempts:
         if deadline.expired():
             return _failed(
@@ -84,6 +85,7 @@ def construction_bound(
         stop: Callable[[], bool] = lambda: deadline.expired() or time.monotonic() >= budget_end  # noqa: E731
         report = attempt.run(sample, stop)
         n += 1
+        iterations += report.iterations
         if report.ok:
             return result(
                 BoundStatus.FEASIBLE,
@@ -95,11 +97,14 @@ def construction_bound(
                 cost=report.cost,
                 restarts=n - 1,
                 attempts=n,
+                iterations=iterations,
             )
         last = report
         log.debug("%s attempt %d for %s: %s", bound, n, problem.skeleton.elements, report.reason)
     if deadline.expired():
-        return _failed(result, bound, problem, BoundStatus.TIMEOUT, "the deadline passed", n, last)
+        return _failed(
+            result, bound, problem, BoundStatus.TIMEOUT, "the deadline passed", n, last, iterations
+        )
     why = f"t_max = {restarts.t_max:g} s" if n < restarts.max_attempts else f"{n} attempts"
     return _failed(
         result, bound, problem, BoundStatus.INFEASIBLE, f"no solution within {why}", n, last
@@ -114,6 +119,7 @@ def _failed(
     words: str,
     n: int,
     last: AttemptReport | None,
+    iterations: int = 0,
 ) -> BoundResult:
     elements = ", ".join(repr(e) for e in problem.skeleton.elements)
     reason = f"{bound}: placing element {elements}: {words} ({n} attempts)"
@@ -139,6 +145,7 @@ def _failed(
         reason,
         restarts=max(0, n - 1),
         attempts=n,
+        iterations=iterations,
         failure=failure or Failure(element=problem.skeleton.elements[-1]),
     )
 

@@ -500,7 +500,7 @@ def build_construction_nlp(fleet: Fleet, shape: NlpShape, cfg: NlpConfig) -> Con
             "acceptable_tol": 1e-4,
             "acceptable_constr_viol_tol": cfg.ipopt_tol,
             "mu_strategy": "monotone",
-            "mu_init": 0.01,
+            "mu_init": cfg.ipopt_mu_init,
             "max_wall_time": cfg.ipopt_max_wall_time,
             "print_level": cfg.ipopt_print_level,
             **({"print_timing_statistics": "yes"} if cfg.ipopt_print_level >= 5 else {}),

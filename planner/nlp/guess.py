@@ -202,40 +202,42 @@ def _place_mobile(
 ) -> Array:
     """A mobile robot configuration touching a free face of the element at its target.
 
-    With a restart sample the base is pulled to the sample; otherwise faces are tried nearest
-    first with the base standing out along the face, and the first collision-free one wins.
+    Faces are tried nearest first (to the restart sample, or to where the robot stands), the
+    base standing out along the face (or at the sample); the first configuration that reaches
+    the face centre with the tool square to it and is collision-free wins, else the closest.
     """
     ix, iy = base
     tgt = e.T_target
     centre = apply(tgt, hull.vertices).mean(axis=0)
     faces = free_faces(hull, tgt, obstacles, ground_z)
     w = np.full(mobile.n_dof, 1e-3)
-    w[[ix, iy]] = 1.0
-    if sample is not None:
-        face = _pick_face(faces, np.asarray(sample), centre)
-        ref = previous.copy()
-        ref[[ix, iy]] = sample
-        return ik.solve(face.center, ref, approach=-face.normal, approach_weight=1.0, weights=w)
-    prev_xy = previous[[ix, iy]]
-    ranked = sorted(faces, key=lambda f: _face_score(f, prev_xy)) or [
+    w[[ix, iy]] = 1.0 if sample is None else 0.2
+    near = previous[[ix, iy]] if sample is None else np.asarray(sample, dtype=float)
+    ranked = sorted(faces, key=lambda f: _face_score(f, near)) or [
         Face(centre, np.array([0.0, 0.0, 1.0]))
     ]
-    first: Array | None = None
+    best: tuple[float, Array] | None = None
     for face in ranked[:4]:
         out = face.normal[:2]
-        if np.linalg.norm(out) < 0.3:  # a top or bottom face: come from the previous side
-            out = prev_xy - centre[:2]
+        if np.linalg.norm(out) < 0.3:  # a top or bottom face: come from the robot's side
+            out = near - centre[:2]
         out = out / max(float(np.linalg.norm(out)), 1e-9)
-        for reach in (1.8, 2.4):
+        bases = [near] if sample is not None else [face.center[:2] + out * r for r in (1.8, 2.4)]
+        for xy in bases:
             ref = previous.copy()
-            ref[[ix, iy]] = face.center[:2] + out * reach
+            ref[[ix, iy]] = xy
             q = ik.solve(face.center, ref, approach=-face.normal, approach_weight=1.0, weights=w)
-            if first is None:
-                first = q
-            if valid is None or valid(q, e.id):
+            T = mobile.tool_pose(q)
+            miss = float(np.linalg.norm(T[:3, 3] - face.center))
+            square = float(-(T[:3, :3] @ mobile.approach) @ face.normal)
+            ok = valid is None or valid(q, e.id)
+            score = miss + (0.0 if ok else 10.0) + (0.0 if square > 0.95 else 1.0)
+            if miss < 0.01 and square > 0.95 and ok:
                 return q
-    assert first is not None
-    return first
+            if best is None or score < best[0]:
+                best = (score, q)
+    assert best is not None
+    return best[1]
 
 
 def _base_xy(previous: Array, target_xy: Array, sample: Array | None) -> Array:

@@ -91,6 +91,8 @@ class Layout:
         for b in self.blocks:
             if b.name in values:
                 v = np.asarray(values[b.name], dtype=float)
+                if v.size == b.size:
+                    v = v.reshape(b.shape, order="F")
                 out[b.start : b.start + b.size] = np.broadcast_to(v, b.shape).ravel(order="F")
         return out
 

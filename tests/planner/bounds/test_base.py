@@ -1,0 +1,36 @@
+"""The shared bound interface: deadlines, cancel tokens, frozen results."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+import pytest
+
+from planner.bounds import BoundResult, BoundStatus, CancelToken, Deadline
+
+
+def test_deadline_counts_down_and_expires() -> None:
+    d = Deadline.after(0.05)
+    assert not d.expired() and 0 < d.remaining() <= 0.05
+    time.sleep(0.06)
+    assert d.expired() and d.remaining() == 0.0
+
+
+def test_never_only_stops_for_the_token() -> None:
+    token = CancelToken()
+    d = Deadline.never(token)
+    assert not d.expired() and d.remaining() == float("inf")
+    token.cancel()
+    assert d.expired() and d.cancelled and d.remaining() == 0.0
+
+
+def test_results_are_frozen_values() -> None:
+    r = BoundResult("seq", BoundStatus.FEASIBLE, configurations={"a": np.zeros((3, 2))})
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        r.status = BoundStatus.INFEASIBLE  # type: ignore[misc]
+    assert r.feasible
+    final = r.final_configuration()
+    assert final is not None and final["a"].shape == (2,)
+    assert BoundResult("seq", BoundStatus.TIMEOUT).final_configuration() is None

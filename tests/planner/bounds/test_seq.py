@@ -1,0 +1,122 @@
+"""P_pose and P_seq on a small design in build order; every solution replayed exactly with coal."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from helpers import SHARED_DESIGNS
+
+import planner
+from planner.bounds import BoundResult, BoundStatus, Deadline, pose_bound, seq_bound
+from planner.config import PlannerConfig
+from planner.design import Design
+from planner.problem import BoundProblem, make_problem
+from planner.scene import Held, State
+
+CONFIG = PlannerConfig()
+
+
+def build_order(design: Design) -> list[str]:
+    return [
+        e.id
+        for e in sorted(
+            design.elements,
+            key=lambda e: (round(float(e.aabb_world[0, 2]), 2), float(e.com_world[0])),
+        )
+    ]
+
+
+def replay(problem: BoundProblem, result: BoundResult) -> None:
+    """Every switch of a P_seq solution: within limits, collision-free by coal, in its mode."""
+    assert result.configurations is not None
+    fleet, scene = problem.fleet, problem.scene
+    scene.sync(problem.placed)
+    (eid,) = problem.skeleton.elements
+    crane, mobile = fleet.crane, fleet.mobile
+    holders = {1: (crane,), 2: (crane,), 3: (crane, mobile), 4: (mobile,)}
+    grasp = {}
+    for k in range(1, 5):
+        q = {name: v[k] for name, v in result.configurations.items()}
+        for r in fleet.robots:
+            assert r.within_limits(q[r.name]), r.limit_violations(q[r.name])
+        T_e = result.element_poses[eid][k - 1]
+        held = {}
+        for r in holders[k]:
+            G = np.linalg.solve(r.tool_pose(q[r.name]), T_e)
+            held[r.name] = Held(eid, G)
+            # stable: the grasp taken is the grasp kept
+            np.testing.assert_allclose(grasp.setdefault(r.name, G), G, atol=1e-6)
+        v = scene.check(State(q, held))
+        assert v.valid, f"switch {k} of {eid}: {v.reason}"
+    # pick at the stock with the hook over the centre of mass; fitPose at the target
+    T_target = problem.design.element(eid).T_world_element
+    np.testing.assert_allclose(result.element_poses[eid][3], T_target, atol=1e-5)
+    stock = problem.design.site.stock_center
+    com_stock = (
+        result.element_poses[eid][0][:3, :3]
+        @ np.linalg.solve(T_target[:3, :3], problem.design.element(eid).com_world - T_target[:3, 3])
+        + result.element_poses[eid][0][:3, 3]
+    )
+    np.testing.assert_allclose(com_stock[:2], stock[:2], atol=1e-6)
+    hook = crane.tool_pose(result.configurations[crane.name][1])[:3, 3]
+    np.testing.assert_allclose(hook[:2], com_stock[:2], atol=1e-5)
+    # postLift and preHandover
+    V = scene.hulls[eid].vertices
+    lifted = V @ result.element_poses[eid][1][:3, :3].T + result.element_poses[eid][1][:3, 3]
+    assert lifted[:, 2].min() >= stock[2] + CONFIG.nlp.lift_clearance - 1e-5
+    above = V @ result.element_poses[eid][2][:3, :3].T + result.element_poses[eid][2][:3, 3]
+    target_top = (V @ T_target[:3, :3].T + T_target[:3, 3])[:, 2].max()
+    assert above[:, 2].min() >= target_top + CONFIG.nlp.handover_clearance - 1e-5
+
+
+def test_every_element_of_a_small_design_in_build_order(stack, stack_workspace) -> None:
+    order = build_order(stack)
+    start = stack_workspace.fleet.home()
+    for i, eid in enumerate(order):
+        problem = make_problem(stack, [eid], order[:i], workspace=stack_workspace, start=start)
+        pose = pose_bound(problem, CONFIG, Deadline.never())
+        assert pose.feasible, pose.reason
+        hint = {"mobile": pose.configurations["mobile"][-1]}  # type: ignore[index]
+        seq = seq_bound(problem.with_hint(hint), CONFIG, Deadline.never())
+        assert seq.feasible, seq.reason
+        assert seq.configurations is not None
+        assert seq.configurations["crane"].shape == (5, 6) and seq.configurations[
+            "mobile"
+        ].shape == (5, 6)
+        assert seq.waypoints == tuple(f"{a} {eid}" for a in ("pick", "liftUp", "handover", "place"))
+        assert set(seq.grasps[eid]) == {"crane", "mobile"}
+        assert seq.cost == seq.cost and seq.attempts >= 1 and seq.wall_time > 0
+        replay(problem, seq)
+        start = seq.final_configuration()
+        assert start is not None
+
+
+def test_seq_without_a_pose_hint(stack, stack_workspace) -> None:
+    order = build_order(stack)
+    problem = make_problem(stack, [order[3]], order[:3], workspace=stack_workspace)
+    seq = seq_bound(problem, CONFIG, Deadline.never())
+    assert seq.feasible, seq.reason
+    replay(problem, seq)
+
+
+def test_an_expired_deadline_is_a_timeout(stack, stack_workspace) -> None:
+    problem = make_problem(stack, ["b0"], workspace=stack_workspace)
+    r = seq_bound(problem, CONFIG, Deadline.after(-1.0))
+    assert r.status is BoundStatus.TIMEOUT and r.configurations is None
+
+
+@pytest.mark.slow
+def test_wall_52_in_build_order() -> None:
+    """The full check of the issue on a real design (the pavilion's run is bench/bounds.py)."""
+    wall = planner.load_design(SHARED_DESIGNS / "wall_52")
+    order = build_order(wall)
+    problem = make_problem(wall, [order[0]])
+    start = problem.fleet.home()
+    for i, eid in enumerate(order):
+        problem = make_problem(wall, [eid], order[:i], workspace=problem.workspace, start=start)
+        pose = pose_bound(problem, CONFIG, Deadline.never())
+        hint = {"mobile": pose.configurations["mobile"][-1]} if pose.feasible else None  # type: ignore[index]
+        seq = seq_bound(problem.with_hint(hint), CONFIG, Deadline.never())
+        assert seq.feasible, seq.reason
+        replay(problem, seq)
+        start = seq.final_configuration()

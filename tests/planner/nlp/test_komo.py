@@ -1,0 +1,78 @@
+"""The KOMO-style builder: layouts, idle agents, path costs, constraints, and a solve."""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from planner.nlp.komo import AgentVars, KomoBuilder, Layout
+
+
+def _agents() -> list[AgentVars]:
+    return [
+        AgentVars("a", np.full(2, -5.0), np.full(2, 5.0), np.ones(2)),
+        AgentVars("b", np.full(1, -5.0), np.full(1, 5.0), np.array([2.0])),
+    ]
+
+
+def test_layout_packs_and_unpacks_column_major() -> None:
+    kb = KomoBuilder(_agents(), n_phases=2)
+    kb.parameter("M", (2, 3))
+    nlp = kb.build("t", {"max_iter": 5})
+    M = np.arange(6.0).reshape(2, 3)
+    p = nlp.p.pack({"M": M})
+    np.testing.assert_array_equal(nlp.p.unpack(p)["M"], M)
+    assert isinstance(nlp.x, Layout) and nlp.x.size == 2 * (2 + 1)
+
+
+def test_idle_agents_have_no_variables_there() -> None:
+    kb = KomoBuilder(_agents(), n_phases=3, idle={"b": {1, 2}})
+    names = {b.name for b in kb.build("t", {"max_iter": 5}).x.blocks}
+    assert "q/b/1" not in names and "q/b/2" not in names and "q/b/3" in names
+    assert kb.q("b", 2) is kb.q("b", 0)
+
+
+def test_a_straight_line_is_the_optimum_of_squared_steps() -> None:
+    """Min Σ|q_t - q_{t-1}|² from q0 to a fixed end: equal steps."""
+    kb = KomoBuilder(_agents(), n_phases=4)
+    goal = kb.parameter("goal", (2, 1))
+    kb.equal("end", kb.q("a", kb.switch_step(4)) - goal)
+    kb.constrain("stay", kb.q("b", 4) - kb.q("b", 0), -0.1, 0.1)
+    kb.path_cost(1.0)
+    nlp = kb.build("line", {"max_iter": 50})
+    p = nlp.p.pack({"q0/a": [0.0, 0.0], "q0/b": [1.0], "goal": [4.0, -2.0]})
+    sol = nlp.solve(nlp.x.pack({}), p)
+    assert sol.converged and sol.violation < 1e-6
+    xs = nlp.x.unpack(sol.x)
+    for t in range(1, 5):
+        np.testing.assert_allclose(xs[f"q/a/{t}"].ravel(), [t * 1.0, -t * 0.5], atol=1e-6)
+    assert sol.cost == pytest.approx(4 * (1 + 0.25), rel=1e-6)
+
+
+def test_violation_names_the_constraint_block() -> None:
+    kb = KomoBuilder(_agents(), n_phases=1)
+    kb.constrain("impossible", kb.q("a", 1)[0] ** 2, -math.inf, -1.0)
+    nlp = kb.build("bad", {"max_iter": 30})
+    sol = nlp.solve(nlp.x.pack({}), nlp.p.pack({}))
+    assert not sol.converged and sol.worst == "impossible" and sol.violation >= 1.0 - 1e-6
+
+
+def test_fixed_variables_stay_put() -> None:
+    kb = KomoBuilder(_agents(), n_phases=1)
+    kb.cost(kb.q("a", 1) - ca.DM([3.0, 3.0]))
+    nlp = kb.build("fix", {"max_iter": 30})
+    x0 = nlp.x.pack({"q/a/1": [1.0, 2.0]})
+    fixed = np.zeros(nlp.x.size, dtype=bool)
+    fixed[nlp.x.index()["q/a/1"].start] = True
+    sol = nlp.solve(x0, nlp.p.pack({}), fixed=fixed)
+    np.testing.assert_allclose(nlp.x.unpack(sol.x)["q/a/1"].ravel(), [1.0, 3.0], atol=1e-6)
+
+
+def test_a_stopped_solve_does_not_run() -> None:
+    kb = KomoBuilder(_agents(), n_phases=1)
+    nlp = kb.build("stop", {"max_iter": 30})
+    sol = nlp.solve(nlp.x.pack({}), nlp.p.pack({}), should_stop=lambda: True)
+    assert sol.status == "stopped" and sol.iterations == 0
