@@ -87,6 +87,9 @@ class PlanStep(_Model):
         default=False, description="The element must be held or shored until later steps."
     )
     support_note: str | None = Field(default=None, description="Where and why, in words.")
+    support_parts: list[str] = Field(
+        default_factory=list, description="Elements to hold or shore from this step on."
+    )
     timings: list[BoundTiming] = Field(default_factory=list)
     restarts: int = Field(default=0, ge=0)
     used_rrt: bool = Field(default=False, description="The path came from the RRT fallback.")

@@ -24,21 +24,14 @@ from typing import Any, Literal
 import casadi as ca
 import numpy as np
 import scipy.sparse as sp
+from highspy import Highs as _Highs
+from highspy import HighsLp as _HighsLp
+from highspy import HighsModelStatus as _Status
+from highspy import MatrixFormat as _MatrixFormat
 from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
 Bool = NDArray[np.bool_]
-
-try:  # pragma: no cover - depends on the environment
-    from highspy import Highs as _Highs
-    from highspy import HighsLp as _HighsLp
-    from highspy import HighsModelStatus as _Status
-    from highspy import MatrixFormat as _MatrixFormat
-except ImportError:
-    from scipy.optimize._highspy._core import HighsLp as _HighsLp
-    from scipy.optimize._highspy._core import HighsModelStatus as _Status
-    from scipy.optimize._highspy._core import MatrixFormat as _MatrixFormat
-    from scipy.optimize._highspy._core import _Highs
 
 LPStatus = Literal["optimal", "infeasible", "timeout", "error"]
 
