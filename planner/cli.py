@@ -123,6 +123,50 @@ def cmd_samples(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_plan(args: argparse.Namespace) -> int:
+    """``montage plan DESIGN -o PLAN``: plan a design and write ``montage.plan/1`` JSON."""
+    from planner.design import load_design
+    from planner.run import PlannerParams, plan_design
+
+    try:
+        design = load_design(args.design)
+    except DesignError as exc:
+        print(f"invalid: {exc}", file=sys.stderr)
+        return 1
+    params = PlannerParams(
+        psi=args.psi,
+        n_max=args.n_max,
+        t_subgoal=args.t_subgoal,
+        t_total=args.t_total,
+        paths=not args.no_paths,
+        seed=args.seed,
+    )
+    total = len(design.elements)
+    bar = _progress_bar(sys.stderr.isatty())
+
+    def on_event(event: dict[str, Any]) -> None:
+        kind = event["type"]
+        if bar is not None and "parts_placed" in event:
+            bar("placed", int(event["parts_placed"]), total)
+        if kind == "subgoal_failed":
+            print(f"subgoal {event['subgoal']} failed: {event['reason']}", file=sys.stderr)
+
+    plan = plan_design(design, params, on_event=on_event)
+    Path(args.output).write_text(plan.to_json())
+    s = plan.summary
+    print(
+        f"{plan.status}: {s.parts_placed} of {s.parts_total} placed in {s.planning_seconds:.1f} s "
+        f"({s.subgoals} subgoals); construction {s.construction_seconds / 3600:.2f} h; "
+        f"restarts {s.restarts_percent:.1f} %, RRT {s.rrt_percent:.1f} %"
+    )
+    for f in s.failures:
+        print(f"not placed: {f.element} ({f.bound}): {f.reason}")
+    if s.needs_support:
+        print(f"needs temporary support: {', '.join(s.needs_support)}")
+    print(f"wrote {args.output}")
+    return 0 if plan.status == "complete" else 1
+
+
 def add_commands(sub: Any) -> None:
     """Register the engine's subcommands on an argparse subparsers object."""
     p = sub.add_parser("validate", help="check a design and print its figures or its errors")
@@ -139,6 +183,17 @@ def add_commands(sub: Any) -> None:
     p.add_argument("--ground-z", type=float, help="ground height in metres")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=cmd_validate)
+
+    p = sub.add_parser("plan", help="plan a design: order and motions of every element")
+    p.add_argument("design", help="a bundle, .glb/.gltf or .3dm file")
+    p.add_argument("-o", "--output", required=True, help="the plan JSON to write")
+    p.add_argument("--psi", choices=["neighbors", "statics"], default="neighbors")
+    p.add_argument("--n-max", type=int, default=1, help="largest horizon n_h")
+    p.add_argument("--t-subgoal", type=float, default=60.0, help="budget per subgoal, s")
+    p.add_argument("--t-total", type=float, default=None, help="budget of the run, s")
+    p.add_argument("--no-paths", action="store_true", help="switching configurations only")
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=cmd_plan)
 
     p = sub.add_parser("schema", help="print a JSON Schema")
     p.add_argument("name", choices=["design", "plan"])

@@ -1,0 +1,335 @@
+"""The receding-horizon loop: subgoal after subgoal until every element stands (paper §IV-B,
+§V-D.2, Fig. 5).
+
+Each subgoal places n_h more elements (:func:`planner.search.solve_subgoal`), starting from the
+configuration and the structure the previous one left. n_h adapts: it starts at n_max, drops
+by one when a subgoal fails within its budget, and rises again after two consecutive
+successes. When a subgoal fails at n_h = 1, the elements it tried are set aside with their
+diagnosis (which bound, why) and the run goes on with the rest where that is physically
+possible; it stops with the diagnosis when nothing that remains can be placed.
+
+After each solved subgoal the plan so far is a checkpoint: a run resumed from it
+(:func:`plan_design` with ``resume``) continues exactly where it stood, because each subgoal's
+restarts are seeded by its index.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from planner.bounds.base import Deadline
+from planner.bounds.stab import shoring
+from planner.config import PlannerConfig
+from planner.design import Design
+from planner.logic import domain_of
+from planner.nlp.workspace import Workspace
+from planner.plan import Failure, Plan, PlanStep, PlanSummary
+from planner.problem import make_problem
+from planner.search import PathPlanner, SearchConfig, SearchContext, SubgoalResult, solve_subgoal
+from planner.stability import StaticsModel
+from planner.steps import steps_of
+
+log = logging.getLogger(__name__)
+
+Event = dict[str, Any]
+
+
+@dataclass(frozen=True)
+class HorizonConfig:
+    """The receding horizon.
+
+    Attributes:
+        n_max: the largest horizon n_h (the paper compares 1 to 4).
+        t_subgoal: budget of one subgoal, s; a subgoal that runs out fails at this n_h.
+        t_total: budget of the whole run, s (inf: none).
+        paths: plan the motions between switches (P_full / P_RRT) — False keeps P_seq's
+            switching configurations only.
+    """
+
+    n_max: int = 1
+    t_subgoal: float = 60.0
+    t_total: float = float("inf")
+    paths: bool = True
+
+
+@dataclass
+class _Run:
+    placed: set[str] = field(default_factory=set)
+    held: set[str] = field(default_factory=set)
+    skipped: dict[str, Failure] = field(default_factory=dict)
+    steps: list[PlanStep] = field(default_factory=list)
+    horizon: list[int] = field(default_factory=list)
+    start: dict[str, np.ndarray] = field(default_factory=dict)
+    n_h: int = 1
+    streak: int = 0
+    subgoal: int = 0
+
+
+def _resume(run: _Run, plan: Plan, fleet_home: Mapping[str, np.ndarray]) -> None:
+    run.steps = list(plan.steps)
+    run.placed = {s.element for s in plan.steps}
+    run.held = {p for s in plan.steps for p in s.support_parts}
+    run.skipped = {f.element: f for f in plan.summary.failures}
+    run.horizon = list(plan.summary.horizon)
+    run.subgoal = (max(s.subgoal for s in plan.steps) + 1) if plan.steps else 0
+    run.start = {k: np.asarray(v, dtype=float) for k, v in fleet_home.items()}
+    for step in reversed(plan.steps):  # the last configuration of each agent
+        for tr in step.trajectories:
+            if tr.agent in run.start and tr.q:
+                run.start[tr.agent] = np.asarray(tr.q[-1], dtype=float)
+        if step.trajectories:
+            break
+    if run.horizon:
+        run.n_h = run.horizon[-1]
+
+
+def plan_design(
+    design: Design,
+    config: PlannerConfig,
+    search: SearchConfig,
+    horizon: HorizonConfig,
+    *,
+    on_event: Callable[[Event], None] | None = None,
+    resume: Plan | None = None,
+    deadline: Deadline | None = None,
+    paths: PathPlanner | None = None,
+    parameters: Mapping[str, Any] | None = None,
+    robots: Mapping[str, Any] | None = None,
+) -> Plan:
+    """Plan the whole design; the plan's status says whether it is complete."""
+    t_start = time.perf_counter()
+    emit = on_event or (lambda _e: None)
+    overall = deadline or Deadline.never()
+    problem = make_problem(design, ())
+    workspace: Workspace = problem.workspace
+    statics = StaticsModel.build(design, config.stability) if search.stab.psi == "statics" else None
+    domain = domain_of(
+        design, priority=lambda e, soon: -sum(n in soon for n in design.neighbors[e])
+    )
+    ctx = SearchContext(design, domain, workspace, statics)
+    run = _Run(n_h=horizon.n_max, start=workspace.fleet.home())
+    if resume is not None:
+        _resume(run, resume, workspace.fleet.home())
+    previous_seconds = resume.summary.planning_seconds if resume is not None else 0.0
+    total = len(design.elements)
+    status = "complete"
+    emit({"type": "started", "parts_total": total, "parts_placed": len(run.placed)})
+    while len(run.placed) + len(run.skipped) < total:
+        if overall.expired():
+            status = "cancelled" if overall.cancelled else "partial"
+            break
+        remaining = frozenset(set(domain.elements) - run.placed - set(run.skipped))
+        sub_domain = domain if not run.skipped else _without(domain, run.skipped)
+        ctx.domain = sub_domain
+        emit(
+            {
+                "type": "subgoal_started",
+                "subgoal": run.subgoal,
+                "n_h": run.n_h,
+                "parts_placed": len(run.placed),
+            }
+        )
+        budget = Deadline(min(overall.at, time.monotonic() + horizon.t_subgoal), overall.token)
+        t0 = time.perf_counter()
+        result = solve_subgoal(
+            ctx,
+            frozenset(run.placed),
+            frozenset(run.held),
+            run.start,
+            min(run.n_h, len(remaining)),
+            config,
+            search,
+            budget,
+            paths=paths if horizon.paths else None,
+            seed=run.subgoal,
+        )
+        seconds = time.perf_counter() - t0
+        if result.feasible:
+            steps = _steps(ctx, run, result, workspace)
+            run.steps += steps
+            run.placed |= set(result.order)
+            run.horizon.append(run.n_h)
+            run.start = _end_configuration(result, run.start)
+            emit(
+                {
+                    "type": "subgoal_solved",
+                    "subgoal": run.subgoal,
+                    "n_h": run.n_h,
+                    "seconds": seconds,
+                    "parts_placed": len(run.placed),
+                    "steps": [s.model_dump() for s in steps],
+                    "estimate_left": _estimate(run, total, time.perf_counter() - t_start),
+                }
+            )
+            run.subgoal += 1
+            run.streak += 1
+            if run.streak >= 2 and run.n_h < horizon.n_max:
+                run.n_h += 1
+                run.streak = 0
+                emit({"type": "horizon", "n_h": run.n_h, "why": "two subgoals in a row solved"})
+            continue
+        emit(
+            {
+                "type": "subgoal_failed",
+                "subgoal": run.subgoal,
+                "n_h": run.n_h,
+                "seconds": seconds,
+                "reason": result.reason,
+            }
+        )
+        if overall.expired():
+            status = "cancelled" if overall.cancelled else "partial"
+            break
+        run.streak = 0
+        if run.n_h > 1:
+            run.n_h -= 1
+            emit({"type": "horizon", "n_h": run.n_h, "why": "the subgoal failed within its budget"})
+            continue
+        newly = _set_aside(run, result, remaining)
+        if not newly:
+            status = "failed"
+            break
+    if status == "complete" and run.skipped:
+        status = "partial"
+    plan = _plan(
+        design,
+        run,
+        status,
+        previous_seconds + time.perf_counter() - t_start,
+        parameters,
+        robots,
+        total,
+    )
+    emit({"type": "finished", "status": status, "parts_placed": len(run.placed)})
+    return plan
+
+
+def _without(domain: Any, skipped: Mapping[str, Failure]) -> Any:
+    from dataclasses import replace
+
+    return replace(domain, elements=tuple(e for e in domain.elements if e not in skipped))
+
+
+def _set_aside(run: _Run, result: SubgoalResult, remaining: frozenset[str]) -> list[str]:
+    """Set aside the elements the failed subgoal tried, with their diagnosis."""
+    newly = []
+    for element, (bound, reason) in result.failed.items():
+        if element in remaining and element not in run.skipped:
+            run.skipped[element] = Failure(element=element, bound=_bound(bound), reason=reason)
+            newly.append(element)
+    if not newly and not result.failed and result.reason:
+        # Nothing passed P_stab: what remains rests only on elements set aside (or floats).
+        aside = sorted(run.skipped)
+        why = (
+            "it rests only on elements that could not be placed ("
+            + ", ".join(aside[:6])
+            + (" …" if len(aside) > 6 else "")
+            + ")"
+            if aside
+            else result.reason
+        )
+        for element in sorted(remaining):
+            run.skipped[element] = Failure(element=element, bound="stab", reason=why)
+        return []
+    return newly
+
+
+def _bound(name: str) -> Any:
+    return {"paths": "full"}.get(name, name)
+
+
+def _end_configuration(
+    result: SubgoalResult, start: Mapping[str, np.ndarray]
+) -> dict[str, np.ndarray]:
+    end = result.seq.final_configuration() if result.seq is not None else None
+    trajectories = getattr(result.paths, "final_configuration", None)
+    if callable(trajectories):
+        end = trajectories()
+    return {k: np.asarray(v) for k, v in (end or start).items()}
+
+
+def _steps(ctx: SearchContext, run: _Run, result: SubgoalResult, ws: Workspace) -> list[PlanStep]:
+    support_parts: list[tuple[str, ...]] = []
+    notes: list[str | None] = []
+    standing = set(run.placed)
+    assert result.stab is not None
+    for k, element in enumerate(result.order):
+        standing.add(element)
+        if result.stab.stable[k] is False and ctx.statics is not None:
+            parts, note = shoring(ctx.statics, standing, run.held, element)
+            run.held |= set(parts)
+            support_parts.append(parts)
+            notes.append(note)
+        else:
+            support_parts.append(())
+            notes.append(None)
+        # The structure closed around the shored parts: release them once it stands alone.
+        if (
+            run.held
+            and ctx.statics is not None
+            and result.stab.stable[k] is not False
+            and ctx.statics.evaluate(standing).stable
+        ):
+            run.held.clear()
+    return steps_of(
+        result,
+        ws.fleet,
+        subgoal=run.subgoal,
+        first_order=len(run.steps),
+        support_parts=support_parts,
+        support_notes=notes,
+    )
+
+
+def _estimate(run: _Run, total: int, elapsed: float) -> float:
+    done = max(1, len(run.placed))
+    return elapsed / done * (total - len(run.placed) - len(run.skipped))
+
+
+def _plan(
+    design: Design,
+    run: _Run,
+    status: str,
+    seconds: float,
+    parameters: Mapping[str, Any] | None,
+    robots: Mapping[str, Any] | None,
+    total: int,
+) -> Plan:
+    bound_seconds: dict[str, float] = {}
+    seq_calls = restarted = 0
+    for step in run.steps:
+        for t in step.timings:
+            bound_seconds[t.bound] = bound_seconds.get(t.bound, 0.0) + t.seconds
+            if t.bound == "seq":
+                seq_calls += 1
+                restarted += t.restarts > 0
+    summary = PlanSummary(
+        parts_total=total,
+        parts_placed=len(run.steps),
+        planning_seconds=seconds,
+        construction_seconds=sum(s.duration for s in run.steps),
+        subgoals=len(run.horizon),
+        restarts_percent=100.0 * restarted / seq_calls if seq_calls else 0.0,
+        rrt_percent=100.0 * sum(s.used_rrt for s in run.steps) / len(run.steps)
+        if run.steps
+        else 0.0,
+        bound_seconds=bound_seconds,
+        needs_support=[s.element for s in run.steps if s.needs_support],
+        failures=list(run.skipped.values()),
+        horizon=run.horizon,
+    )
+    return Plan(
+        design_name=design.name,
+        design_hash=design.content_hash,
+        parameters=dict(parameters or {}),
+        robots=dict(robots or {}),
+        steps=run.steps,
+        summary=summary,
+        status=status,  # type: ignore[arg-type]
+    )

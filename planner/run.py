@@ -1,0 +1,126 @@
+"""The planner's entry point for scripts, the CLI and the service: parameters in, plan out.
+
+:class:`PlannerParams` is the edge format of a planning request (validated, documented, with a
+JSON Schema); :func:`plan_design` turns it into the engine's frozen configurations and runs the
+receding-horizon loop of :mod:`planner.horizon`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import replace
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from planner.bounds.base import CancelToken, Deadline
+from planner.bounds.stab import StabConfig
+from planner.config import PlannerConfig
+from planner.design import Design
+from planner.horizon import HorizonConfig
+from planner.horizon import plan_design as _plan_design
+from planner.plan import Plan
+from planner.search import SearchConfig
+
+
+class PlannerParams(BaseModel):
+    """What a user may choose for a planning run."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    psi: Literal["neighbors", "statics"] = Field(
+        default="neighbors",
+        description="Stability function ranking the orders (paper §V-D.3): neighbors (fast) or "
+        "statics (equilibrium of every partial structure).",
+    )
+    n_max: int = Field(default=1, ge=1, le=4, description="Largest horizon n_h.")
+    t_subgoal: float = Field(default=60.0, gt=0, le=3600, description="Budget per subgoal, s.")
+    t_total: float | None = Field(default=None, gt=0, description="Budget of the run, s.")
+    paths: bool = Field(
+        default=True, description="Plan the motions between switches (P_full / P_RRT)."
+    )
+    allow_support: bool = Field(
+        default=True,
+        description="With statics: place elements that need temporary support (flagged), "
+        "rather than fail.",
+    )
+    max_candidates: int = Field(default=20, ge=1, le=100, description="|B'| ≤ this.")
+    seed: int = Field(default=0, ge=0, le=2**31, description="Seed of the stochastic restarts.")
+
+
+def configs(params: PlannerParams) -> tuple[PlannerConfig, SearchConfig, HorizonConfig]:
+    """The engine's configurations for a request."""
+    base = PlannerConfig()
+    planner = replace(
+        base,
+        pose=replace(base.pose, seed=params.seed),
+        seq=replace(base.seq, seed=params.seed),
+    )
+    search = SearchConfig(
+        stab=StabConfig(psi=params.psi, allow_support=params.allow_support),
+        max_candidates=params.max_candidates,
+    )
+    horizon = HorizonConfig(
+        n_max=params.n_max,
+        t_subgoal=params.t_subgoal,
+        t_total=params.t_total if params.t_total is not None else float("inf"),
+        paths=params.paths,
+    )
+    return planner, search, horizon
+
+
+def _path_planner() -> Any:
+    """The path bounds (P_full, then P_RRT and smoothing) when they are installed."""
+    try:
+        from planner.paths import plan_paths
+    except ImportError:
+        return None
+    return plan_paths
+
+
+def plan_design(
+    design: Design,
+    params: PlannerParams | dict[str, Any] | None = None,
+    *,
+    on_event: Callable[[dict[str, Any]], None] | None = None,
+    resume: Plan | None = None,
+    cancel: Callable[[], bool] | None = None,
+) -> Plan:
+    """Plan a design; ``cancel`` is polled, and the run stops within about a second of it
+    turning true. ``resume`` continues a partial plan exactly where it stood."""
+    p = params if isinstance(params, PlannerParams) else PlannerParams.model_validate(params or {})
+    planner, search, horizon = configs(p)
+    token = CancelToken()
+    if cancel is not None:
+        token = _PolledToken(cancel)
+    deadline = (
+        Deadline.after(horizon.t_total, token)
+        if horizon.t_total < float("inf")
+        else Deadline(float("inf"), token)
+    )
+    return _plan_design(
+        design,
+        planner,
+        search,
+        horizon,
+        on_event=on_event,
+        resume=resume,
+        deadline=deadline,
+        paths=_path_planner() if p.paths else None,
+        parameters=p.model_dump(),
+    )
+
+
+class _PolledToken(CancelToken):
+    """A cancel token that also asks a callable (the service's cancel flag)."""
+
+    def __init__(self, poll: Callable[[], bool]) -> None:
+        super().__init__()
+        self._poll = poll
+
+    @property
+    def cancelled(self) -> bool:
+        """True once cancelled or once the callable says so."""
+        if not super().cancelled and self._poll():
+            self.cancel()
+        return super().cancelled

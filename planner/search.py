@@ -1,0 +1,271 @@
+"""The multi-bound tree search for one subgoal (paper §IV-F, eq. (5)–(7), §V-D.3).
+
+1. Expand the logic tree breadth-first (:func:`planner.logic.expand`) to action sequences that
+   place n_h more elements (eq. (3)); the pick candidates are met in order of their placed
+   neighbours, so the expansion meets the promising orders first.
+2. Score each with P_stab (:mod:`planner.bounds.stab`): the threshold rejects orders with a
+   part that touches nothing, and ranks the rest by Σψ. The expansion stops at |B'| = 20, at
+   its node budget, or early by the ε rule of eq. (7), read as: once at least
+   ``min_candidates`` orders are found, proceed as soon as the best is ahead of the runner-up by
+   more than ε(|B'|) = ε₀ / |B'| — a clear winner early, a smaller margin as B' grows.
+3. For the best orders in turn: P_pose → P_seq (with restarts, §IV-E) → the path bounds
+   (P_full, then P_RRT and smoothing, §IV-F) when a path planner is given; the first order that
+   passes every bound solves the subgoal. Every bound call is recorded (Table III's columns).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.bounds.base import BoundResult, BoundStatus, Deadline
+from planner.bounds.pose import pose_bound
+from planner.bounds.seq import seq_bound
+from planner.bounds.stab import StabConfig, StabProblem, StabResult, stab_bound
+from planner.config import PlannerConfig
+from planner.design import Design
+from planner.logic import Domain, SymbolicState, expand
+from planner.nlp.workspace import Workspace
+from planner.problem import BoundProblem
+from planner.stability import StaticsModel
+
+Array = NDArray[np.float64]
+
+#: A path planner for a skeleton whose switching configurations P_seq found: returns an
+#: object with ``status``, ``reason`` and the trajectories (see :mod:`planner.paths`).
+PathPlanner = Callable[[BoundProblem, BoundResult, PlannerConfig, Deadline], Any]
+
+
+@dataclass(frozen=True)
+class SearchConfig:
+    """How one subgoal is searched.
+
+    Attributes:
+        stab: the stability bound's settings.
+        min_candidates: expand at least this many orders before the ε rule may stop it.
+        max_candidates: |B'| ≤ this (the paper's 20).
+        epsilon: ε₀ of the ε rule, in units of ψ.
+        expansion_nodes: node budget of the breadth-first expansion.
+        max_attempts: orders tried on the geometric bounds before the subgoal fails.
+    """
+
+    stab: StabConfig = field(default_factory=StabConfig)
+    min_candidates: int = 3
+    max_candidates: int = 20
+    epsilon: float = 0.5
+    expansion_nodes: int = 20_000
+    max_attempts: int = 4
+
+
+@dataclass(frozen=True)
+class BoundCall:
+    """One call of one bound (a row behind Table III)."""
+
+    bound: str
+    order: tuple[str, ...]
+    status: BoundStatus
+    seconds: float
+    restarts: int = 0
+    reason: str = ""
+
+
+@dataclass(frozen=True)
+class SubgoalResult:
+    """The outcome of one subgoal.
+
+    Attributes:
+        status: feasible (``order`` is placed), infeasible or timeout.
+        order: the elements placed, in order (empty when it failed).
+        stab: P_stab's verdict on that order.
+        seq: P_seq's solution (the switching configurations).
+        paths: the path planner's result, or None when none was asked for.
+        calls: every bound call, in order.
+        candidates: |B'|, the orders P_stab let through.
+        reason: why it failed, naming the element and the bound.
+        failed: element → (bound, reason) for the orders that failed a geometric bound.
+    """
+
+    status: BoundStatus
+    order: tuple[str, ...]
+    stab: StabResult | None
+    seq: BoundResult | None
+    paths: Any
+    calls: tuple[BoundCall, ...]
+    candidates: int
+    reason: str = ""
+    failed: Mapping[str, tuple[str, str]] = field(default_factory=dict)
+
+    @property
+    def feasible(self) -> bool:
+        """The subgoal is solved."""
+        return self.status is BoundStatus.FEASIBLE
+
+    def seconds(self, bound: str) -> float:
+        """Wall time spent in one bound."""
+        return sum(c.seconds for c in self.calls if c.bound == bound)
+
+
+@dataclass
+class SearchContext:
+    """What the subgoals of one run share: the design, the domain, the compiled NLPs, the
+    statics model (built once per design)."""
+
+    design: Design
+    domain: Domain
+    workspace: Workspace
+    statics: StaticsModel | None
+
+
+def candidate_orders(
+    ctx: SearchContext,
+    placed: frozenset[str],
+    held: frozenset[str],
+    n_h: int,
+    config: SearchConfig,
+    deadline: Deadline,
+) -> tuple[list[tuple[float, tuple[str, ...], StabResult]], float, int]:
+    """B': the orders P_stab lets through, best first; and the seconds spent and the count of
+    orders it rejected."""
+    t0 = time.perf_counter()
+    found: list[tuple[float, tuple[str, ...], StabResult]] = []
+    rejected = 0
+    for sk in expand(
+        ctx.domain,
+        SymbolicState(placed=placed),
+        n_h,
+        max_skeletons=config.max_candidates,
+        max_nodes=config.expansion_nodes,
+    ):
+        if deadline.expired():
+            break
+        verdict = stab_bound(
+            StabProblem(ctx.design, placed, sk.order, held, ctx.statics), config.stab, deadline
+        )
+        if not verdict.feasible:
+            rejected += 1
+            continue
+        found.append((verdict.score, sk.order, verdict))
+        found.sort(key=lambda item: item[0])
+        if len(found) >= max(2, config.min_candidates):
+            gap = found[1][0] - found[0][0]
+            if gap > config.epsilon / len(found):
+                break
+    return found, time.perf_counter() - t0, rejected
+
+
+def solve_subgoal(
+    ctx: SearchContext,
+    placed: frozenset[str],
+    held: frozenset[str],
+    start: Mapping[str, Array],
+    n_h: int,
+    config: PlannerConfig,
+    search: SearchConfig,
+    deadline: Deadline,
+    *,
+    paths: PathPlanner | None = None,
+    seed: int = 0,
+) -> SubgoalResult:
+    """Solve one subgoal: place n_h more elements onto ``placed``; never raises for planning
+    failures. ``seed`` seeds the restarts, so that a resumed run repeats a subgoal exactly."""
+    calls: list[BoundCall] = []
+    found, stab_seconds, rejected = candidate_orders(ctx, placed, held, n_h, search, deadline)
+    calls.append(
+        BoundCall(
+            "stab",
+            (),
+            BoundStatus.FEASIBLE if found else BoundStatus.INFEASIBLE,
+            stab_seconds,
+            reason=f"{len(found)} orders pass, {rejected} rejected",
+        )
+    )
+    if not found:
+        left = sorted(set(ctx.domain.elements) - placed)
+        listed = ", ".join(left[:8]) + (" …" if len(left) > 8 else "")
+        return SubgoalResult(
+            BoundStatus.TIMEOUT if deadline.expired() else BoundStatus.INFEASIBLE,
+            (),
+            None,
+            None,
+            None,
+            tuple(calls),
+            0,
+            "no order of the remaining elements passes the stability bound: each would touch "
+            f"nothing that holds it (remaining: {listed})",
+        )
+    cfg = replace(
+        config,
+        pose=replace(config.pose, seed=config.pose.seed + seed),
+        seq=replace(config.seq, seed=config.seq.seed + seed),
+    )
+    failed: dict[str, tuple[str, str]] = {}
+    for _score, order, verdict in found[: search.max_attempts]:
+        if deadline.expired():
+            break
+        problem = BoundProblem(
+            ctx.design,
+            placed,
+            _skeleton(order),
+            ctx.workspace.fleet,
+            ctx.workspace.scene,
+            dict(start),
+            None,
+            ctx.workspace,
+        )
+        pose = pose_bound(problem, cfg, deadline)
+        calls.append(_call("pose", order, pose))
+        if not pose.feasible:
+            failed[order[-1]] = ("pose", pose.reason)
+            continue
+        seq = seq_bound(problem.with_hint(pose.final_configuration()), cfg, deadline)
+        calls.append(_call("seq", order, seq))
+        if not seq.feasible:
+            failed[order[0]] = ("seq", seq.reason)
+            continue
+        path_result = None
+        if paths is not None:
+            t0 = time.perf_counter()
+            path_result = paths(problem, seq, cfg, deadline)
+            status = getattr(path_result, "status", BoundStatus.FEASIBLE)
+            calls.append(
+                BoundCall(
+                    "paths",
+                    order,
+                    status,
+                    time.perf_counter() - t0,
+                    reason=getattr(path_result, "reason", ""),
+                )
+            )
+            if status is not BoundStatus.FEASIBLE:
+                failed[order[0]] = ("paths", getattr(path_result, "reason", ""))
+                continue
+        return SubgoalResult(
+            BoundStatus.FEASIBLE,
+            order,
+            verdict,
+            seq,
+            path_result,
+            tuple(calls),
+            len(found),
+            failed=failed,
+        )
+    status = BoundStatus.TIMEOUT if deadline.expired() else BoundStatus.INFEASIBLE
+    words = "; ".join(f"{e}: {b} — {r}" for e, (b, r) in failed.items()) or "the deadline passed"
+    return SubgoalResult(
+        status, (), None, None, None, tuple(calls), len(found), words, failed=failed
+    )
+
+
+def _skeleton(order: tuple[str, ...]) -> Any:
+    from planner.nlp.skeleton import Skeleton
+
+    return Skeleton(order)
+
+
+def _call(bound: str, order: tuple[str, ...], r: BoundResult) -> BoundCall:
+    return BoundCall(bound, order, r.status, r.wall_time, r.restarts, r.reason)

@@ -1,0 +1,143 @@
+"""Turning a solved subgoal into the plan's steps: actions, times, trajectories, grasps.
+
+Phase durations come from the motion between two switching configurations at nominal joint
+speeds (:data:`NOMINAL_SPEED`), never shorter than :data:`MIN_PHASE`; the construction-time
+estimate of a plan is their sum. A subgoal's bound timings are recorded on its first step, so
+that the plan's per-bound totals add up to the run's (Table III).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from planner.geometry import matrix_to_quat
+from planner.plan import ActionRecord, BoundTiming, Holding, PlanStep, Trajectory
+from planner.robots.fleet import Fleet
+
+#: m/s for prismatic joints and rad/s for revolute ones: a crane trolley and hoist, and a
+#: mobile robot's base, move at about half a metre per second when carrying a load.
+NOMINAL_SPEED = 0.5
+
+#: s: the shortest phase (grasping, releasing and settling take time even without motion).
+MIN_PHASE = 2.0
+
+_AGENT: dict[str, str] = {
+    "pick": "crane",
+    "liftUp": "crane",
+    "handover": "mobile",
+    "place": "mobile",
+}
+_ACTIONS = ("pick", "liftUp", "handover", "place")
+
+
+def phase_durations(configurations: dict[str, np.ndarray]) -> np.ndarray:
+    """(K,) duration of each phase between the K + 1 switching configurations."""
+    moves = [np.abs(np.diff(q, axis=0)).max(axis=1) for q in configurations.values()]
+    longest = np.max(np.stack(moves), axis=0) if moves else np.zeros(0)
+    return np.maximum(MIN_PHASE, longest / NOMINAL_SPEED)
+
+
+def _bound_name(bound: str, used_rrt: bool) -> str:
+    if bound == "paths":
+        return "rrt" if used_rrt else "full"
+    return bound
+
+
+def steps_of(
+    result: Any,
+    fleet: Fleet,
+    *,
+    subgoal: int,
+    first_order: int,
+    support_parts: Sequence[tuple[str, ...]],
+    support_notes: Sequence[str | None],
+) -> list[PlanStep]:
+    """The plan steps of a solved :class:`planner.search.SubgoalResult`."""
+    seq = result.seq
+    assert seq is not None and seq.configurations is not None
+    configurations = {k: np.asarray(v) for k, v in seq.configurations.items()}
+    durations = phase_durations(configurations)
+    times = np.concatenate([[0.0], np.cumsum(durations)])
+    agents: dict[str, str] = {str(r.role): r.name for r in fleet.robots}
+    step_paths = getattr(result.paths, "step_trajectories", None)
+    rrt_steps = set(getattr(result.paths, "rrt_steps", ()))
+    steps = []
+    for i, element in enumerate(result.order):
+        k0, k1 = 4 * i, 4 * i + 4
+        t0 = times[k0]
+        actions = [
+            ActionRecord(
+                action=name,  # type: ignore[arg-type]
+                agent=agents.get(_AGENT[name], _AGENT[name]),
+                element=element,
+                t_start=float(times[k0 + j] - t0),
+                t_end=float(times[k0 + j + 1] - t0),
+            )
+            for j, name in enumerate(_ACTIONS)
+        ]
+        if callable(step_paths):
+            trajectories = list(step_paths(i))
+        else:
+            trajectories = [
+                Trajectory(
+                    agent=agent,
+                    t=[float(t - t0) for t in times[k0 : k1 + 1]],
+                    q=[[float(v) for v in row] for row in q[k0 : k1 + 1]],
+                )
+                for agent, q in configurations.items()
+            ]
+        holding = []
+        for agent_role, a, b in (("crane", 0, 2), ("mobile", 2, 3)):
+            name = agents.get(agent_role, agent_role)
+            T = seq.grasps.get(element, {}).get(name)
+            if T is None:
+                continue
+            T = np.asarray(T)
+            holding.append(
+                Holding(
+                    agent=name,
+                    t_start=float(times[k0 + a + (1 if agent_role == "crane" else 0)] - t0),
+                    t_end=float(times[k0 + b + 1] - t0),
+                    grasp_position=[float(v) for v in T[:3, 3]],
+                    grasp_quaternion_wxyz=[float(v) for v in matrix_to_quat(T[:3, :3])],
+                )
+            )
+        used_rrt = i in rrt_steps
+        timings = (
+            [
+                BoundTiming(
+                    bound=_bound_name(c.bound, bool(rrt_steps)),  # type: ignore[arg-type]
+                    seconds=c.seconds,
+                    outcome=c.status.value,
+                    restarts=c.restarts,
+                    reason=c.reason or None,
+                )
+                for c in result.calls
+            ]
+            if i == 0
+            else []
+        )
+        stab = result.stab
+        steps.append(
+            PlanStep(
+                order=first_order + i,
+                subgoal=subgoal,
+                element=element,
+                actions=actions,
+                duration=float(times[k1] - t0),
+                trajectories=trajectories,
+                holding=holding,
+                psi=float(stab.psi[i]) if stab is not None and np.isfinite(stab.psi[i]) else None,
+                stable=stab.stable[i] if stab is not None else None,
+                needs_support=bool(support_parts[i]),
+                support_note=support_notes[i],
+                support_parts=list(support_parts[i]),
+                timings=timings,
+                restarts=sum(c.restarts for c in result.calls) if i == 0 else 0,
+                used_rrt=used_rrt,
+            )
+        )
+    return steps
