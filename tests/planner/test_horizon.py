@@ -1,0 +1,130 @@
+"""The receding-horizon loop end to end on a small design: real P_stab, P_pose and P_seq."""
+
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+
+import pytest
+from helpers import box
+
+from planner import Design, load_design
+from planner.bounds.base import CancelToken, Deadline
+from planner.config import PlannerConfig
+from planner.horizon import HorizonConfig, plan_design
+from planner.plan import Plan
+from planner.search import SearchConfig
+
+
+@functools.cache
+def _tower(root: Path) -> Design:
+    return load_design(root)
+
+
+@pytest.fixture(scope="module")
+def tower(tmp_path_factory: pytest.TempPathFactory) -> Design:
+    """Two columns of blocks: a (ground) ← b ← c, and d (ground) beside them."""
+    import json
+
+    from helpers import obj_bytes
+
+    root = tmp_path_factory.mktemp("tower")
+    (root / "meshes").mkdir()
+    meshes = {
+        "a": box((0.6, 0.4, 0.3), (0, 0, 0.15)),
+        "b": box((0.6, 0.4, 0.3), (0, 0, 0.45)),
+        "c": box((0.6, 0.4, 0.3), (0, 0, 0.75)),
+        "d": box((0.6, 0.4, 0.3), (1.5, 0, 0.15)),
+    }
+    for k, m in meshes.items():
+        (root / "meshes" / f"{k}.obj").write_bytes(obj_bytes(m))
+    doc = {
+        "name": "tower",
+        "material": "stone",
+        "site": {"ground_z": 0},
+        "elements": [{"id": k, "mesh": f"meshes/{k}.obj"} for k in meshes],
+    }
+    (root / "design.json").write_text(json.dumps(doc))
+    return _tower(root)
+
+
+HORIZON = HorizonConfig(paths=False, t_subgoal=40.0)
+
+
+def test_plans_every_element_in_a_standing_order(tower: Design) -> None:
+    events: list[dict] = []
+    plan = plan_design(tower, PlannerConfig(), SearchConfig(), HORIZON, on_event=events.append)
+    assert plan.status == "complete", plan.summary.failures
+    order = [s.element for s in plan.steps]
+    assert sorted(order) == ["a", "b", "c", "d"]
+    assert order.index("a") < order.index("b") < order.index("c")  # never floating
+    assert [s.order for s in plan.steps] == [0, 1, 2, 3]
+    for s in plan.steps:
+        assert [a.action for a in s.actions] == ["pick", "liftUp", "handover", "place"]
+        assert {t.agent for t in s.trajectories} == {"crane", "mobile"}
+        assert s.duration > 0 and s.psi is not None
+    kinds = [e["type"] for e in events]
+    assert kinds[0] == "started" and kinds[-1] == "finished"
+    assert kinds.count("subgoal_solved") == 4
+    assert plan.summary.parts_placed == 4 and plan.summary.construction_seconds > 0
+    assert {"stab", "pose", "seq"} <= set(plan.summary.bound_seconds)
+    Plan.from_json(plan.to_json())  # the plan is valid montage.plan/1
+
+
+def test_resume_continues_exactly(tower: Design) -> None:
+    full = plan_design(tower, PlannerConfig(), SearchConfig(), HORIZON)
+    partial = full.model_copy(update={"steps": full.steps[:2], "status": "partial"})
+    partial = partial.model_copy(
+        update={"summary": full.summary.model_copy(update={"horizon": full.summary.horizon[:2]})}
+    )
+    resumed = plan_design(tower, PlannerConfig(), SearchConfig(), HORIZON, resume=partial)
+    assert [s.element for s in resumed.steps] == [s.element for s in full.steps]
+    for a, b in zip(resumed.steps[2:], full.steps[2:], strict=True):
+        assert a.trajectories == b.trajectories  # same seeds, same start: the same solution
+
+
+def test_cancel_stops_the_run(tower: Design) -> None:
+    token = CancelToken()
+
+    def on_event(event: dict) -> None:
+        if event["type"] == "subgoal_solved":
+            token.cancel()
+
+    plan = plan_design(
+        tower,
+        PlannerConfig(),
+        SearchConfig(),
+        HORIZON,
+        on_event=on_event,
+        deadline=Deadline.never(token),
+    )
+    assert plan.status == "cancelled" and len(plan.steps) == 1
+
+
+def test_an_element_out_of_reach_is_diagnosed(tmp_path: Path) -> None:
+    import json
+
+    from helpers import obj_bytes
+
+    (tmp_path / "meshes").mkdir()
+    meshes = {"a": box((0.6, 0.4, 0.3), (0, 0, 0.15)), "b": box((0.6, 0.4, 0.3), (0, 0, 0.45))}
+    for k, m in meshes.items():
+        (tmp_path / "meshes" / f"{k}.obj").write_bytes(obj_bytes(m))
+    doc = {
+        "name": "boxed",
+        "site": {
+            "ground_z": 0,
+            "keep_out": [{"name": "fence", "min": [-1, -1, 0.0], "max": [1, 1, 3]}],
+        },
+        "elements": [{"id": k, "mesh": f"meshes/{k}.obj"} for k in meshes],
+    }
+    (tmp_path / "design.json").write_text(json.dumps(doc))
+    design = load_design(tmp_path)
+    plan = plan_design(
+        design, PlannerConfig(), SearchConfig(), HorizonConfig(paths=False, t_subgoal=15)
+    )
+    assert plan.status == "failed" and not plan.steps
+    reasons = {f.element: f for f in plan.summary.failures}
+    assert set(reasons) == {"a", "b"}
+    assert reasons["a"].bound in ("pose", "seq") and "'a'" in reasons["a"].reason
+    assert "could not be placed" in reasons["b"].reason and "a" in reasons["b"].reason
