@@ -95,6 +95,7 @@ def _process(tmp_path: Path) -> ServerProcess:
     )
 
 
+@pytest.mark.slow  # three starts of a server process: about 15 s
 def test_the_server_killed_or_stopped_mid_job_finishes_it_after_a_restart(tmp_path: Path) -> None:
     """First SIGKILL (a crash: the restarted server sees that the old worker process is gone
     and requeues the job, one more attempt), then SIGTERM (a clean stop: the job is given back
