@@ -125,6 +125,7 @@ def cmd_samples(args: argparse.Namespace) -> int:
 
 def cmd_plan(args: argparse.Namespace) -> int:
     """``montage plan DESIGN -o PLAN``: plan a design and write ``montage.plan/1`` JSON."""
+    from planner.checkpoint import CheckpointWriter, partial_plan, read_events
     from planner.design import load_design
     from planner.run import PlannerParams, plan_design
 
@@ -133,8 +134,14 @@ def cmd_plan(args: argparse.Namespace) -> int:
     except DesignError as exc:
         print(f"invalid: {exc}", file=sys.stderr)
         return 1
+    resume = None
+    if args.resume:
+        resume = partial_plan(read_events(Path(args.resume)))
+        if resume.design_hash != design.content_hash:
+            print(f"{args.resume} is a checkpoint of another design", file=sys.stderr)
+            return 1
     params = PlannerParams(
-        psi=args.psi,
+        psi=args.stability,
         n_max=args.n_max,
         t_subgoal=args.t_subgoal,
         t_total=args.t_total,
@@ -143,15 +150,25 @@ def cmd_plan(args: argparse.Namespace) -> int:
     )
     total = len(design.elements)
     bar = _progress_bar(sys.stderr.isatty())
+    ckpt_path = Path(args.checkpoint or f"{args.output}.ckpt")
+    checkpoint = CheckpointWriter(ckpt_path, design.name, design.content_hash, params.model_dump())
+    if resume is not None:  # carry the resumed run over into the new checkpoint
+        subgoals = sorted({s.subgoal for s in resume.steps})
+        for g, n_h in zip(subgoals, resume.summary.horizon, strict=False):
+            steps = [s.model_dump() for s in resume.steps if s.subgoal == g]
+            checkpoint({"type": "subgoal_solved", "n_h": n_h, "steps": steps})
+        failures = [f.model_dump() for f in resume.summary.failures]
+        checkpoint({"type": "set_aside", "failures": failures})
 
     def on_event(event: dict[str, Any]) -> None:
+        checkpoint(event)
         kind = event["type"]
         if bar is not None and "parts_placed" in event:
             bar("placed", int(event["parts_placed"]), total)
         if kind == "subgoal_failed":
             print(f"subgoal {event['subgoal']} failed: {event['reason']}", file=sys.stderr)
 
-    plan = plan_design(design, params, on_event=on_event)
+    plan = plan_design(design, params, on_event=on_event, resume=resume)
     Path(args.output).write_text(plan.to_json())
     s = plan.summary
     print(
@@ -187,7 +204,11 @@ def add_commands(sub: Any) -> None:
     p = sub.add_parser("plan", help="plan a design: order and motions of every element")
     p.add_argument("design", help="a bundle, .glb/.gltf or .3dm file")
     p.add_argument("-o", "--output", required=True, help="the plan JSON to write")
-    p.add_argument("--psi", choices=["neighbors", "statics"], default="neighbors")
+    p.add_argument(
+        "--stability", choices=["neighbors", "statics"], default="neighbors", help="ψ (§V-D.3)"
+    )
+    p.add_argument("--resume", help="a checkpoint (PLAN.ckpt) of an interrupted run")
+    p.add_argument("--checkpoint", help="where to write the checkpoint (default: PLAN.ckpt)")
     p.add_argument("--n-max", type=int, default=1, help="largest horizon n_h")
     p.add_argument("--t-subgoal", type=float, default=60.0, help="budget per subgoal, s")
     p.add_argument("--t-total", type=float, default=None, help="budget of the run, s")

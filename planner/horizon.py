@@ -191,7 +191,14 @@ def plan_design(
             run.n_h -= 1
             emit({"type": "horizon", "n_h": run.n_h, "why": "the subgoal failed within its budget"})
             continue
+        before = set(run.skipped)
         newly = _set_aside(run, result, remaining)
+        emit(
+            {
+                "type": "set_aside",
+                "failures": [f.model_dump() for k, f in run.skipped.items() if k not in before],
+            }
+        )
         if not newly:
             status = "failed"
             break

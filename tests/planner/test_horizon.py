@@ -128,3 +128,22 @@ def test_an_element_out_of_reach_is_diagnosed(tmp_path: Path) -> None:
     assert set(reasons) == {"a", "b"}
     assert reasons["a"].bound in ("pose", "seq") and "'a'" in reasons["a"].reason
     assert "could not be placed" in reasons["b"].reason and "a" in reasons["b"].reason
+
+
+def test_checkpoint_file_resumes_like_the_plan(tower: Design, tmp_path: Path) -> None:
+    from planner.checkpoint import CheckpointWriter, partial_plan, read_events
+
+    ckpt = tmp_path / "run.ckpt"
+    writer = CheckpointWriter(ckpt, tower.name, tower.content_hash, {})
+    full = plan_design(tower, PlannerConfig(), SearchConfig(), HORIZON, on_event=writer)
+    lines = ckpt.read_text().splitlines()
+    # a crash while writing the third subgoal: keep two, tear the third line
+    ckpt.write_text("\n".join(lines[:3]) + "\n" + lines[3][: len(lines[3]) // 2])
+    partial = partial_plan(read_events(ckpt))
+    assert [s.element for s in partial.steps] == [s.element for s in full.steps[:2]]
+    resumed = plan_design(tower, PlannerConfig(), SearchConfig(), HORIZON, resume=partial)
+
+    def same(step: object) -> dict:  # everything but the wall-clock timings
+        return step.model_dump(exclude={"timings"})  # type: ignore[attr-defined]
+
+    assert [same(s) for s in resumed.steps[2:]] == [same(s) for s in full.steps[2:]]
