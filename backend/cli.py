@@ -111,8 +111,6 @@ def cmd_submit(args: argparse.Namespace) -> int:
     from backend.client import ApiError, MontageClient
 
     params: dict[str, Any] = {"stability": args.stability, "n_max": args.n_max, "seed": args.seed}
-    if args.scale is not None:
-        params["scale"] = args.scale
     if args.time_limit is not None:
         params["time_limit_s"] = args.time_limit
     supports = [s for group in args.support or [] for s in group.split(",") if s]
@@ -186,7 +184,6 @@ def add_commands(sub: Any) -> None:
     p.add_argument("--stability", choices=["neighbors", "statics"], default="neighbors")
     p.add_argument("--n-max", type=int, default=1)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--scale", type=float)
     p.add_argument("--time-limit", type=float, help="seconds for the whole run")
     p.add_argument("--support", action="append", help="mark element ids as supports")
     p.add_argument("--overlaps", choices=["file", "error", "joints"], default="file")

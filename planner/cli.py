@@ -141,10 +141,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
             print(f"{args.resume} is a checkpoint of another design", file=sys.stderr)
             return 1
     params = PlannerParams(
-        psi=args.stability,
+        stability=args.stability,
         n_max=args.n_max,
         t_subgoal=args.t_subgoal,
-        t_total=args.t_total,
+        time_limit_s=args.t_total,
         paths=not args.no_paths,
         seed=args.seed,
     )

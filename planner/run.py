@@ -9,9 +9,9 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import replace
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
 
 from planner.bounds.base import CancelToken, Deadline
 from planner.bounds.stab import StabConfig
@@ -23,19 +23,34 @@ from planner.plan import Plan
 from planner.search import SearchConfig
 
 
+def _number_not_text(value: Any) -> Any:
+    if isinstance(value, bool | str):
+        raise ValueError("must be a JSON number")
+    return value
+
+
+#: Numbers must be JSON numbers: ``"n_max": "2"`` or ``true`` is refused, not coerced, as the
+#: schema says (``2.0`` is an integer in JSON Schema and is accepted).
+JsonInt = Annotated[int, BeforeValidator(_number_not_text)]
+JsonFloat = Annotated[float, BeforeValidator(_number_not_text)]
+
+
 class PlannerParams(BaseModel):
-    """What a user may choose for a planning run."""
+    """What a user may choose for a planning run (``montage plan`` options, the API's job)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    psi: Literal["neighbors", "statics"] = Field(
+    stability: Literal["neighbors", "statics"] = Field(
         default="neighbors",
-        description="Stability function ranking the orders (paper §V-D.3): neighbors (fast) or "
-        "statics (equilibrium of every partial structure).",
+        description="ψ ranking the orders (paper §V-D.3): neighbors (fast) or statics "
+        "(the equilibrium of every partial structure).",
     )
-    n_max: int = Field(default=1, ge=1, le=4, description="Largest horizon n_h.")
-    t_subgoal: float = Field(default=60.0, gt=0, le=3600, description="Budget per subgoal, s.")
-    t_total: float | None = Field(default=None, gt=0, description="Budget of the run, s.")
+    n_max: JsonInt = Field(default=1, ge=1, le=4, description="Largest horizon n_h (§V-D.2).")
+    seed: JsonInt = Field(default=0, ge=0, le=2**31 - 1, description="Seed of the restarts.")
+    t_subgoal: JsonFloat = Field(default=60.0, ge=1, le=3600, description="Budget per subgoal, s.")
+    time_limit_s: JsonFloat | None = Field(
+        default=None, ge=1, le=7 * 24 * 3600, description="Budget of the whole run, s."
+    )
     paths: bool = Field(
         default=True, description="Plan the motions between switches (P_full / P_RRT)."
     )
@@ -44,8 +59,7 @@ class PlannerParams(BaseModel):
         description="With statics: place elements that need temporary support (flagged), "
         "rather than fail.",
     )
-    max_candidates: int = Field(default=20, ge=1, le=100, description="|B'| ≤ this.")
-    seed: int = Field(default=0, ge=0, le=2**31, description="Seed of the stochastic restarts.")
+    max_candidates: JsonInt = Field(default=20, ge=1, le=100, description="|B'| ≤ this.")
 
 
 def configs(params: PlannerParams) -> tuple[PlannerConfig, SearchConfig, HorizonConfig]:
@@ -57,13 +71,13 @@ def configs(params: PlannerParams) -> tuple[PlannerConfig, SearchConfig, Horizon
         seq=replace(base.seq, seed=params.seed),
     )
     search = SearchConfig(
-        stab=StabConfig(psi=params.psi, allow_support=params.allow_support),
+        stab=StabConfig(psi=params.stability, allow_support=params.allow_support),
         max_candidates=params.max_candidates,
     )
     horizon = HorizonConfig(
         n_max=params.n_max,
         t_subgoal=params.t_subgoal,
-        t_total=params.t_total if params.t_total is not None else float("inf"),
+        t_total=params.time_limit_s if params.time_limit_s is not None else float("inf"),
         paths=params.paths,
     )
     return planner, search, horizon

@@ -3,45 +3,17 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Annotated, Any, Literal
+from typing import Any, Literal
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field
 
 from backend.schemas.common import MAX_ID
+from planner.run import JsonInt, PlannerParams
 
+__all__ = ["JobCreate", "JobProgress", "JobPublic", "JobsPublic", "PlannerParams"]
 
-def _number_not_text(value: Any) -> Any:
-    if isinstance(value, bool | str):
-        raise ValueError("must be a JSON number")
-    return value
-
-
-JsonInt = Annotated[int, BeforeValidator(_number_not_text)]
-JsonFloat = Annotated[float, BeforeValidator(_number_not_text)]
 
 JobStatus = Literal["queued", "running", "succeeded", "failed", "cancelled"]
-
-
-class PlannerParams(BaseModel):
-    """Parameters of a planning run (``montage plan`` options), passed to the engine as a dict.
-
-    Numbers must be JSON numbers: ``"n_max": "2"`` or ``true`` is refused, not coerced, as the
-    schema says (``2.0`` is an integer in JSON Schema and is accepted).
-    """
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    stability: Literal["neighbors", "statics"] = Field(
-        default="neighbors", description="ψ: ψ_neighbors or ψ_statics (paper §IV-C)."
-    )
-    n_max: JsonInt = Field(default=1, ge=1, le=5, description="Largest horizon n_h (paper §V-D.2).")
-    seed: JsonInt = Field(default=0, ge=0, le=2**31 - 1, description="Seed of every random choice.")
-    scale: JsonFloat = Field(
-        default=1.0, ge=0.1, le=1.0, description="Scale elements (the paper planned at 0.8)."
-    )
-    time_limit_s: (
-        Annotated[float, Field(ge=1, le=7 * 24 * 3600), BeforeValidator(_number_not_text)] | None
-    ) = Field(default=None, description="Deadline of the whole run, seconds.")
 
 
 class JobCreate(BaseModel):

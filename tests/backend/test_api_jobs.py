@@ -13,7 +13,6 @@ import importlib.util
 import io
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
-from pathlib import Path
 from typing import Any
 
 import httpx
@@ -249,20 +248,49 @@ def real_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer
         yield srv
 
 
-SMALL = [(p.name, p) for p in sample_files() if "pavilion" not in p.name and "dome" not in p.name]
+def _tower_zip() -> bytes:
+    """Three stacked blocks and one beside them: small enough for the real engine in CI."""
+    import json
+    import zipfile
+
+    from helpers import box, obj_bytes
+
+    meshes = {
+        "a": box((0.6, 0.4, 0.3), (0, 0, 0.15)),
+        "b": box((0.6, 0.4, 0.3), (0, 0, 0.45)),
+        "c": box((0.6, 0.4, 0.3), (0, 0, 0.75)),
+        "d": box((0.6, 0.4, 0.3), (1.5, 0, 0.15)),
+    }
+    doc = {
+        "name": "tower",
+        "material": "stone",
+        "site": {"ground_z": 0},
+        "elements": [{"id": k, "mesh": f"meshes/{k}.obj"} for k in meshes],
+    }
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w") as zf:
+        zf.writestr("design.json", json.dumps(doc))
+        for k, m in meshes.items():
+            zf.writestr(f"meshes/{k}.obj", obj_bytes(m))
+    return buf.getvalue()
 
 
-@pytest.mark.slow
 @pytest.mark.skipif(not REAL_ENGINE, reason=REAL_ENGINE_REASON)
-@pytest.mark.parametrize(
-    "path", [p for _, p in SMALL] or [None], ids=[k for k, _ in SMALL] or ["none"]
-)
-def test_real_engine_plans_each_small_design(real_server: LiveServer, path: Path | None) -> None:
-    if path is None:
-        pytest.skip("no small samples in samples/ yet")
+@pytest.mark.parametrize("stability", ["neighbors", "statics"])
+def test_real_engine_plans_a_small_design(real_server: LiveServer, stability: str) -> None:
     with real_server.client(timeout=600) as c:
-        design = _design(c, path.read_bytes(), path.name)
-        job = _job(c, design["id"])
-        events = read_events(c, job["id"], timeout=3600)
+        design = _design(c, _tower_zip(), "tower.zip")
+        r = c.post(
+            "/api/jobs",
+            json={
+                "design_id": design["id"],
+                "params": {"stability": stability, "paths": False, "t_subgoal": 30},
+            },
+        )
+        assert r.status_code == 201, r.text
+        job = r.json()
+        events = read_events(c, job["id"], timeout=600)
         assert events[-1][1] == "job_finished" and events[-1][2]["status"] == "succeeded"
-        _check_plan(c, job["id"], design["elements"])
+        plan = _check_plan(c, job["id"], design["elements"])
+        order = [st["element"] for st in plan["steps"]]
+        assert order.index("a") < order.index("b") < order.index("c")
