@@ -108,7 +108,8 @@ def plan_design(
     overall = deadline or Deadline.never()
     problem = make_problem(design, ())
     workspace: Workspace = problem.workspace
-    statics = StaticsModel.build(design, config.stability) if search.stab.psi == "statics" else None
+    wants_statics = search.stab.psi == "statics" or search.stab.check_statics
+    statics = StaticsModel.build(design, config.stability) if wants_statics else None
     domain = domain_of(
         design, priority=lambda e, soon: -sum(n in soon for n in design.neighbors[e])
     )

@@ -60,11 +60,15 @@ class StabConfig:
             needing temporary support (dry vaults are built on falsework), instead of failing.
         threshold: with ``statics``, a stable state whose ψ exceeds this is inadmissible
             (inf: only stability counts).
+        check_statics: with ``neighbors``, still require every partial state to stand by the
+            equilibrium analysis (the necessary condition), while ranking by ψ_neighbors. The
+            paper's ψ_neighbors alone lets a block overhang on one neighbour.
     """
 
     psi: PsiKind = "neighbors"
     allow_support: bool = True
     threshold: float = float("inf")
+    check_statics: bool = True
 
 
 @dataclass(frozen=True)
@@ -151,11 +155,24 @@ def stab_bound(problem: StabProblem, config: StabConfig, deadline: Deadline) -> 
         if config.psi == "neighbors":
             psi = psi_neighbors(problem.design, standing, (w,))
             psis.append(psi)
-            stable.append(None)
+            standing.add(w)
             support.append(())
             notes.append(None)
             score += psi
-            standing.add(w)
+            if not config.check_statics or problem.model is None:
+                stable.append(None)
+                continue
+            verdict = problem.model.evaluate(standing, (), held=problem.held & standing)
+            stable.append(verdict.stable)
+            if verdict.stable:
+                continue
+            if not config.allow_support:
+                return _infeasible(
+                    f"placing {w!r} leaves a structure that does not stand: {verdict.reason}",
+                    t0,
+                    n,
+                )
+            score += UNSUPPORTED_PENALTY
             continue
         model = problem.model or StaticsModel.build(problem.design)
         standing.add(w)
