@@ -1,0 +1,100 @@
+"""Shared by the engine benchmarks: one planning run, measured; results files; the machine."""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import statistics
+import time
+from pathlib import Path
+from typing import Any
+
+from planner.design import Design
+from planner.plan import Plan
+from planner.run import PlannerParams, plan_design
+
+RESULTS = Path(__file__).resolve().parent / "results"
+
+
+def machine() -> dict[str, Any]:
+    """What the numbers were measured on."""
+    return {
+        "python": platform.python_version(),
+        "cpu_count": os.cpu_count(),
+        "platform": platform.platform(),
+        "load_average": list(os.getloadavg()),
+    }
+
+
+def run(design: Design, params: dict[str, Any], *, verify: bool = False) -> tuple[Plan, dict]:
+    """Plan a design and return the plan with its figures (wall and CPU time per element,
+    Table III columns, and, with ``verify``, the replay's violations)."""
+    per_subgoal: list[dict[str, float]] = []
+    marks = {"wall": time.perf_counter(), "cpu": time.process_time()}
+
+    def on_event(event: dict[str, Any]) -> None:
+        if event["type"] in ("subgoal_solved", "subgoal_failed"):
+            now_wall, now_cpu = time.perf_counter(), time.process_time()
+            per_subgoal.append(
+                {
+                    "wall": now_wall - marks["wall"],
+                    "cpu": now_cpu - marks["cpu"],
+                    "placed": len(event.get("steps", [])),
+                    "solved": event["type"] == "subgoal_solved",
+                }
+            )
+            marks["wall"], marks["cpu"] = now_wall, now_cpu
+
+    t0, c0 = time.perf_counter(), time.process_time()
+    plan = plan_design(design, PlannerParams.model_validate(params), on_event=on_event)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    solved = [s for s in per_subgoal if s["solved"] and s["placed"]]
+    cpu_per_element = [s["cpu"] / s["placed"] for s in solved]
+    s = plan.summary
+    figures: dict[str, Any] = {
+        "params": params,
+        "status": plan.status,
+        "elements": len(design.elements),
+        "placed": s.parts_placed,
+        "wall_seconds": wall,
+        "cpu_seconds": cpu,
+        "cpu_per_element_median": statistics.median(cpu_per_element) if solved else None,
+        "cpu_per_element_p95": _p95(cpu_per_element),
+        "restarts_percent": s.restarts_percent,
+        "rrt_percent": s.rrt_percent,
+        "bound_seconds": s.bound_seconds,
+        "subgoals": s.subgoals,
+        "horizon": s.horizon,
+        "needs_support": len(s.needs_support),
+        "failures": [f.model_dump() for f in s.failures],
+        "construction_hours": s.construction_seconds / 3600,
+    }
+    if verify:
+        figures["verify"] = _verify(plan, design)
+    return plan, figures
+
+
+def _p95(values: list[float]) -> float | None:
+    if not values:
+        return None
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, round(0.95 * (len(ordered) - 1)))]
+
+
+def _verify(plan: Plan, design: Design) -> dict[str, Any]:
+    try:
+        from planner.verify import verify_plan
+    except ImportError:
+        return {"available": False}
+    report = verify_plan(plan, design)
+    violations = getattr(report, "violations", ())
+    return {"available": True, "violations": len(violations)}
+
+
+def write(name: str, doc: dict[str, Any]) -> Path:
+    """Write ``bench/results/NAME.json``."""
+    RESULTS.mkdir(exist_ok=True)
+    path = RESULTS / f"{name}.json"
+    path.write_text(json.dumps(doc, indent=1, default=float) + "\n")
+    return path

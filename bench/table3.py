@@ -1,0 +1,100 @@
+"""The paper's Table III on the pavilion: ψ ∈ {neighbors, statics} × n_max ∈ {1, 2, 3}.
+
+    python bench/table3.py [--design samples/pavilion-376.zip] [--runs neighbors:1,statics:1]
+                           [--no-paths] [--time-limit SECONDS]
+
+writes ``bench/results/table3.json`` and ``bench/results/table3.md``: restarts %, RRT %, time per
+bound (logic & P_stab, P_pose, P_seq, P_RRT & P_full) and total, beside the paper's figures
+(hours on one Xeon core; ours on this machine). Each finished run is written at once, so a
+grid stopped halfway keeps what it measured.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _common import RESULTS, machine, run, write
+
+from planner import load_design
+
+#: Table III of the paper: (ψ, n_max) → restarts %, RRT %, hours per bound, total hours.
+PAPER = {
+    ("statics", 1): (10.0, 33.4, 3.81, 0.09, 0.79, 0.83, 5.5),
+    ("statics", 2): (22.3, 64.3, 2.87, 0.07, 2.54, 1.40, 6.9),
+    ("statics", 3): (25.9, 77.4, 2.70, 0.07, 3.88, 1.53, 8.2),
+    ("neighbors", 1): (17.9, 42.3, 0.02, 0.12, 1.03, 1.21, 2.4),
+    ("neighbors", 2): (28.7, 65.1, 0.01, 0.09, 3.42, 1.71, 5.2),
+    ("neighbors", 3): (29.2, 75.1, 0.01, 0.07, 3.95, 1.70, 5.7),
+}
+GRID = [(psi, n) for psi in ("neighbors", "statics") for n in (1, 2, 3)]
+
+
+def _markdown(rows: list[dict]) -> str:
+    head = (
+        "| ψ | n_max | placed | restarts % | RRT % | logic & P_stab | P_pose | P_seq | "
+        "P_RRT & P_full | total | paper total |\n|---|---|---|---|---|---|---|---|---|---|---|\n"
+    )
+    lines = []
+    for r in rows:
+        b = {k: v / 60 for k, v in r["bound_seconds"].items()}
+        psi, n_max = r["params"]["stability"], r["params"]["n_max"]
+        cells = [
+            psi,
+            str(n_max),
+            f"{r['placed']}/{r['elements']}",
+            f"{r['restarts_percent']:.1f}",
+            f"{r['rrt_percent']:.1f}",
+            f"{b.get('stab', 0):.1f} min",
+            f"{b.get('pose', 0):.1f} min",
+            f"{b.get('seq', 0):.1f} min",
+            f"{b.get('full', 0) + b.get('rrt', 0):.1f} min",
+            f"{r['wall_seconds'] / 60:.1f} min",
+            f"{PAPER[(psi, n_max)][-1]} h",
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    return head + "\n".join(lines) + "\n"
+
+
+def main() -> int:
+    """Run the grid (or a part of it) and write the results."""
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--design", default="samples/pavilion-376.zip")
+    ap.add_argument("--runs", help="e.g. neighbors:1,statics:1 (default: the whole grid)")
+    ap.add_argument("--no-paths", action="store_true")
+    ap.add_argument("--time-limit", type=float, default=None)
+    args = ap.parse_args()
+    grid = GRID
+    if args.runs:
+        grid = [(p, int(n)) for p, n in (item.split(":") for item in args.runs.split(","))]
+    design = load_design(args.design)
+    rows: list[dict] = []
+    for psi, n_max in grid:
+        params = {"stability": psi, "n_max": n_max, "paths": not args.no_paths}
+        if args.time_limit:
+            params["time_limit_s"] = args.time_limit
+        _plan, figures = run(design, params)
+        rows.append(figures)
+        doc = {
+            "benchmark": "Table III on the pavilion",
+            "command": "python bench/table3.py " + " ".join(sys.argv[1:]),
+            "design": args.design,
+            "machine": machine(),
+            "paper": {f"{k[0]}:{k[1]}": v for k, v in PAPER.items()},
+            "runs": rows,
+        }
+        write("table3", doc)
+        (RESULTS / "table3.md").write_text(_markdown(rows))
+        print(
+            f"{psi} n_max={n_max}: {figures['placed']}/{figures['elements']} in "
+            f"{figures['wall_seconds'] / 60:.1f} min",
+            flush=True,
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
