@@ -72,13 +72,19 @@ class NlpConfig:
     """postLift (Table I): the lifted element's lowest point is this far above the stock floor."""
 
     handover_clearance: float = 0.3
-    """preHandover: the element's lowest point is this far above its target's highest point."""
+    """preHandover: every vertex of the element is this far (m) above where it ends at its
+    target, so the placement is a descent from above."""
 
     handover_radius: float = 0.5
     """preHandover: the element's origin is at most this far (horizontally) from its target's."""
 
     touch_inset: float = 0.03
-    """A touch puts the tool-centre point on a face at least this far (m) inside its edges."""
+    """The mobile robot's touch puts its tool-centre point on a face at least this far (m)
+    inside its edges (half the face's inradius on narrower faces). The crane's touch has
+    none: it hangs the element at its centre of mass."""
+
+    touch_min_width: float = 0.04
+    """Faces with a smaller inradius (m) are not offered for a touch: slivers and edges."""
 
     approach_angle_mobile: float = 0.15
     """The mobile robot's grasp by touch pushes along its tool's approach axis, at most this
@@ -90,9 +96,9 @@ class NlpConfig:
     """The same for the crane's hook (rad): it hangs plumb, so it takes elements on any face
     that looks up, tilted elements included."""
 
-    touch_tolerance: float = 1e-3
+    touch_tolerance: float = 6e-3
     """The exact check accepts a touch when the tool-centre point is this close (m) to the
-    element's surface."""
+    element's hull: faces merged from a faceted surface lie up to 5 mm outside it."""
 
     fit_tolerance: float = 1e-4
     """The exact check accepts fitPose when position (m) and angle (rad) errors are below this."""

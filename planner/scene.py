@@ -43,39 +43,69 @@ class Hull:
     Attributes:
         vertices: (n, 3) hull vertices.
         faces: (m, 3) hull triangles (outward).
-        planes: (f, 4) merged face planes ``[n, d]``: inside is ``n · x <= d``, ``|n| = 1``.
-        areas: (f,) area of each merged face, m².
+        planes: (f, 4) face planes ``[n, d]``, largest face first: inside is ``n · x <= d``,
+            ``|n| = 1``. Nearly coplanar triangles (a faceted curved surface) share one plane,
+            pushed out to the farthest of their vertices, so the planes' polytope contains
+            the hull (it is at most ``FACE_MERGE_OFFSET`` larger).
+        areas: (f,) area of each face, m².
+        widths: (f,) inradius estimate of each face (2 · area / perimeter), m.
     """
 
     vertices: Array
     faces: NDArray[np.int64]
     planes: Array
     areas: Array
+    widths: Array
+
+
+#: Hull triangles whose normals differ by less than this angle (rad, 3°) and whose planes are
+#: this close (m) form one face: timber cassettes are faceted, and a face per facet would give
+#: the NLP dozens of slivers to touch and to keep clear of.
+FACE_MERGE_ANGLE = 0.05
+FACE_MERGE_OFFSET = 5e-3
 
 
 def hull_of(element: Element) -> Hull:
-    """The convex hull of an element's mesh with coplanar triangles merged into faces."""
+    """The convex hull of an element's mesh with (nearly) coplanar triangles merged into faces."""
     mesh = trimesh.Trimesh(element.vertices, element.faces, process=True)
     hull = mesh if mesh.is_convex else mesh.convex_hull
+    V = np.asarray(hull.vertices, dtype=float)
+    F = np.asarray(hull.faces, dtype=np.int64)
     normals = np.asarray(hull.face_normals)
-    offsets = np.einsum("ij,ij->i", normals, hull.vertices[hull.faces[:, 0]])
+    offsets = np.einsum("ij,ij->i", normals, V[F[:, 0]])
     areas = np.asarray(hull.area_faces)
-    planes: list[Array] = []
-    plane_areas: list[float] = []
-    for n, d, a in zip(normals, offsets, areas, strict=True):
-        for k, p in enumerate(planes):
-            if p[:3] @ n > 1 - 1e-9 and abs(p[3] - d) < 1e-7:
-                plane_areas[k] += a
+    cos_tol = np.cos(FACE_MERGE_ANGLE)
+    groups: list[list[int]] = []
+    for i in np.argsort(-areas, kind="stable"):
+        for g in groups:
+            n0 = normals[g[0]]
+            if n0 @ normals[i] > cos_tol and np.all(
+                np.abs(V[F[i]] @ n0 - offsets[g[0]]) < FACE_MERGE_OFFSET
+            ):
+                g.append(int(i))
                 break
         else:
-            planes.append(np.append(n, d))
-            plane_areas.append(float(a))
-    return Hull(
-        np.asarray(hull.vertices, dtype=float),
-        np.asarray(hull.faces, dtype=np.int64),
-        np.array(planes),
-        np.array(plane_areas),
-    )
+            groups.append([int(i)])
+    planes, face_areas, widths = [], [], []
+    for g in groups:
+        n = (normals[g] * areas[g, None]).sum(axis=0)
+        n /= np.linalg.norm(n)
+        planes.append(np.append(n, float(np.max(V @ n))))
+        a = float(areas[g].sum())
+        face_areas.append(a)
+        widths.append(2.0 * a / max(_outline_length(V, F[g], n), 1e-12))
+    order = np.argsort(-np.array(face_areas), kind="stable")
+    return Hull(V, F, np.array(planes)[order], np.array(face_areas)[order], np.array(widths)[order])
+
+
+def _outline_length(V: Array, tris: NDArray[np.int64], n: Array) -> float:
+    """Perimeter of a face made of triangles: the length of its edges used by one triangle."""
+    count: dict[tuple[int, int], int] = {}
+    for t in tris:
+        for a, b in ((t[0], t[1]), (t[1], t[2]), (t[2], t[0])):
+            key = (min(a, b), max(a, b))
+            count[key] = count.get(key, 0) + 1
+    return float(sum(np.linalg.norm(V[a] - V[b]) for (a, b), c in count.items() if c == 1))
 
 
 @dataclass(frozen=True)

@@ -576,7 +576,10 @@ def _switch_rows(
     if wp.action == "liftUp":
         kb.constrain(f"postLift/{j}", verts_w[2, :] - e["stock_z"] - cfg.lift_clearance)
     elif wp.action == "handover":
-        kb.constrain(f"preHandover/{j}", verts_w[2, :] - e["target_top"] - cfg.handover_clearance)
+        # Above its goal: every vertex at least the clearance above where it will end, so
+        # the place is a descent from above (Table I preHandover).
+        verts_t = ft.to_world(e["target"], e["verts"])
+        kb.constrain(f"preHandover/{j}", verts_w[2, :] - verts_t[2, :] - cfg.handover_clearance)
         d = pose[1][:2] - e["target"][1][:2]
         kb.constrain(f"preHandover_xy/{j}", ca.dot(d, d), -math.inf, cfg.handover_radius**2)
     elif wp.action == "place" and kb.n_phases > 1:
@@ -603,14 +606,18 @@ def _touch(
 
     The face is a parameter chosen by the host from the initial guess (the face the guessed
     tool point is on): the point lies in its plane (one linear equation in the element frame),
-    at least ``touch_inset`` inside its other planes, and the tool's approach axis points into
+    at least an inset (``touch_inset``, less on narrow faces) inside its other planes, and the
+    tool's approach axis points into
     the face within ``approach_angle_crane`` / ``approach_angle_mobile``. All smooth, unlike a touch on a smoothed hull.
     """
     face = kb.parameter(f"{name}/face", (4, 1))
     mask = kb.parameter(f"{name}/mask", (e["planes"].shape[0], 1))
+    # Per plane: the inset times the sine of its angle to the face, the plane distance of a
+    # point that far inside the face from their common edge.
+    inset = kb.parameter(f"{name}/inset", (e["planes"].shape[0], 1))
     tcp_local = ft.to_local(pose, tool[1])
     kb.equal(name, face[:3].T @ tcp_local - face[3])
-    others = ft.plane_values(e["planes"], tcp_local) + cfg.touch_inset
+    others = ft.plane_values(e["planes"], tcp_local) + inset
     kb.constrain(f"{name}/inside", mask * others, -math.inf, 0.0)
     approach = pose[0].T @ (tool[0] @ ca.DM(robot.approach.reshape(3, 1)))
     angle = cfg.approach_angle_crane if robot.role == "crane" else cfg.approach_angle_mobile

@@ -21,7 +21,7 @@ from planner.nlp.construction import ConstructionNlp
 from planner.nlp.ik import InverseKinematics
 from planner.nlp.instance import ElementData, Polytope
 from planner.robots.fleet import Robot
-from planner.scene import Hull
+from planner.scene import FACE_MERGE_OFFSET, Hull
 
 Array = NDArray[np.float64]
 
@@ -47,14 +47,17 @@ class Face:
 
 
 def free_faces(
-    hull: Hull, T_world: Array, obstacles: Sequence[Polytope], ground_z: float
+    hull: Hull, T_world: Array, obstacles: Sequence[Polytope], ground_z: float, min_width: float
 ) -> list[Face]:
-    """Faces of a hull at a pose whose outside is not occupied by an obstacle or the ground."""
+    """Faces of a hull at a pose, at least ``min_width`` wide, whose outside is not occupied
+    by an obstacle or the ground."""
     R, p = T_world[:3, :3], T_world[:3, 3]
     V = hull.vertices
     out = []
-    for plane in hull.planes:
-        on = np.abs(V @ plane[:3] - plane[3]) < 1e-6
+    for plane, width in zip(hull.planes, hull.widths, strict=True):
+        if width < min_width:
+            continue
+        on = np.abs(V @ plane[:3] - plane[3]) < FACE_MERGE_OFFSET + 1e-6
         if not on.any():
             continue
         c = R @ V[on].mean(axis=0) + p
@@ -121,7 +124,7 @@ def construction_guess(
     down = -np.array([0.0, 0.0, 1.0])
     used_xy = m_prev[[ix, iy]].copy()
     pose_only = cnlp.shape.kind == "pose"
-    w_crane = np.full(crane.n_dof, 1e-3)
+    w_crane = np.full(crane.n_dof, 1e-6)
     w_crane[[i for i, k in enumerate(crane.joint_kinds) if k == "revolute"]] = 1.0
     for j, (e, hull) in enumerate(zip(elements, hulls, strict=True)):
         if pose_only and j < len(elements) - 1:
@@ -141,6 +144,7 @@ def construction_guess(
                 ground_z,
                 (ix, iy),
                 valid,
+                cfg.touch_min_width,
             )
         used_xy = qm_place[[ix, iy]].copy()
         if pose_only:
@@ -158,7 +162,7 @@ def construction_guess(
             tcp_pick + [0, 0, cfg.lift_clearance + 0.2], q_pick, weights=w_crane
         )
         tgt = e.T_target
-        rise = (e.target_top - apply(tgt, hull.vertices)[:, 2].min()) + cfg.handover_clearance + 0.1
+        rise = cfg.handover_clearance + 0.1
         T_hand = tgt.copy()
         T_hand[2, 3] += rise
         tcp_local = apply(np.linalg.inv(e.T_stock), tcp_pick[None])[0]
@@ -170,7 +174,7 @@ def construction_guess(
         T_tool_place = mobile.tool_pose(qm_place)
         G_m = np.linalg.solve(tgt, T_tool_place)  # T_element_tool
         T_tool_hand = T_e_hand @ G_m
-        w_hand = np.full(mobile.n_dof, 1e-3)
+        w_hand = np.full(mobile.n_dof, 1e-6)
         w_hand[[ix, iy]] = 0.1
         qm_hand = ik[mobile.name].solve(
             T_tool_hand[:3, 3],
@@ -199,6 +203,7 @@ def _place_mobile(
     ground_z: float,
     base: tuple[int, int],
     valid: Callable[[Array, str], bool] | None,
+    min_width: float,
 ) -> Array:
     """A mobile robot configuration touching a free face of the element at its target.
 
@@ -209,8 +214,8 @@ def _place_mobile(
     ix, iy = base
     tgt = e.T_target
     centre = apply(tgt, hull.vertices).mean(axis=0)
-    faces = free_faces(hull, tgt, obstacles, ground_z)
-    w = np.full(mobile.n_dof, 1e-3)
+    faces = free_faces(hull, tgt, obstacles, ground_z, min_width)
+    w = np.full(mobile.n_dof, 1e-6)
     w[[ix, iy]] = 1.0 if sample is None else 0.2
     near = previous[[ix, iy]] if sample is None else np.asarray(sample, dtype=float)
     ranked = sorted(faces, key=lambda f: _face_score(f, near)) or [

@@ -39,12 +39,11 @@ class Polytope:
 
 
 def hull_planes_world(hull: Hull, T_world_element: Array) -> Array:
-    """(f, 4) hull face planes moved to the world, largest faces first."""
+    """(f, 4) hull face planes moved to the world (the hull's order: largest face first)."""
     R, p = T_world_element[:3, :3], T_world_element[:3, 3]
     n = hull.planes[:, :3] @ R.T
     d = hull.planes[:, 3] + n @ p
-    order = np.argsort(-hull.areas, kind="stable")
-    return np.column_stack([n, d])[order]
+    return np.column_stack([n, d])
 
 
 def element_polytope(scene: Scene, element_id: str, T_world_element: Array) -> Polytope:
@@ -117,7 +116,8 @@ class ElementData:
 
     Attributes:
         id: element id.
-        planes: (F, 4) padded hull planes in the element frame.
+        planes: (F, 4) padded hull planes in the element frame (largest face first).
+        widths: (F,) inradius estimate of each of those faces (0 for padding), m.
         bias: smooth-max bias of those planes.
         vertices: (3, V) padded hull vertices in the element frame.
         com: (3,) centre of mass in the element frame.
@@ -130,6 +130,7 @@ class ElementData:
     id: str
     planes: Array
     bias: float
+    widths: Array
     vertices: Array
     com: Array
     T_stock: Array
@@ -144,15 +145,17 @@ def element_data(
     """The parameter values of an element for an NLP of ``shape``."""
     e = design.element(element_id)
     hull = scene.hulls[element_id]
-    order = np.argsort(-hull.areas, kind="stable")
-    planes, bias = pad_planes(hull.planes[order], shape.n_faces, k)
+    planes, bias = pad_planes(hull.planes, shape.n_faces, k)
     T = e.T_world_element
     com = np.linalg.solve(T[:3, :3], e.com_world - T[:3, 3])
     Vw = hull.vertices @ T[:3, :3].T + T[:3, 3]
+    widths = np.zeros(shape.n_faces)
+    widths[: min(shape.n_faces, len(hull.widths))] = hull.widths[: shape.n_faces]
     return ElementData(
         element_id,
         planes,
         bias,
+        widths,
         pad_vertices(hull.vertices, shape.n_vertices),
         com,
         stock_pose(design, scene, element_id),

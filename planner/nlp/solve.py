@@ -425,11 +425,20 @@ class ConstructionAttempt:
             tcp = geo[f"tool/{agent}"][self.skeleton_place[wp.element] - 1][:3, 3]
         local = np.linalg.solve(T_e[:3, :3], tcp - T_e[:3, 3])
         vals = d.planes[:, :3] @ local - d.planes[:, 3]
-        i = int(np.argmax(vals))
+        # The face the tool is on: the plane it is nearest to among faces wide enough to
+        # stand on (a sliver cannot take the inset).
+        vals[d.widths < self.config.nlp.touch_min_width] = -np.inf
+        i = int(np.argmax(vals)) if np.isfinite(vals).any() else int(np.argmax(d.widths))
         mask = np.ones((len(d.planes), 1))
         mask[i] = 0.0
         values[f"{name}/face"] = d.planes[i].reshape(4, 1)
         values[f"{name}/mask"] = mask
+        # The crane hangs the element at its centre of mass (it is lifted by slings, not a
+        # fingertip): no inset; the gripper stands well inside the face it pushes on.
+        wanted = 0.0 if agent == self.crane else self.config.nlp.touch_inset
+        inset = min(wanted, 0.5 * d.widths[i])
+        sines = np.linalg.norm(np.cross(d.planes[:, :3], d.planes[i, :3]), axis=1)
+        values[f"{name}/inset"] = (inset * sines).reshape(-1, 1)
 
     def _element_capsules(
         self, wp: Waypoint, geo: Mapping[str, Array], values: dict[str, Array], margin: float
