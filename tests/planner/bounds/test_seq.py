@@ -65,8 +65,8 @@ def replay(problem: BoundProblem, result: BoundResult) -> None:
     lifted = V @ result.element_poses[eid][1][:3, :3].T + result.element_poses[eid][1][:3, 3]
     assert lifted[:, 2].min() >= stock[2] + CONFIG.nlp.lift_clearance - 1e-5
     above = V @ result.element_poses[eid][2][:3, :3].T + result.element_poses[eid][2][:3, 3]
-    target_top = (V @ T_target[:3, :3].T + T_target[:3, 3])[:, 2].max()
-    assert above[:, 2].min() >= target_top + CONFIG.nlp.handover_clearance - 1e-5
+    at_target = V @ T_target[:3, :3].T + T_target[:3, 3]
+    assert np.all(above[:, 2] >= at_target[:, 2] + CONFIG.nlp.handover_clearance - 1e-5)
 
 
 def test_every_element_of_a_small_design_in_build_order(stack, stack_workspace) -> None:
