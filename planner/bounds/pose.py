@@ -15,5 +15,5 @@ from planner.problem import BoundProblem
 
 
 def pose_bound(problem: BoundProblem, config: PlannerConfig, deadline: Deadline) -> BoundResult:
-    """Solve P_pose with restarts under ``config.pose.t_max``; never raises for planning failures."""
+    """P_pose with restarts under ``config.pose.t_max``; never raises for a planning failure."""
     return construction_bound(problem, "pose", config, config.pose, deadline)

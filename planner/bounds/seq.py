@@ -17,5 +17,5 @@ from planner.problem import BoundProblem
 
 
 def seq_bound(problem: BoundProblem, config: PlannerConfig, deadline: Deadline) -> BoundResult:
-    """Solve P_seq with restarts under ``config.seq.t_max``; never raises for planning failures."""
+    """P_seq with restarts under ``config.seq.t_max``; never raises for a planning failure."""
     return construction_bound(problem, "seq", config, config.seq, deadline)

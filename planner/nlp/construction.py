@@ -19,8 +19,8 @@ the last element at its target, with a free grasp. Collision rows are those of
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
@@ -607,8 +607,8 @@ def _touch(
     The face is a parameter chosen by the host from the initial guess (the face the guessed
     tool point is on): the point lies in its plane (one linear equation in the element frame),
     at least an inset (``touch_inset``, less on narrow faces) inside its other planes, and the
-    tool's approach axis points into
-    the face within ``approach_angle_crane`` / ``approach_angle_mobile``. All smooth, unlike a touch on a smoothed hull.
+    tool's approach axis points into the face within ``approach_angle_crane`` /
+    ``approach_angle_mobile``. All smooth, unlike a touch on a smoothed hull.
     """
     face = kb.parameter(f"{name}/face", (4, 1))
     mask = kb.parameter(f"{name}/mask", (e["planes"].shape[0], 1))

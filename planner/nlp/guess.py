@@ -159,13 +159,14 @@ def construction_guess(
             tcp_pick, c_prev, approach=down, approach_weight=1.0, weights=w_crane
         )
         q_lift = ik[crane.name].solve(
-            tcp_pick + [0, 0, cfg.lift_clearance + 0.2], q_pick, weights=w_crane
+            tcp_pick + np.array([0.0, 0.0, cfg.lift_clearance + 0.2]), q_pick, weights=w_crane
         )
         tgt = e.T_target
         rise = cfg.handover_clearance + 0.1
         T_hand = tgt.copy()
         T_hand[2, 3] += rise
-        tcp_local = apply(np.linalg.inv(e.T_stock), tcp_pick[None])[0]
+        T_stock_inv = np.asarray(np.linalg.inv(e.T_stock), dtype=np.float64)
+        tcp_local = apply(T_stock_inv, tcp_pick[None])[0]
         q_hand = ik[crane.name].solve(apply(T_hand, tcp_local[None])[0], q_lift, weights=w_crane)
         # The mobile robot takes the element where the crane really holds it, with the grasp
         # it will place it with.

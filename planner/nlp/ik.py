@@ -84,7 +84,8 @@ class InverseKinematics:
 
         ``approach`` (3,) is the wanted world direction of the tool's approach axis, weighted by
         ``approach_weight``; ``rotation`` (3, 3) the wanted tool orientation, weighted by
-        ``rotation_weight``; ``weights`` (n_dof,) pull each joint to ``q_ref`` (default 1e-6: a regulariser, not a pull).
+        ``rotation_weight``; ``weights`` (n_dof,) pull each joint to ``q_ref`` (default 1e-6:
+        a regulariser, not a pull).
         """
         r = self.robot
         w = np.full(r.n_dof, 1e-6) if weights is None else np.asarray(weights, dtype=float)

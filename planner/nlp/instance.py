@@ -147,7 +147,7 @@ def element_data(
     hull = scene.hulls[element_id]
     planes, bias = pad_planes(hull.planes, shape.n_faces, k)
     T = e.T_world_element
-    com = np.linalg.solve(T[:3, :3], e.com_world - T[:3, 3])
+    com = np.asarray(np.linalg.solve(T[:3, :3], e.com_world - T[:3, 3]), dtype=np.float64)
     Vw = hull.vertices @ T[:3, :3].T + T[:3, 3]
     widths = np.zeros(shape.n_faces)
     widths[: min(shape.n_faces, len(hull.widths))] = hull.widths[: shape.n_faces]

@@ -137,9 +137,9 @@ def _nearest_pairs(
     hi = (ends.max(axis=1) + np.array([c.radius for c in caps])[:, None]).max(axis=0) + radius
     scored = []
     for ob in pool:
-        if np.any(ob.box[0] > hi) or np.any(ob.box[1] < lo):
-            if not any(o == ob.name for _, o in forced):
-                continue
+        outside = np.any(ob.box[0] > hi) or np.any(ob.box[1] < lo)
+        if outside and not any(o == ob.name for _, o in forced):
+            continue
         for i, c in enumerate(caps):
             gap = _capsule_bound(ends[i, 0], ends[i, 1], ob.planes) - c.radius
             if (c.shape, ob.name) in forced:
@@ -223,7 +223,7 @@ class ConstructionAttempt:
         return [4 * j + 4 for j in range(len(self.task.elements))]
 
     def _pool(self, t: int) -> list[Polytope]:
-        """Obstacles that exist at waypoint t: placed elements, earlier skeleton elements, keep-outs."""
+        """Obstacles at waypoint t: placed elements, earlier skeleton elements, keep-outs."""
         ids = set(self.task.placed)
         for j, eid in enumerate(self.task.elements):
             if self.skeleton_place[j] < t or (
@@ -256,14 +256,13 @@ class ConstructionAttempt:
                 xv[f"q/{name}/{t}"] = guess.q[name][t - 1].reshape(-1, 1)
         x = self.cnlp.komo.x.pack(xv)
         forced: dict[tuple[int, str], set[tuple[str, str]]] = {}
-        solves = iterations = 0
+        iterations = 0
         report = AttemptReport(False, "not solved", base_xy=guess.base_xy)
-        for _ in range(MAX_REFINEMENTS + 1):
+        for solves in range(1, MAX_REFINEMENTS + 2):
             p, x, fixed = self._slots(x, forced)
             if should_stop():
-                return AttemptReport(False, "stopped", solves=solves, base_xy=guess.base_xy)
+                return AttemptReport(False, "stopped", solves=solves - 1, base_xy=guess.base_xy)
             sol = self.cnlp.komo.solve(x, p, should_stop, fixed)
-            solves += 1
             iterations += sol.iterations
             x = sol.x
             if sol.violation > 10 * cfg.ipopt_tol:
@@ -478,14 +477,12 @@ class ConstructionAttempt:
 
     def _verify(
         self, sol: KomoSolution, p: Array
-    ) -> tuple[AttemptReport, dict[tuple[int, str], set[str]]]:
+    ) -> tuple[AttemptReport, dict[tuple[int, str], set[tuple[str, str]]]]:
         """Replay the solution in the collision world; collisions with unslotted obstacles."""
         cfg = self.config
         scene = self.ws.scene
         geo = self.cnlp.evaluate(sol.x, p)
-        xv = self.cnlp.komo.x.unpack(sol.x)
         names = (self.crane, self.mobile)
-        T = self.cnlp.komo_steps
         q = self.cnlp.joint_values(sol.x, self.task.start)
         poses = {eid: geo[f"element/{j}"] for j, eid in enumerate(self.task.elements)}
         grasps: dict[str, dict[str, Array]] = {}
@@ -518,7 +515,8 @@ class ConstructionAttempt:
                                 poses,
                                 grasps,
                                 wp,
-                                f"{agent}'s tool is {gap * 1e3:.0f} mm from the surface of {eid!r} it should touch",
+                                f"{agent}'s tool is {gap * 1e3:.0f} mm from the surface of "
+                                f"{eid!r} it should touch",
                             ), {}
                 state = State({n: q[n][t] for n in names}, held)
                 v = scene.check(state)

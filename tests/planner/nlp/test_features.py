@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+
 import casadi as ca
 import coal
 import numpy as np
