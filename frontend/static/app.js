@@ -1,0 +1,230 @@
+// Shared helpers of the Montage pages: API calls, event streams, formatting, the header.
+
+const TOKEN_KEY = "montage_token";
+
+/** The API token of token mode (null in the single-user mode). */
+export function token() {
+  return localStorage.getItem(TOKEN_KEY);
+}
+
+/** Keep (or forget) the token; a cookie carries it where no header can (3D review, images). */
+export function setToken(value) {
+  if (value) {
+    localStorage.setItem(TOKEN_KEY, value);
+    document.cookie = `${TOKEN_KEY}=${encodeURIComponent(value)}; path=/; SameSite=Strict`;
+  } else {
+    localStorage.removeItem(TOKEN_KEY);
+    document.cookie = `${TOKEN_KEY}=; path=/; max-age=0; SameSite=Strict`;
+  }
+}
+
+/** An API refusal: HTTP status and the problem document (code, detail, element, field). */
+export class ApiError extends Error {
+  constructor(status, problem) {
+    super(problem.detail || `HTTP ${status}`);
+    this.status = status;
+    this.problem = problem;
+  }
+}
+
+function authHeaders(extra = {}) {
+  const t = token();
+  return t ? { ...extra, Authorization: `Bearer ${t}` } : extra;
+}
+
+/** Call the API; JSON in and out unless `raw` (then the Response is returned). */
+export async function api(path, { method = "GET", json, form, raw = false, signal } = {}) {
+  const headers = authHeaders(json !== undefined ? { "Content-Type": "application/json" } : {});
+  const body = json !== undefined ? JSON.stringify(json) : form;
+  const r = await fetch(path, { method, headers, body, signal });
+  if (!r.ok) {
+    let problem = {};
+    try { problem = await r.json(); } catch (_) { problem = { detail: r.statusText }; }
+    if (r.status === 401) askToken();
+    throw new ApiError(r.status, problem);
+  }
+  if (raw) return r;
+  if (r.status === 204) return null;
+  return r.json();
+}
+
+/** Upload with progress (fetch has no upload progress): resolves with the JSON answer. */
+export function upload(path, formData, onProgress) {
+  return new Promise((resolve, reject) => {
+    const xhr = new XMLHttpRequest();
+    xhr.open("POST", path);
+    const t = token();
+    if (t) xhr.setRequestHeader("Authorization", `Bearer ${t}`);
+    xhr.upload.onprogress = (e) => { if (e.lengthComputable && onProgress) onProgress(e.loaded / e.total); };
+    xhr.onload = () => {
+      let doc = {};
+      try { doc = JSON.parse(xhr.responseText); } catch (_) { doc = { detail: xhr.statusText }; }
+      if (xhr.status >= 200 && xhr.status < 300) resolve(doc);
+      else reject(new ApiError(xhr.status, doc));
+    };
+    xhr.onerror = () => reject(new ApiError(0, { detail: "the server could not be reached" }));
+    xhr.send(formData);
+  });
+}
+
+/**
+ * Follow a job's server-sent events (fetch, so that a token header can go along). Reconnects
+ * with the last event id until the job has finished or `stop()` is called.
+ * onEvent(seq, type, data) is called for each event; returns {stop}.
+ */
+export function streamEvents(jobId, onEvent, { after = 0, onEnd } = {}) {
+  let last = after;
+  let stopped = false;
+  let controller = null;
+  async function run() {
+    while (!stopped) {
+      controller = new AbortController();
+      let finished = false;
+      try {
+        const r = await fetch(`/api/jobs/${jobId}/events?after=${last}`, {
+          headers: authHeaders({ Accept: "text/event-stream" }), signal: controller.signal,
+        });
+        if (!r.ok) { if (r.status === 404 || r.status === 401) break; throw new Error(r.statusText); }
+        const reader = r.body.pipeThrough(new TextDecoderStream()).getReader();
+        let buf = "";
+        let ev = { id: 0, type: "message", data: [] };
+        for (;;) {
+          const { value, done } = await reader.read();
+          if (done) break;
+          buf += value;
+          let nl;
+          while ((nl = buf.indexOf("\n")) >= 0) {
+            const line = buf.slice(0, nl).replace(/\r$/, "");
+            buf = buf.slice(nl + 1);
+            if (line === "") {
+              if (ev.data.length) {
+                let data = {};
+                try { data = JSON.parse(ev.data.join("\n")); } catch (_) { /* not JSON */ }
+                last = Math.max(last, ev.id);
+                if (ev.type === "job_finished") finished = true;
+                onEvent(ev.id, ev.type, data);
+              }
+              ev = { id: 0, type: "message", data: [] };
+            } else if (!line.startsWith(":")) {
+              const i = line.indexOf(":");
+              const name = i < 0 ? line : line.slice(0, i);
+              let v = i < 0 ? "" : line.slice(i + 1);
+              if (v.startsWith(" ")) v = v.slice(1);
+              if (name === "id") ev.id = parseInt(v, 10) || 0;
+              else if (name === "event") ev.type = v;
+              else if (name === "data") ev.data.push(v);
+            }
+          }
+        }
+      } catch (e) {
+        if (stopped) break;
+      }
+      if (finished) break;
+      await new Promise((res) => setTimeout(res, 1000));
+    }
+    if (onEnd) onEnd();
+  }
+  run();
+  return { stop() { stopped = true; if (controller) controller.abort(); } };
+}
+
+/** Build an element: h("td", {class: "num"}, "3"). */
+export function h(tag, props = {}, ...children) {
+  const el = document.createElement(tag);
+  for (const [k, v] of Object.entries(props || {})) {
+    if (v === undefined || v === null || v === false) continue;
+    if (k === "class") el.className = v;
+    else if (k.startsWith("on")) el.addEventListener(k.slice(2), v);
+    else if (k === "dataset") Object.assign(el.dataset, v);
+    else el.setAttribute(k, v === true ? "" : v);
+  }
+  for (const c of children.flat()) {
+    if (c === null || c === undefined || c === false) continue;
+    el.append(c instanceof Node ? c : document.createTextNode(String(c)));
+  }
+  return el;
+}
+
+/** 850 ms, 12.3 s, 4 min 05 s, 2 h 10 min. */
+export function fmtSeconds(s) {
+  if (s === null || s === undefined || !isFinite(s)) return "–";
+  if (s < 1) return `${Math.round(s * 1000)} ms`;
+  if (s < 60) return `${s.toFixed(1)} s`;
+  if (s < 3600) return `${Math.floor(s / 60)} min ${String(Math.floor(s % 60)).padStart(2, "0")} s`;
+  return `${Math.floor(s / 3600)} h ${String(Math.floor((s % 3600) / 60)).padStart(2, "0")} min`;
+}
+
+export function fmtDate(iso) {
+  if (!iso) return "–";
+  return new Date(iso).toLocaleString();
+}
+
+/** Seconds a job has run (to now while it runs). */
+export function elapsed(job) {
+  if (!job.started_at) return null;
+  const end = job.finished_at ? new Date(job.finished_at) : new Date();
+  return Math.max(0, (end - new Date(job.started_at)) / 1000);
+}
+
+/** Seconds left: the engine's estimate when it gave one, else the pace so far. */
+export function remaining(job, estimate) {
+  if (["succeeded", "failed", "cancelled"].includes(job.status)) return 0;
+  if (estimate !== null && estimate !== undefined) return estimate;
+  const p = job.progress || {};
+  const t = elapsed(job);
+  if (!t || !p.placed || !p.total) return null;
+  return (t / p.placed) * (p.total - p.placed);
+}
+
+export function badge(status) {
+  return h("span", { class: `badge ${status}`, "data-status": status }, status);
+}
+
+export function bar(fraction, big = false) {
+  const pct = Math.round(Math.max(0, Math.min(1, fraction || 0)) * 100);
+  return h("div", { class: big ? "bar big" : "bar", title: `${pct} %` }, h("span", { style: `width:${pct}%` }));
+}
+
+export function paramsText(p = {}) {
+  const parts = [`ψ ${p.stability || "neighbors"}`, `n_max ${p.n_max ?? 1}`];
+  if (p.paths === false) parts.push("no paths");
+  if (p.time_limit_s) parts.push(`limit ${fmtSeconds(p.time_limit_s)}`);
+  return parts.join(" · ");
+}
+
+/** The problem document in words, with where it points. */
+export function problemText(err) {
+  const p = err.problem || {};
+  const where = [p.element ? `element ${p.element}` : null, p.field || null].filter(Boolean).join(", ");
+  return (where ? `${where}: ` : "") + (p.detail || err.message || "error");
+}
+
+function askToken() {
+  const bar = document.getElementById("token-bar");
+  if (bar) bar.classList.remove("hidden");
+}
+
+/** The page header with navigation, and the token form of token mode. */
+export function header(active) {
+  const nav = [["/", "Designs & jobs"], ["/upload", "Upload"]];
+  const el = h("header", { class: "top" },
+    h("a", { class: "brand", href: "/" }, "Montage"),
+    h("nav", {}, nav.map(([href, text]) => h("a", { href, class: href === active ? "active" : "" }, text))),
+    h("span", { class: "spacer" }),
+    h("a", { href: "/api/docs", class: "token" }, "API"),
+  );
+  const tokenBar = h("div", { id: "token-bar", class: `card ${token() ? "" : "hidden"}` },
+    h("form", { class: "inline", onsubmit: (e) => { e.preventDefault(); setToken(e.target.token.value.trim()); location.reload(); } },
+      h("label", {}, "API token (this server asks for one)", h("input", { name: "token", size: 40, value: token() || "" })),
+      h("button", { type: "submit" }, "Use token"),
+      h("button", { type: "button", class: "secondary", onclick: () => { setToken(null); location.reload(); } }, "Forget"),
+    ));
+  document.body.prepend(el);
+  document.querySelector("main").prepend(tokenBar);
+}
+
+/** The id at the end of the page path (/jobs/5 → 5). */
+export function pathId() {
+  const m = location.pathname.match(/(\d+)\/?$/);
+  return m ? parseInt(m[1], 10) : null;
+}

@@ -1,0 +1,116 @@
+// One job: live progress from its event stream, time per subgoal, cancel, links.
+import {
+  api, badge, bar, elapsed, fmtSeconds, h, header, paramsText, pathId, problemText, remaining,
+  streamEvents,
+} from "/assets/app.js";
+import { drawSubgoalChart } from "/assets/chart.js";
+
+header("");
+const id = pathId();
+const main = document.getElementById("app");
+let job = await api(`/api/jobs/${id}`).catch((err) => {
+  main.append(h("div", { class: "problem" }, problemText(err)));
+  throw err;
+});
+const design = await api(`/api/designs/${job.design_id}`).catch(() => ({ name: `design ${job.design_id}` }));
+document.title = `Job ${id} · Montage`;
+
+const state = {
+  placed: job.progress.placed || 0,
+  total: job.progress.total || design.elements || 0,
+  n_h: job.progress.n_h,
+  subgoal: job.progress.subgoal,
+  estimate: null,
+  bars: [],
+  log: [],
+};
+
+const stat = (label, role) => h("div", { class: "stat" }, h("div", { class: "label" }, label), h("div", { class: "value", "data-role": role }, "–"));
+const cancelButton = h("button", { class: "danger", onclick: cancel }, "Cancel job");
+main.append(
+  h("h1", {}, `Job ${id} `, h("span", { "data-role": "status" })),
+  h("p", { class: "muted" }, h("a", { href: "/" }, "Designs & jobs"), " · ", design.name, " · ", paramsText(job.params)),
+  h("div", { class: "row" },
+    h("a", { class: "button", href: `/viser/jobs/${id}/`, "data-role": "review" }, "Open the 3D review"),
+    h("a", { class: "button secondary", href: `/plans/${id}` }, "Plan and steps"),
+    cancelButton),
+  h("h2", {}, "Progress"),
+  h("div", { class: "card" },
+    h("div", { "data-role": "bar" }),
+    h("div", { class: "grid", style: "margin-top:0.8rem" },
+      stat("Parts placed", "placed"), stat("Current n_h", "nh"), stat("Subgoal", "subgoal"),
+      stat("Elapsed", "elapsed"), stat("Remaining", "remaining"))),
+  h("div", { "data-role": "error" }),
+  h("h2", {}, "Time per subgoal"),
+  h("canvas", { class: "chart", id: "chart" }),
+  h("h2", {}, "Events"),
+  h("div", { class: "log", id: "log" }),
+);
+
+function set(role, value) {
+  const el = main.querySelector(`[data-role=${role}]`);
+  if (el) el.replaceChildren(value instanceof Node ? value : document.createTextNode(value));
+}
+
+function render() {
+  set("status", badge(job.status));
+  set("bar", bar(state.total ? state.placed / state.total : 0, true));
+  set("placed", `${state.placed} / ${state.total}`);
+  set("nh", state.n_h ?? "–");
+  set("subgoal", state.subgoal ?? "–");
+  set("elapsed", fmtSeconds(elapsed(job)));
+  set("remaining", fmtSeconds(remaining({ ...job, progress: { placed: state.placed, total: state.total } }, state.estimate)));
+  cancelButton.disabled = !(job.status === "queued" || job.status === "running") || job.cancel_requested;
+  const err = main.querySelector("[data-role=error]");
+  err.replaceChildren(job.error ? h("div", { class: "problem" }, `${job.error.code || "error"}: ${job.error.detail || ""}`) : "");
+  drawSubgoalChart(document.getElementById("chart"), state.bars);
+}
+
+function logLine(seq, type, data) {
+  const bits = [];
+  for (const k of ["subgoal", "n_h", "parts_placed", "status"]) if (data[k] !== undefined && data[k] !== null) bits.push(`${k}=${data[k]}`);
+  if (data.seconds !== undefined) bits.push(fmtSeconds(data.seconds));
+  if (data.steps) bits.push(data.steps.map((s) => s.element).join(", "));
+  if (data.reason) bits.push(String(data.reason).slice(0, 160));
+  if (data.why) bits.push(data.why);
+  const log = document.getElementById("log");
+  log.prepend(h("div", { "data-type": type, title: JSON.stringify(data) }, `[${seq}] ${type} ${bits.join(" · ")}`));
+  while (log.childNodes.length > 200) log.lastChild.remove();
+}
+
+function onEvent(seq, type, data) {
+  logLine(seq, type, data);
+  switch (type) {
+    case "job_started": job.status = "running"; if (!job.started_at) job.started_at = new Date().toISOString(); break;
+    case "started": state.total = data.parts_total ?? state.total; break;
+    case "subgoal_started": state.subgoal = data.subgoal; state.n_h = data.n_h; break;
+    case "horizon": state.n_h = data.n_h; break;
+    case "subgoal_solved":
+      state.placed = data.parts_placed ?? state.placed;
+      state.estimate = data.estimate_left ?? null;
+      state.bars.push({ subgoal: data.subgoal, seconds: data.seconds || 0, solved: true, n_h: data.n_h });
+      break;
+    case "subgoal_failed":
+      state.bars.push({ subgoal: data.subgoal, seconds: data.seconds || 0, solved: false, n_h: data.n_h });
+      break;
+    case "job_finished":
+      api(`/api/jobs/${id}`).then((j) => { job = j; render(); });
+      break;
+    default: break;
+  }
+  render();
+}
+
+async function cancel() {
+  try {
+    job = await api(`/api/jobs/${id}/cancel`, { method: "POST" });
+    render();
+  } catch (err) {
+    alert(problemText(err));
+  }
+}
+
+render();
+streamEvents(id, onEvent);
+setInterval(() => { if (job.status === "running") render(); }, 1000);
+window.addEventListener("resize", () => drawSubgoalChart(document.getElementById("chart"), state.bars));

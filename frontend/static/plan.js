@@ -1,0 +1,136 @@
+// One plan: the summary as in Table III of the paper, the steps, downloads, comparison.
+import { api, badge, fmtSeconds, h, header, paramsText, pathId, problemText, token } from "/assets/app.js";
+
+header("");
+const id = pathId();
+const main = document.getElementById("app");
+const PAGE = 50;
+
+let job;
+try {
+  job = await api(`/api/jobs/${id}`);
+} catch (err) {
+  main.append(h("div", { class: "problem" }, problemText(err)));
+  throw err;
+}
+const design = await api(`/api/designs/${job.design_id}`).catch(() => ({ name: `design ${job.design_id}`, elements: 0 }));
+document.title = `Plan ${id} · Montage`;
+
+// The summary from the plan document (partial while the job runs); steps come in pages.
+const planText = await (await api(`/api/jobs/${id}/plan`, { raw: true })).text();
+const plan = JSON.parse(planText);
+const summary = plan.summary || {};
+const steps = plan.steps || [];
+
+function stat(label, value, role) {
+  return h("div", { class: "stat" }, h("div", { class: "label" }, label), h("div", { class: "value", "data-role": role }, value));
+}
+
+function boundSeconds(name) {
+  const b = summary.bound_seconds || {};
+  if (Object.keys(b).length) return b[name] || 0;
+  // A partial plan's header has no totals yet: add the steps' timings.
+  let s = 0;
+  for (const st of steps) for (const t of st.timings || []) if (t.bound === name) s += t.seconds;
+  return s;
+}
+
+function percent(v) {
+  return v === undefined || v === null ? "–" : `${v.toFixed(1)} %`;
+}
+
+function download(href, name) {
+  // With a token the link needs the header: fetch it and save the blob.
+  return h("a", {
+    class: "button secondary", href, download: name,
+    onclick: async (e) => {
+      if (!token()) return;
+      e.preventDefault();
+      const r = await api(href, { raw: true });
+      const url = URL.createObjectURL(await r.blob());
+      const a = h("a", { href: url, download: name });
+      document.body.append(a); a.click(); a.remove(); URL.revokeObjectURL(url);
+    },
+  }, name);
+}
+
+const stab = boundSeconds("stab"), pose = boundSeconds("pose"), seq = boundSeconds("seq");
+const paths = boundSeconds("full") + boundSeconds("rrt");
+const total = summary.planning_seconds ?? 0;
+
+main.append(
+  h("h1", {}, `Plan of job ${id} `, badge(job.status), " ", h("span", { class: "badge", "data-role": "plan-status" }, plan.status || "")),
+  h("p", { class: "muted" }, h("a", { href: "/" }, "Designs & jobs"), " · ", h("a", { href: `/jobs/${id}` }, `job ${id}`), " · ", design.name, " · ", paramsText(job.params)),
+  h("div", { class: "row" },
+    h("a", { class: "button", href: `/viser/jobs/${id}/` }, "Open the 3D review"),
+    download(`/api/jobs/${id}/plan`, `plan-${id}.json`),
+    download(`/api/jobs/${id}/plan/sequence.csv`, `plan-${id}-sequence.csv`),
+    h("span", { id: "report" })),
+  h("h2", {}, "Summary"),
+  h("div", { class: "grid" },
+    stat("Parts placed", `${summary.parts_placed ?? steps.length} / ${summary.parts_total ?? design.elements}`, "parts"),
+    stat("Planning time", fmtSeconds(total), "planning"),
+    stat("Construction time (estimate)", fmtSeconds(summary.construction_seconds), "construction"),
+    stat("Subgoals", summary.subgoals ?? "–", "subgoals"),
+    stat("Restarts", percent(summary.restarts_percent), "restarts"),
+    stat("RRT", percent(summary.rrt_percent), "rrt")),
+  h("h2", {}, "Time per bound (as Table III)"),
+  h("table", { id: "table3" },
+    h("thead", {}, h("tr", {}, ["ψ", "n_max", "Restarts [%]", "RRT [%]", "Logic & P_stab", "P_pose", "P_seq", "P_RRT & P_full", "Total"].map((t, i) => h("th", { class: i > 1 ? "num" : "" }, t)))),
+    h("tbody", {}, h("tr", {},
+      h("td", {}, job.params.stability), h("td", {}, job.params.n_max),
+      h("td", { class: "num" }, percent(summary.restarts_percent)), h("td", { class: "num" }, percent(summary.rrt_percent)),
+      [stab, pose, seq, paths, total].map((s) => h("td", { class: "num" }, fmtSeconds(s)))))),
+);
+
+if ((summary.failures || []).length) {
+  main.append(h("h2", {}, "Not placed"), h("table", {},
+    h("thead", {}, h("tr", {}, ["Element", "Bound", "Why"].map((t) => h("th", {}, t)))),
+    h("tbody", {}, summary.failures.slice(0, 200).map((f) => h("tr", {}, h("td", {}, h("code", {}, f.element)), h("td", {}, f.bound), h("td", { class: "small" }, f.reason))))));
+}
+if ((summary.needs_support || []).length) {
+  main.append(h("h2", {}, "Needs temporary support"), h("p", {}, summary.needs_support.map((e) => h("code", {}, e)).flatMap((c) => [c, " "])));
+}
+
+// Compare with another plan of the same design, side by side in 3D.
+const others = (await api(`/api/jobs?design_id=${job.design_id}&limit=50`)).data.filter((j) => j.id !== id);
+if (others.length) {
+  const select = h("select", { id: "compare" }, others.map((j) => h("option", { value: j.id }, `job ${j.id} · ${paramsText(j.params)} · ${j.status}`)));
+  main.append(h("h2", {}, "Compare"), h("div", { class: "row" }, "Show this plan beside", select,
+    h("button", { onclick: () => { location.href = `/viser/jobs/${id},${select.value}/`; } }, "Side by side in 3D")));
+}
+
+// The steps, a page at a time.
+main.append(h("h2", {}, "Steps"), h("div", { id: "steps" }));
+let offset = 0;
+async function showSteps() {
+  const el = document.getElementById("steps");
+  const page = await api(`/api/jobs/${id}/plan/steps?offset=${offset}&limit=${PAGE}&trajectories=false`);
+  const rows = page.data.map((s) => {
+    const secs = {};
+    for (const t of s.timings || []) secs[t.bound] = (secs[t.bound] || 0) + t.seconds;
+    const agents = [...new Set((s.actions || []).map((a) => a.agent))].join(", ");
+    return h("tr", { "data-order": s.order, class: s.needs_support ? "bad" : "" },
+      h("td", { class: "num" }, s.order + 1), h("td", {}, h("code", {}, s.element)), h("td", { class: "num" }, s.subgoal),
+      h("td", {}, agents), h("td", { class: "small" }, (s.actions || []).map((a) => a.action).join(" → ")),
+      h("td", { class: "num" }, fmtSeconds(s.duration)), h("td", { class: "num" }, s.psi === null ? "–" : s.psi.toPrecision(3)),
+      h("td", {}, s.needs_support ? `needs support${s.support_note ? ": " + s.support_note : ""}` : (s.stable === false ? "does not stand" : "")),
+      h("td", { class: "num" }, s.restarts || ""), h("td", {}, s.used_rrt ? "RRT" : ""),
+      ["stab", "pose", "seq", "full", "rrt"].map((b) => h("td", { class: "num small" }, secs[b] !== undefined ? fmtSeconds(secs[b]) : "")));
+  });
+  const pages = Math.max(1, Math.ceil(page.count / PAGE));
+  el.replaceChildren(
+    h("div", { class: "pager" },
+      h("button", { class: "secondary", disabled: offset === 0, onclick: () => { offset -= PAGE; showSteps(); } }, "‹ previous"),
+      h("span", { "data-role": "page" }, `steps ${page.count ? offset + 1 : 0}–${offset + page.data.length} of ${page.count} · page ${offset / PAGE + 1} / ${pages}`),
+      h("button", { class: "secondary", disabled: offset + PAGE >= page.count, onclick: () => { offset += PAGE; showSteps(); } }, "next ›")),
+    h("table", { id: "steps-table" },
+      h("thead", {}, h("tr", {}, ["#", "Element", "Subgoal", "Agents", "Actions", "Motion", "ψ", "Stability", "Restarts", "Path", "P_stab", "P_pose", "P_seq", "P_full", "P_RRT"].map((t) => h("th", {}, t)))),
+      h("tbody", {}, rows)));
+}
+await showSteps();
+
+// A report may be offered by the server; link it only if it answers.
+fetch(`/api/jobs/${id}/report.pdf`, { method: "HEAD", headers: token() ? { Authorization: `Bearer ${token()}` } : {} })
+  .then((r) => { if (r.ok) document.getElementById("report").replaceChildren(download(`/api/jobs/${id}/report.pdf`, `plan-${id}-report.pdf`)); })
+  .catch(() => {});
