@@ -532,21 +532,6 @@ def _self_pairs(robot: Robot, caps: list[CapsuleDef]) -> list[tuple[int, int]]:
     return out
 
 
-def _const_pose(T: Array) -> ft.Pose:
-    return ca.DM(T[:3, :3]), ca.DM(T[:3, 3].reshape(3, 1))
-
-
-def _box_planes(dims: Array) -> Any:
-    h = dims / 2
-    rows = []
-    for i in range(3):
-        for s in (1.0, -1.0):
-            n = np.zeros(3)
-            n[i] = s
-            rows.append([*n, h[i]])
-    return ca.DM(rows)
-
-
 def _switch_rows(
     kb: KomoBuilder,
     wp: Waypoint,

@@ -78,11 +78,6 @@ def capsule_clearance(a: Any, b: Any, planes: Any, k: float, bias: Any) -> Any:
     return smooth_max(smooth_min2(va, vb, k), k, bias)
 
 
-def point_value(planes: Any, p: Any, k: float) -> Any:
-    """Smoothed signed distance proxy of points ``p`` (3, n) to a polytope (0 on its surface)."""
-    return smooth_max(plane_values(planes, p), k, 0.0)
-
-
 def rotation_error(Ra: Any, Rb: Any) -> tuple[Any, Any]:
     """(3,) vee of the skew part of Raᵀ Rb (zero when equal), and trace(Raᵀ Rb) (3 when equal).
 

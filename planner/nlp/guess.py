@@ -246,26 +246,8 @@ def _place_mobile(
     return best[1]
 
 
-def _base_xy(previous: Array, target_xy: Array, sample: Array | None) -> Array:
-    if sample is not None:
-        return np.asarray(sample, dtype=float)
-    # Warm start: stay where the last placement stood if the target is within arm's reach of
-    # it, else come up to the target from that side.
-    d = previous - target_xy
-    dist = float(np.linalg.norm(d))
-    if dist < 3.0:
-        return previous.copy()
-    return target_xy + d / max(dist, 1e-9) * 2.0
-
-
 def _face_score(f: Face, base_xy: Array) -> float:
     reach = float(np.linalg.norm(f.center[:2] - base_xy))
     # Faces facing the base are easiest to reach; faces facing down need the arm below.
     facing = -float(f.normal[:2] @ (base_xy - f.center[:2])) / max(reach, 1e-9)
     return reach + 0.5 * facing + (0.5 if f.normal[2] < -0.5 else 0.0)
-
-
-def _pick_face(faces: list[Face], base_xy: Array, centre: Array) -> Face:
-    if not faces:
-        return Face(centre, np.array([0.0, 0.0, 1.0]))
-    return min(faces, key=lambda f: _face_score(f, base_xy))

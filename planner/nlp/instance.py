@@ -181,24 +181,6 @@ def element_params(j: int, d: ElementData) -> dict[str, Array]:
     }
 
 
-def robot_slot_params(obstacles: list[Polytope], shape: NlpShape, k: float) -> tuple[Array, Array]:
-    """(S·F, 4) planes and (S, 1) biases of the robots' obstacle slots at one waypoint."""
-    S, F = shape.robot_slots, shape.n_faces
-    planes = np.zeros((S * F, 4))
-    bias = np.zeros((S, 1))
-    for s in range(S):
-        if s < len(obstacles):
-            P, b = pad_planes(obstacles[s].planes, F, k)
-        else:
-            # An empty slot: one plane every point is PAD outside of.
-            P = np.zeros((F, 4))
-            P[:, 3] = -PAD
-            b = math.log(F) / k
-        planes[s * F : (s + 1) * F] = P
-        bias[s, 0] = b
-    return planes, bias
-
-
 def element_slot_params(obstacles: list[Polytope], shape: NlpShape) -> tuple[Array, Array]:
     """(3, SE·V) vertices and (SE, 1) activity flags of a carried element's obstacle slots."""
     SE, V = shape.element_slots, shape.n_vertices

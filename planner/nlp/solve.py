@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -279,7 +279,7 @@ class ConstructionAttempt:
                     base_xy=guess.base_xy,
                 )
             report, missing = self._verify(sol, p)
-            report = _with(report, solves=solves, iterations=iterations, base_xy=guess.base_xy)
+            report = replace(report, solves=solves, iterations=iterations, base_xy=guess.base_xy)
             if report.ok or not missing:
                 return report
             for key, names in missing.items():
@@ -600,9 +600,3 @@ class ConstructionAttempt:
         E = T[:3, :3].T @ T_target[:3, :3]
         angle = float(np.arccos(np.clip((np.trace(E) - 1) / 2, -1.0, 1.0)))
         return max(dp, angle)
-
-
-def _with(r: AttemptReport, **changes: object) -> AttemptReport:
-    from dataclasses import replace
-
-    return replace(r, **changes)  # type: ignore[arg-type]

@@ -76,3 +76,19 @@ def test_a_stopped_solve_does_not_run() -> None:
     nlp = kb.build("stop", {"max_iter": 30})
     sol = nlp.solve(nlp.x.pack({}), nlp.p.pack({}), should_stop=lambda: True)
     assert sol.status == "stopped" and sol.iterations == 0
+
+
+def test_waypoints_within_phases_and_squared_accelerations() -> None:
+    """Three waypoints per phase: switches at 3 and 6; accelerations make a smooth ramp."""
+    kb = KomoBuilder(_agents()[:1], n_phases=2, steps_per_phase=3)
+    assert (kb.n_steps, kb.switch_step(1), kb.switch_step(2)) == (6, 3, 6)
+    kb.equal("switch", kb.q("a", kb.switch_step(1)) - ca.DM([1.0, 1.0]))
+    kb.equal("end", kb.q("a", kb.switch_step(2)) - ca.DM([2.0, 2.0]))
+    kb.path_cost(1.0, order=2)
+    nlp = kb.build("acc", {"max_iter": 50})
+    sol = nlp.solve(nlp.x.pack({}), nlp.p.pack({"q0/a": [0.0, 0.0], "q0/b": [0.0]}))
+    assert sol.converged
+    xs = nlp.x.unpack(sol.x)
+    path = np.array([0.0] + [xs[f"q/a/{t}"][0, 0] for t in range(1, 7)])
+    np.testing.assert_allclose(path[[3, 6]], [1.0, 2.0], atol=1e-6)
+    assert np.all(np.diff(path) > 0)  # it moves forward between the switches
