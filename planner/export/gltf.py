@@ -187,6 +187,7 @@ def construction_gltf(plan: Plan, design: Design, *, max_dt: float = MAX_SAMPLE_
     anim = g.Animation(name=ANIMATION, extras={"duration_s": total_duration(plan)})
     children: list[int] = []
     colours = order_colours(len(plan.steps))
+    rank = {s.element: k for k, s in enumerate(sorted(plan.steps, key=lambda s: s.order))}
     elements = {t.element: t for t in element_tracks(plan, design, fleet, max_dt)}
     times: dict[int, int] = {}
 
@@ -202,8 +203,7 @@ def construction_gltf(plan: Plan, design: Design, *, max_dt: float = MAX_SAMPLE_
         if track is None:
             mat = b.material(f"{e.id} (not placed)", NOT_PLACED_RGBA)
         else:
-            assert track.order is not None
-            mat = b.material(f"order {track.order}", colours[track.order % len(colours)])
+            mat = b.material(f"order {track.order}", colours[rank[e.id]])
         mesh = b.mesh(e.id, e.vertices, e.faces, mat)
         extras = {"element": e.id, "placed": track is not None}
         if track is None:

@@ -68,8 +68,9 @@ def render_stage(
     size_px: tuple[int, int] = (1200, 900),
     dpi: int = 150,
 ) -> bytes:
-    """PNG of the structure after ``placed`` parts: placed parts by order (dark first), parts
-    still to come as faint grey, parts the plan does not place (``failed``) in red."""
+    """PNG of the structure after ``placed`` parts: ``order`` maps a part to its rank in the
+    sequence (0 … n-1); placed parts are coloured by it (dark first), parts still to come are
+    faint grey, parts the plan does not place (``failed``) red."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     from mpl_toolkits.mplot3d import Axes3D
@@ -127,7 +128,8 @@ def _png(rgb: NDArray[np.uint8], pad_px: int = 12) -> bytes:
 
 def stages(plan: Plan, design: Design, shares: tuple[float, ...] = STAGES) -> list[Stage]:
     """The pictures of the report: the structure after each share of the placed parts."""
-    order = {s.element: s.order for s in plan.steps}
+    # The rank in the sequence (steps are in order; their numbers need not be 0 … n-1).
+    order = {s.element: k for k, s in enumerate(sorted(plan.steps, key=lambda s: s.order))}
     failed = frozenset(f.element for f in plan.summary.failures)
     n = len(plan.steps)
     if n == 0:

@@ -84,12 +84,17 @@ def render_html(plan: Plan, design: Design) -> str:
 
 def render_pdf(plan: Plan, design: Design) -> bytes:
     """The report as PDF (A4), through WeasyPrint; :class:`ReportError` when it is missing."""
-    html = render_html(plan, design)
+    return pdf_from_html(render_html(plan, design))
+
+
+def pdf_from_html(html: str) -> bytes:
+    """A report page from :func:`render_html` as PDF (A4); :class:`ReportError` when
+    WeasyPrint or the libraries it loads are missing."""
     t0 = time.perf_counter()
     try:
         from weasyprint import HTML
     except (ImportError, OSError) as exc:  # OSError: Pango or HarfBuzz not installed
         raise ReportError(f"PDF reports need WeasyPrint and Pango: {exc}") from exc
     pdf: bytes = HTML(string=html).write_pdf()
-    log.info("report of %s rendered to PDF in %.2f s", plan.design_name, time.perf_counter() - t0)
+    log.info("report rendered to PDF in %.2f s", time.perf_counter() - t0)
     return pdf

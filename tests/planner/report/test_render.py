@@ -1,0 +1,133 @@
+"""The plan report: HTML and PDF of a real plan; the PDF's pages as PNG, its text and images."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from planner.design import Design
+from planner.plan import Plan
+from planner.report import pdf_from_html, render_html
+from planner.report.facts import diagnoses, duration_words
+
+POPPLER = all(shutil.which(t) for t in ("pdftoppm", "pdftotext", "pdfimages"))
+needs_poppler = pytest.mark.skipif(not POPPLER, reason="poppler-utils is not installed")
+
+
+def _run(*cmd: str) -> str:
+    return subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
+
+
+@pytest.fixture(scope="module")
+def html(tower_plan: Plan, tower: Design) -> str:
+    """The tower's report page."""
+    return render_html(tower_plan, tower)
+
+
+@pytest.fixture(scope="module")
+def pdf(html: str, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The tower's report as a PDF file."""
+    path = tmp_path_factory.mktemp("report") / "tower.pdf"
+    path.write_bytes(pdf_from_html(html))
+    return path
+
+
+@pytest.fixture(scope="module")
+def troubled_html(troubled_plan: Plan, tower: Design) -> str:
+    """The report of a plan with a part to shore and one not placed, with markup in a reason."""
+    failures = [
+        f.model_copy(update={"reason": f.reason + " <script>alert(1)</script>"})
+        for f in troubled_plan.summary.failures
+    ]
+    summary = troubled_plan.summary.model_copy(update={"failures": failures})
+    return render_html(troubled_plan.model_copy(update={"summary": summary}), tower)
+
+
+def test_importing_the_report_does_not_load_weasyprint() -> None:
+    out = _run(
+        sys.executable,
+        "-c",
+        "import json, sys, planner.report; print(json.dumps(sorted(sys.modules)))",
+    )
+    assert not any(m.split(".")[0] == "weasyprint" for m in json.loads(out))
+
+
+def test_html_is_one_page_with_every_part_and_pictures(html: str, tower_plan: Plan) -> None:
+    assert html.startswith("<!doctype html>")
+    for heading in ("Summary", "The structure as it grows", "The run", "The sequence"):
+        assert heading in html
+    for step in tower_plan.steps:
+        assert f'<td class="part">{step.element}</td>' in html
+    assert html.count('src="data:image/png;base64,') == 4  # the four stages
+    assert html.count('src="data:image/svg+xml;base64,') == 4  # the charts
+    assert 'src="http' not in html  # self-contained
+    assert "Every placed part stands on its own" in html
+
+
+@needs_poppler
+def test_pdf_pages_show_text_and_pictures(pdf: Path) -> None:
+    assert pdf.read_bytes().startswith(b"%PDF-")
+    text = _run("pdftotext", "-layout", str(pdf), "-")
+    for words in (
+        "Construction plan: tower",
+        "Parts placed",
+        "4 of 4",
+        "Table III",
+        "The sequence",
+        "Diagnoses",
+        "crane",
+        "mobile",
+        "pick (crane)",
+    ):
+        assert words in text, words
+    images = _run("pdfimages", "-list", str(pdf)).splitlines()[2:]
+    assert len(images) >= 4  # the stage pictures are raster images
+    _run("pdftoppm", "-r", "40", "-png", str(pdf), str(pdf.with_suffix("")))
+    pages = sorted(pdf.parent.glob(f"{pdf.stem}-*.png"))
+    assert len(pages) >= 3
+    first = np.asarray(Image.open(pages[0]).convert("RGB"), dtype=float)
+    # Not blank, and in colour: the parts coloured by order are on the first page.
+    assert (first < 200).any(axis=2).mean() > 0.03
+    saturation = first.max(axis=2) - first.min(axis=2)
+    assert (saturation > 60).mean() > 0.005
+
+
+def test_diagnoses_in_words(troubled_plan: Plan) -> None:
+    found = diagnoses(troubled_plan)
+    assert [(d.elements, d.kind) for d in found] == [
+        (("c",), "needs support"),
+        (("d",), "not placed"),
+    ]
+    assert "tips over its edge" in found[0].words and "Hold or shore c" in found[0].words
+    assert "P_seq" in found[1].words and "handover pose" in found[1].words
+
+
+@needs_poppler
+def test_troubles_read_in_the_pdf(troubled_html: str, tmp_path: Path) -> None:
+    assert "<script>" not in troubled_html and "&lt;script&gt;" in troubled_html
+    path = tmp_path / "troubled.pdf"
+    path.write_bytes(pdf_from_html(troubled_html))
+    text = _run("pdftotext", str(path), "-")
+    assert "needs support" in text and "not placed" in text and "incomplete" in text
+
+
+def test_an_empty_plan_still_reports(tower_plan: Plan, tower: Design) -> None:
+    summary = tower_plan.summary.model_copy(update={"parts_placed": 0, "horizon": []})
+    empty = tower_plan.model_copy(update={"steps": [], "summary": summary, "status": "partial"})
+    html = render_html(empty, tower)
+    assert "No part placed yet." in html
+    assert html.count('src="data:image/png;base64,') == 1
+
+
+@pytest.mark.parametrize(
+    ("seconds", "words"), [(4.25, "4.2 s"), (42.0, "42 s"), (750.0, "12.5 min"), (11520, "3.20 h")]
+)
+def test_durations_in_words(seconds: float, words: str) -> None:
+    assert duration_words(seconds) == words
