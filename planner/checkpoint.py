@@ -34,7 +34,7 @@ class CheckpointWriter:
 
     def __call__(self, event: dict[str, Any]) -> None:
         """Record an event that a resume needs (others are skipped)."""
-        if event["type"] not in ("subgoal_solved", "set_aside"):
+        if event["type"] not in ("subgoal_solved", "set_aside", "retry"):
             return
         with self.path.open("a") as fh:
             fh.write(json.dumps(event) + "\n")
@@ -59,6 +59,7 @@ def partial_plan(events: Iterable[dict[str, Any]]) -> Plan:
     steps: list[PlanStep] = []
     horizon: list[int] = []
     failures: list[Failure] = []
+    retries: dict[str, int] = {}
     for e in events:
         if e["type"] == "header":
             header = e
@@ -67,6 +68,11 @@ def partial_plan(events: Iterable[dict[str, Any]]) -> Plan:
             horizon.append(int(e["n_h"]))
         elif e["type"] == "set_aside":
             failures += [Failure.model_validate(f) for f in e["failures"]]
+        elif e["type"] == "retry":
+            again = set(e["elements"])
+            for element in again:
+                retries[element] = retries.get(element, 0) + 1
+            failures = [f for f in failures if f.element not in again and f.bound != "stab"]
     summary = PlanSummary(
         parts_total=0,
         parts_placed=len(steps),
@@ -75,6 +81,7 @@ def partial_plan(events: Iterable[dict[str, Any]]) -> Plan:
         subgoals=len(horizon),
         failures=failures,
         horizon=horizon,
+        retries=retries,
     )
     return Plan(
         design_name=header.get("design_name", ""),

@@ -69,6 +69,7 @@ class _Run:
     n_h: int = 1
     streak: int = 0
     subgoal: int = 0
+    retries: dict[str, int] = field(default_factory=dict)
 
 
 def _resume(run: _Run, plan: Plan, fleet_home: Mapping[str, np.ndarray]) -> None:
@@ -76,6 +77,7 @@ def _resume(run: _Run, plan: Plan, fleet_home: Mapping[str, np.ndarray]) -> None
     run.placed = {s.element for s in plan.steps}
     run.held = {p for s in plan.steps for p in s.support_parts}
     run.skipped = {f.element: f for f in plan.summary.failures}
+    run.retries = dict(plan.summary.retries)
     run.horizon = list(plan.summary.horizon)
     run.subgoal = (max(s.subgoal for s in plan.steps) + 1) if plan.steps else 0
     run.start = {k: np.asarray(v, dtype=float) for k, v in fleet_home.items()}
@@ -121,7 +123,9 @@ def plan_design(
     total = len(design.elements)
     status = "complete"
     emit({"type": "started", "parts_total": total, "parts_placed": len(run.placed)})
-    while len(run.placed) + len(run.skipped) < total:
+    while True:
+        if len(run.placed) + len(run.skipped) >= total and not _retry(run, emit):
+            break
         if overall.expired():
             status = "cancelled" if overall.cancelled else "partial"
             break
@@ -200,7 +204,7 @@ def plan_design(
                 "failures": [f.model_dump() for k, f in run.skipped.items() if k not in before],
             }
         )
-        if not newly:
+        if not newly and not _retry(run, emit):
             status = "failed"
             break
     if status == "complete" and run.skipped:
@@ -216,6 +220,30 @@ def plan_design(
     )
     emit({"type": "finished", "status": status, "parts_placed": len(run.placed)})
     return plan
+
+
+#: How often an element set aside by a geometric bound is tried again once the rest is done
+#: (the structure and the robots' start have changed by then, and a budget that ran out on a
+#: busy machine may suffice the second time).
+MAX_RETRIES = 1
+
+
+def _retry(run: _Run, emit: Callable[[Event], None]) -> list[str]:
+    """Put the elements a geometric bound set aside back in play, once each."""
+    again = [
+        e
+        for e, f in run.skipped.items()
+        if f.bound in ("pose", "seq", "full", "rrt") and run.retries.get(e, 0) < MAX_RETRIES
+    ]
+    if not again:
+        return []
+    for e in again:
+        run.retries[e] = run.retries.get(e, 0) + 1
+    # Their dependants (set aside by P_stab because they rested on them) come back too.
+    for e in [e for e, f in run.skipped.items() if e in again or f.bound == "stab"]:
+        del run.skipped[e]
+    emit({"type": "retry", "elements": again})
+    return again
 
 
 def _without(domain: Any, skipped: Mapping[str, Failure]) -> Any:
@@ -331,6 +359,7 @@ def _plan(
         needs_support=[s.element for s in run.steps if s.needs_support],
         failures=list(run.skipped.values()),
         horizon=run.horizon,
+        retries=run.retries,
     )
     return Plan(
         design_name=design.name,

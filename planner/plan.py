@@ -119,6 +119,9 @@ class PlanSummary(_Model):
     needs_support: list[str] = Field(default_factory=list)
     failures: list[Failure] = Field(default_factory=list)
     horizon: list[int] = Field(default_factory=list, description="n_h used by each subgoal.")
+    retries: dict[str, int] = Field(
+        default_factory=dict, description="Elements set aside and tried again, and how often."
+    )
 
 
 class Plan(_Model):
