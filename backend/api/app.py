@@ -19,7 +19,7 @@ from fastapi import APIRouter, FastAPI, Request, Response
 from fastapi.openapi.utils import get_openapi
 
 from backend.api.problems import http_problem, install_problem_handlers, problem_response
-from backend.api.routes import designs, jobs, meta, plans
+from backend.api.routes import designs, jobs, meta, plans, reports
 from backend.api.state import ServiceState, start_services
 from backend.schemas.common import PROBLEM_MEDIA
 from backend.settings import Settings
@@ -33,7 +33,7 @@ MULTIPART_OVERHEAD = 256 * 1024
 def api_router() -> APIRouter:
     """Every API route, to be included under ``/api``."""
     router = APIRouter()
-    for module in (meta, designs, jobs, plans):
+    for module in (meta, designs, jobs, plans, reports):
         router.include_router(module.router)
     return router
 
