@@ -6,7 +6,8 @@ the plan (the sum of its step durations), drives each moving body — each place
 each shape on a moving link — with one translation and one rotation channel (glTF targets one
 property per channel), sampled as :mod:`planner.export.timeline` says. An element not yet
 delivered is hidden by a step scale channel (scale 0 until its step starts). Elements the plan
-does not place stand at their targets in translucent red, without channels. Elements are
+does not place stand at their targets in translucent red, without channels. At rest (in a
+viewer that does not play the animation) the building stands finished. Elements are
 coloured by order as in Fig. 4 of the paper (dark first, light last).
 
 Written with pygltflib: ``.glb`` (binary) or ``.gltf`` (JSON with the buffer as a data URI),
@@ -210,9 +211,8 @@ def construction_gltf(plan: Plan, design: Design, *, max_dt: float = MAX_SAMPLE_
             children.append(b.node(f"element {e.id} (not placed)", mesh, e.T_world_element, extras))
             continue
         extras["order"] = track.order
-        node = b.node(track.name, mesh, track.T_world_body[0], extras)
-        if track.t_appear > 0:
-            b.gltf.nodes[node].scale = [0.0, 0.0, 0.0]
+        # At rest (a viewer that does not play, trimesh) the building stands finished.
+        node = b.node(track.name, mesh, e.T_world_element, extras)
         _animate(b, anim, node, track, input_times(track))
         children.append(node)
 
