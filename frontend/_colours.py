@@ -23,11 +23,11 @@ PSI_STOPS: tuple[RGB, ...] = ((46, 160, 90), (240, 200, 60), (210, 60, 60))
 GHOST: RGB = (190, 196, 204)
 GHOST_OPACITY = 0.14
 #: Parts the running planner may be attempting (live mode).
-CANDIDATE: RGB = (245, 160, 30)
-CANDIDATE_OPACITY = 0.55
+CANDIDATE: RGB = (255, 110, 0)
+CANDIDATE_OPACITY = 0.8
 #: Parts the planner set aside (they could not be placed).
 SET_ASIDE: RGB = (214, 60, 70)
-SET_ASIDE_OPACITY = 0.45
+SET_ASIDE_OPACITY = 0.6
 #: The element picked by a click.
 SELECTED: RGB = (230, 40, 160)
 #: A step whose element needs temporary support, in the ψ view.

@@ -66,7 +66,8 @@ class LiveStatus:
             named = data.get("elements") or data.get("candidates") or ()
             self.attempting = tuple(str(e) for e in named)
         elif kind == "subgoal_solved":
-            self.placed = _int(data.get("parts_placed"), self.placed) or 0
+            placed = data.get("parts_placed", data.get("placed"))
+            self.placed = _int(placed, self.placed) or 0
             self.estimate_left = _float(data.get("estimate_left"))
             steps = data.get("steps") or []
             self.solved_steps += len(steps)

@@ -176,8 +176,10 @@ async def design_preview(design_id: IdPath, request: Request) -> Response:
     """The design drawn in SVG (read over the API with the caller's credentials)."""
     token = _token(request.headers, request.cookies)
     headers = {"Authorization": f"Bearer {token}"} if token else {}
+    # The API is asked in process (no socket): same routes, same checks.
+    transport = httpx.ASGITransport(app=request.app)
     async with httpx.AsyncClient(
-        base_url=_base_url(request.scope), headers=headers, timeout=60
+        transport=transport, base_url="http://montage", headers=headers, timeout=60
     ) as client:
         r = await client.get(f"/api/designs/{design_id}")
         if r.status_code != 200:

@@ -195,8 +195,13 @@ export function paramsText(p = {}) {
 /** The problem document in words, with where it points. */
 export function problemText(err) {
   const p = err.problem || {};
-  const where = [p.element ? `element ${p.element}` : null, p.field || null].filter(Boolean).join(", ");
-  return (where ? `${where}: ` : "") + (p.detail || err.message || "error");
+  const detail = p.detail || err.message || "error";
+  // The engine's messages name their element and field already; add them only when missing.
+  const where = [
+    p.element && !detail.includes(p.element) ? `element ${p.element}` : null,
+    p.field && !detail.includes(p.field) ? p.field : null,
+  ].filter(Boolean).join(", ");
+  return (where ? `${where}: ` : "") + detail;
 }
 
 function askToken() {

@@ -1,0 +1,237 @@
+"""Helpers of the frontend's tests: hand-made plan steps, a stand-in tool pose, a live app."""
+
+from __future__ import annotations
+
+import io
+import json
+import socket
+import threading
+import time
+import zipfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import httpx
+import numpy as np
+import uvicorn
+from helpers import obj_bytes
+
+from planner.plan import ActionRecord, BoundTiming, Holding, PlanStep, Trajectory
+
+
+def make_step(
+    order: int,
+    element: str,
+    *,
+    n_dof: int = 6,
+    agents: tuple[str, ...] = ("crane", "mobile"),
+    holds: bool = True,
+    psi: float | None = -1.0,
+    needs_support: bool = False,
+    base: dict[str, np.ndarray] | None = None,
+) -> PlanStep:
+    """A plan step shaped like the engine's without paths: switching configurations at
+    t = 0, 2, 4, 6, 8 s; the crane holds from 2 to 6 s, the mobile robot from 4 to 8 s.
+
+    Agent ``a``'s joint values are ``order + k/10`` at switch ``k`` (easy to interpolate), or
+    ``base[a] + k/20`` when ``base`` gives real configurations.
+    """
+    t = [0.0, 2.0, 4.0, 6.0, 8.0]
+
+    def q(agent: str, k: int) -> list[float]:
+        if base is not None:
+            return [float(v) + k / 20 for v in base[agent]]
+        return [order + k / 10] * n_dof
+
+    trajectories = [Trajectory(agent=a, t=t, q=[q(a, k) for k in range(5)]) for a in agents]
+    holding = (
+        [
+            Holding(
+                agent="crane",
+                t_start=2.0,
+                t_end=6.0,
+                grasp_position=[0.0, 0.0, -0.5],
+                grasp_quaternion_wxyz=[1.0, 0.0, 0.0, 0.0],
+            ),
+            Holding(
+                agent="mobile",
+                t_start=4.0,
+                t_end=8.0,
+                grasp_position=[0.5, 0.0, 0.0],
+                grasp_quaternion_wxyz=[1.0, 0.0, 0.0, 0.0],
+            ),
+        ]
+        if holds
+        else []
+    )
+    actions = [
+        ActionRecord(action=name, agent=agent, element=element, t_start=2.0 * i, t_end=2.0 * i + 2)
+        for i, (name, agent) in enumerate(
+            [("pick", "crane"), ("liftUp", "crane"), ("handover", "mobile"), ("place", "mobile")]
+        )
+    ]
+    return PlanStep(
+        order=order,
+        subgoal=order,
+        element=element,
+        actions=actions,
+        duration=8.0,
+        trajectories=trajectories,
+        holding=holding,
+        psi=psi,
+        stable=not needs_support,
+        needs_support=needs_support,
+        support_note="hold it at its left end" if needs_support else None,
+        support_parts=[element] if needs_support else [],
+        timings=[
+            BoundTiming(bound="stab", seconds=0.002, outcome="feasible"),
+            BoundTiming(bound="seq", seconds=0.4, outcome="feasible", restarts=2),
+        ],
+        restarts=2 if order == 0 else 0,
+    )
+
+
+def translation_tool(_agent: str, q: np.ndarray) -> np.ndarray:
+    """A stand-in tool pose: the first three joints are the tool's position."""
+    T = np.eye(4)
+    T[:3, 3] = q[:3]
+    return T
+
+
+# --- a live server -------------------------------------------------------------------------
+
+REPO = Path(__file__).resolve().parents[2]
+#: The backend tests' stand-in engine (fast, deterministic steps without holds).
+STANDIN_DIR = REPO / "tests" / "backend"
+STANDIN = "standin_engine:plan_design"
+
+
+def settings_for(tmp_path: Path, **over: Any) -> Any:
+    """Service settings for a test: its own SQLite file, short intervals, no preload."""
+    from backend.settings import Settings
+
+    values: dict[str, Any] = {
+        "database_url": f"sqlite:///{tmp_path / 'montage.sqlite'}",
+        "data_dir": tmp_path,
+        "lease_seconds": 10.0,
+        "heartbeat_seconds": 1.0,
+        "reap_seconds": 1.0,
+        "poll_seconds": 0.2,
+        "sse_poll_seconds": 0.05,
+        "progress_seconds": 0.2,
+        "preload": (),
+        **over,
+    }
+    return Settings(**values)
+
+
+class LiveApp:
+    """The whole app (API, workers, pages, review) on a real uvicorn in a thread, on a free
+    loopback port (the pattern of the backend tests' LiveServer)."""
+
+    def __init__(self, settings: Any) -> None:
+        from backend.api import create_app
+
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.port = self.sock.getsockname()[1]
+        self.url = f"http://127.0.0.1:{self.port}"
+        self.app = create_app(settings)
+        config = uvicorn.Config(
+            self.app,
+            log_level="warning",
+            lifespan="on",
+            ws="websockets-sansio",
+            timeout_graceful_shutdown=2,
+        )
+        self.server = uvicorn.Server(config)
+        self.thread = threading.Thread(
+            target=self.server.run, kwargs={"sockets": [self.sock]}, daemon=True
+        )
+
+    def __enter__(self) -> LiveApp:
+        self.thread.start()
+        deadline = time.monotonic() + 30
+        while not self.server.started:
+            if time.monotonic() > deadline or not self.thread.is_alive():
+                raise RuntimeError("uvicorn did not start")
+            time.sleep(0.02)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.server.should_exit = True
+        self.thread.join(20)
+        self.sock.close()
+
+    def client(self, timeout: float = 60) -> httpx.Client:
+        """An httpx client of this server."""
+        return httpx.Client(base_url=self.url, timeout=timeout)
+
+
+def zip_bundle(meshes: dict[str, Any], name: str = "test") -> bytes:
+    """A ``montage.design/1`` ZIP of meshes (id → trimesh) in world coordinates."""
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
+        for eid, mesh in meshes.items():
+            zf.writestr(f"meshes/{eid}.obj", obj_bytes(mesh))
+        doc = {
+            "format": "montage.design/1",
+            "name": name,
+            "elements": [{"id": eid, "mesh": f"meshes/{eid}.obj"} for eid in meshes],
+        }
+        zf.writestr("design.json", json.dumps(doc))
+    return buf.getvalue()
+
+
+def wait_for(predicate: Callable[[], Any], timeout: float = 30, interval: float = 0.05) -> Any:
+    """Poll ``predicate()`` until it is truthy; returns its value."""
+    deadline = time.monotonic() + timeout
+    while True:
+        value = predicate()
+        if value:
+            return value
+        if time.monotonic() > deadline:
+            raise TimeoutError("condition not met")
+        time.sleep(interval)
+
+
+def wait_job(client: httpx.Client, job_id: int, timeout: float = 120) -> dict[str, Any]:
+    """Poll a job until it has ended."""
+    final = ("succeeded", "failed", "cancelled")
+    job: dict[str, Any] = wait_for(
+        lambda: (j := client.get(f"/api/jobs/{job_id}").json())["status"] in final and j,
+        timeout,
+        0.2,
+    )
+    return job
+
+
+class FakeViewer:
+    """A websocket client in place of viser's page: it offers viser's subprotocol and sends
+    the first camera message, which is when viser counts a client as connected."""
+
+    PROTOCOL = "viser-v1.1.1"
+
+    def __init__(self, url: str) -> None:
+        import msgspec
+        from viser import _messages
+        from websockets.sync.client import connect
+
+        self.ws = connect(url, subprotocols=[self.PROTOCOL], max_size=None, max_queue=None)  # type: ignore[list-item]
+        camera = _messages.ViewerCameraMessage(
+            wxyz=(1.0, 0.0, 0.0, 0.0),
+            position=(3.0, 3.0, 3.0),
+            fov=1.0,
+            near=0.01,
+            far=1000.0,
+            image_height=600,
+            image_width=800,
+            look_at=(0.0, 0.0, 0.0),
+            up_direction=(0.0, 0.0, 1.0),
+        )
+        self.ws.send(msgspec.msgpack.encode(camera.as_serializable_dict()))
+
+    def close(self) -> None:
+        """Close the connection (the review session ends)."""
+        self.ws.close()
