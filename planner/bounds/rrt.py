@@ -1,0 +1,314 @@
+"""P_RRT: sampling-based paths between consecutive switching configurations (paper §IV-D, eq. (4)).
+
+For each phase k of a skeleton, RRT-Connect [19] (OMPL) connects x^seq((k-1)T) to x^seq(kT) in
+the configuration space of the agents that move in that phase (the others wait where they
+are), with the element attached to its holder by the grasp P_seq found. Validity is the
+collision world of :mod:`planner.scene` through :class:`planner.bounds.full.PathChecker` (held
+elements near placed ones re-checked with their meshes); as in eq. (4) only x is constrained,
+not its derivatives. The path is shortcut and smoothed by OMPL's simplifier within the budget,
+then re-checked exactly: it initialises the smoothing solve of P_full (§IV-F).
+
+Joint coordinates are scaled so that a unit of any joint moves a point about a metre
+(:func:`planner.bounds.full.joint_scale`): OMPL's metric and its motion-checking resolution are
+then in metres for prismatic and revolute joints alike.
+
+OMPL's random numbers come from one process-wide generator, seeded once (``RrtConfig.seed``)
+before the first planner exists; later seeds are ignored by OMPL, so a run is reproducible
+from its start, not call by call.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.bounds.base import BoundResult, BoundStatus, Deadline
+from planner.bounds.full import (
+    FullSolution,
+    PathProblem,
+    Phase,
+    PhasePath,
+    joint_scale,
+    to_bound_result,
+)
+from planner.config import PlannerConfig
+
+Array = NDArray[np.float64]
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class RrtConfig:
+    """P_RRT's budget and OMPL settings (lengths in scaled joint units ≈ metres)."""
+
+    phase_time: float = 10.0
+    """Budget (s) of RRT-Connect for one phase (eq. (4) is solved phase by phase)."""
+
+    t_max: float = 30.0
+    """Budget (s) of one call for all its phases."""
+
+    range: float = 1.5
+    """RRT-Connect's largest extension step."""
+
+    resolution: float = 0.02
+    """OMPL checks motions at states this far apart."""
+
+    simplify_time: float = 1.0
+    """Budget (s) of OMPL's path simplifier (shortcuts and B-spline smoothing)."""
+
+    check_step: float = 0.02
+    """The exact check of the found path (see :class:`planner.bounds.full.PathChecker`)."""
+
+    seed: int = 0
+    """Seed of OMPL's generator (set once per process, before the first planner)."""
+
+
+@dataclass(frozen=True)
+class _Outcome:
+    """What the OMPL adapter returns: ``exact``/``approximate``/``timeout``/…, the path
+    (m, n) in scaled coordinates (None unless exact), and the validity checks it made."""
+
+    status: str
+    path: Array | None
+    checks: int
+
+
+def _ompl_connect(
+    lower: Array,
+    upper: Array,
+    start: Array,
+    goal: Array,
+    valid: Callable[[Array], bool],
+    opt: RrtConfig,
+    budget: float,
+    stop: Callable[[], bool],
+) -> _Outcome:
+    """Adapter: RRT-Connect from ``start`` to ``goal`` (n,) in the box [lower, upper]."""
+    import ompl.base as ob
+    import ompl.geometric as og
+    import ompl.util as ou
+
+    ou.setLogLevel(ou.LOG_ERROR)
+    if ou.RNG.getSeed() != opt.seed:
+        # Only the first call before any sampler exists takes effect (OMPL's design).
+        ou.RNG.setSeed(opt.seed)
+    n = len(start)
+    space = ob.RealVectorStateSpace(n)
+    bounds = ob.RealVectorBounds(n)
+    for i in range(n):
+        bounds.setLow(i, float(lower[i]))
+        bounds.setHigh(i, float(upper[i]))
+    space.setBounds(bounds)
+    space.setup()  # before any state is filled (STACK.md: otherwise a segfault)
+    checks = [0]
+
+    def is_valid(s: object) -> bool:
+        checks[0] += 1
+        x = np.array([s[i] for i in range(n)])  # type: ignore[index]
+        return bool(valid(x))  # OMPL needs a Python bool, not numpy.bool_
+
+    ss = og.SimpleSetup(space)
+    ss.setStateValidityChecker(is_valid)
+    si = ss.getSpaceInformation()
+    si.setStateValidityCheckingResolution(opt.resolution / max(space.getMaximumExtent(), 1e-9))
+    planner = og.RRTConnect(si)
+    planner.setRange(opt.range)
+    ss.setPlanner(planner)
+
+    def state(x: Array) -> object:
+        s = space.allocState()
+        for i, v in enumerate(x):
+            s[i] = float(v)
+        return s
+
+    ss.setStartAndGoalStates(state(start), state(goal))
+    ptc = ob.timedPlannerTerminationCondition(max(budget, 1e-3))
+    status = ss.solve(ptc)
+    kind = status.getStatus()
+    if kind != ob.PlannerStatus.EXACT_SOLUTION:
+        words = {
+            ob.PlannerStatus.APPROXIMATE_SOLUTION: "approximate",
+            ob.PlannerStatus.TIMEOUT: "timeout",
+            ob.PlannerStatus.INVALID_START: "invalid start",
+            ob.PlannerStatus.INVALID_GOAL: "invalid goal",
+        }.get(kind, str(status))
+        return _Outcome(words, None, checks[0])
+    if opt.simplify_time > 0 and not stop():
+        ss.simplifySolution(opt.simplify_time)
+    path = og.PathGeometric(ss.getSolutionPath())
+    X = np.array([[s[i] for i in range(n)] for s in path.getStates()])
+    return _Outcome("exact", X, checks[0])
+
+
+@dataclass(frozen=True)
+class RrtSolution:
+    """P_RRT of a subgoal, phase by phase.
+
+    Attributes:
+        paths: one per phase planned (``q`` holds the path's vertices, agent → (m, n_dof)).
+        checks: validity checks OMPL made.
+        wall_time: seconds.
+        cpu_time: CPU seconds.
+    """
+
+    paths: tuple[PhasePath, ...]
+    checks: int
+    wall_time: float
+    cpu_time: float
+
+    @property
+    def feasible(self) -> bool:
+        """Every phase has a path."""
+        return all(p.feasible for p in self.paths)
+
+    def initial(self) -> dict[int, Mapping[str, Array]]:
+        """Phase number k → agent → (m, n_dof) path, for the smoothing solve of P_full."""
+        return {p.phase.k: p.q for p in self.paths if p.q is not None and p.feasible}
+
+
+def rrt_phase(
+    problem: PathProblem, phase: Phase, opt: RrtConfig, stop: Callable[[], bool], budget: float
+) -> tuple[PhasePath, int]:
+    """Eq. (4) for one phase: RRT-Connect from q0 to q1 of the agents that move in it."""
+    t0 = time.perf_counter()
+    bound = problem.bound
+    fleet = bound.fleet
+    checker = problem.cache.checker(bound)
+    bound.scene.sync(phase.placed)
+    scale = joint_scale(fleet)
+    moving = [fleet.robot(a) for a in phase.moving]
+    lower = np.concatenate([r.lower * scale[r.name] for r in moving])
+    upper = np.concatenate([r.upper * scale[r.name] for r in moving])
+    cuts = np.cumsum([0] + [r.n_dof for r in moving])
+
+    def config(x: Array) -> dict[str, Array]:
+        q = {a: np.asarray(v, dtype=float) for a, v in phase.q0.items()}
+        for i, r in enumerate(moving):
+            q[r.name] = x[cuts[i] : cuts[i + 1]] / scale[r.name]
+        return q
+
+    def scaled(q: Mapping[str, Array]) -> Array:
+        return np.concatenate([np.asarray(q[r.name]) * scale[r.name] for r in moving])
+
+    out = _ompl_connect(
+        lower,
+        upper,
+        scaled(phase.q0),
+        scaled(phase.q1),
+        lambda x: checker.valid(phase, config(x)),
+        opt,
+        budget,
+        stop,
+    )
+    wall = time.perf_counter() - t0
+    if out.path is None:
+        status = (
+            BoundStatus.TIMEOUT if stop() and out.status == "timeout" else BoundStatus.INFEASIBLE
+        )
+        return (
+            PhasePath(
+                phase,
+                None,
+                status,
+                f"{phase.label}: RRT-Connect found no path ({out.status} after {wall:.1f} s)",
+                "rrt",
+                wall_time=wall,
+            ),
+            out.checks,
+        )
+    Q = {
+        a: np.repeat(np.asarray(phase.q0[a], dtype=float)[None], len(out.path), 0) for a in phase.q0
+    }
+    for i, r in enumerate(moving):
+        Q[r.name] = out.path[:, cuts[i] : cuts[i + 1]] / scale[r.name]
+    # The path's ends are the switching configurations exactly (the simplifier keeps them).
+    for a in phase.q0:
+        Q[a][0], Q[a][-1] = phase.q0[a], phase.q1[a]
+    t = _arc_times(Q, scale)
+    hits, states = checker.check(phase, t, Q, opt.check_step)
+    wall = time.perf_counter() - t0
+    if hits:
+        worst = hits[0]
+        words = "; ".join(f"{a} hits {b} ({d * 1e3:.1f} mm)" for (a, b), d in worst.pairs.items())
+        return (
+            PhasePath(
+                phase,
+                Q,
+                BoundStatus.INFEASIBLE,
+                f"{phase.label}: the exact check rejects the RRT path: {words}",
+                "rrt",
+                states=states,
+                wall_time=wall,
+                hits=tuple(hits),
+            ),
+            out.checks,
+        )
+    return PhasePath(
+        phase, Q, BoundStatus.FEASIBLE, "", "rrt", states=states, wall_time=wall
+    ), out.checks
+
+
+def _arc_times(Q: Mapping[str, Array], scale: Mapping[str, Array]) -> Array:
+    """(m,) times 0 … 1 of a path's vertices in proportion to their scaled arc length."""
+    X = np.concatenate([Q[a] * scale[a] for a in Q], axis=1)
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(X, axis=0), axis=1))])
+    return s / s[-1] if s[-1] > 0 else np.linspace(0.0, 1.0, len(s))
+
+
+def solve_rrt(
+    problem: PathProblem,
+    config: PlannerConfig,
+    deadline: Deadline,
+    opt: RrtConfig | None = None,
+    *,
+    only: Sequence[int] | None = None,
+) -> RrtSolution:
+    """P_RRT phase by phase (``only`` the phase numbers k given; default all)."""
+    opt = opt or RrtConfig()
+    del config  # P_RRT has no setting in the shared configuration yet
+    t0, c0 = time.perf_counter(), time.process_time()
+    end = time.monotonic() + opt.t_max
+
+    def stop() -> bool:
+        return deadline.expired() or time.monotonic() >= end
+
+    paths, checks = [], 0
+    for phase in problem.phases:
+        if only is not None and phase.k not in only:
+            continue
+        left = min(opt.phase_time, end - time.monotonic(), deadline.remaining())
+        if left <= 0:
+            status = BoundStatus.TIMEOUT if deadline.expired() else BoundStatus.INFEASIBLE
+            paths.append(PhasePath(phase, None, status, f"{phase.label}: no time left", "rrt"))
+            continue
+        path, n = rrt_phase(problem, phase, opt, stop, left)
+        checks += n
+        log.debug(
+            "P_RRT %s: %s in %.2f s (%d checks)", phase.label, path.status.value, path.wall_time, n
+        )
+        paths.append(path)
+    return RrtSolution(tuple(paths), checks, time.perf_counter() - t0, time.process_time() - c0)
+
+
+def rrt_bound(
+    problem: PathProblem,
+    config: PlannerConfig,
+    deadline: Deadline,
+    opt: RrtConfig | None = None,
+) -> BoundResult:
+    """P_RRT of every phase of a subgoal; never raises for planning failures.
+
+    ``configurations`` holds the vertices of all phases' paths: agent → (m, n_dof).
+    """
+    if deadline.expired():
+        return BoundResult(
+            "rrt", BoundStatus.TIMEOUT, "P_RRT: the deadline passed before it started"
+        )
+    sol = solve_rrt(problem, config, deadline, opt)
+    as_full = FullSolution(sol.paths, sol.wall_time, sol.cpu_time)
+    return to_bound_result("RRT", problem, as_full)

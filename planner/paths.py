@@ -1,0 +1,407 @@
+"""The paths of one skeleton in the order of §IV-F, and their conversion into plan steps.
+
+By (5), P_RRT ≺ P_full, but P_RRT is expensive and its run time is only bounded by a budget,
+while P_full answers (or fails) fast. So, as in the paper: P_full first, initialised with P_seq;
+only if it is infeasible, P_RRT (eq. (4)) for the phases P_full could not solve, and a final
+smoothing solve of P_full initialised from the RRT paths. A phase whose smoothing fails keeps
+its RRT path (it is valid: the exact check passed it). Every subgoal records which branch
+produced its path, the bounds' times and P_seq's restarts: the RRT % column of Table III.
+
+The result converts into :class:`planner.plan.PlanStep` values (one per element) with
+:func:`to_plan_steps`; :func:`make_plan` wraps steps into a :class:`planner.plan.Plan` that
+embeds the fleet (:func:`planner.verify.fleet_to_dict`), so :mod:`planner.verify` replays it.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Literal, cast
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.bounds.base import BoundResult, BoundStatus, Deadline
+from planner.bounds.full import FullConfig, PathProblem, PhasePath, solve_full
+from planner.bounds.rrt import RrtConfig, solve_rrt
+from planner.config import PlannerConfig
+from planner.design import Design
+from planner.geometry import matrix_to_quat
+from planner.nlp.skeleton import ELEMENT_ACTIONS
+from planner.plan import (
+    ActionRecord,
+    Bound,
+    BoundTiming,
+    Holding,
+    Plan,
+    PlanStep,
+    PlanSummary,
+    Trajectory,
+)
+from planner.robots.fleet import Fleet
+from planner.verify import fleet_to_dict
+
+Array = NDArray[np.float64]
+log = logging.getLogger(__name__)
+
+Branch = Literal["full", "rrt", "none"]
+
+#: Speed limits of the time law (m/s for prismatic, rad/s for revolute joints): a phase lasts
+#: long enough that no joint is faster at any step. The planner is kinematic (§V-C); these only
+#: give the plan a plausible clock (a construction crane's hook travels about 0.5 m/s).
+PRISMATIC_SPEED = 0.5
+REVOLUTE_SPEED = 0.5
+
+#: The shortest phase (s): even a motion of nothing takes a moment (a grasp, a release).
+MIN_PHASE_TIME = 1.0
+
+
+@dataclass(frozen=True)
+class PathsConfig:
+    """The path bounds of §IV-F."""
+
+    full: FullConfig = field(default_factory=FullConfig)
+    """P_full and its smoothing solve."""
+
+    rrt: RrtConfig = field(default_factory=RrtConfig)
+    """P_RRT."""
+
+
+@dataclass(frozen=True)
+class BoundRecord:
+    """One bound's call for a subgoal.
+
+    Attributes:
+        bound: ``full``, ``rrt`` or ``smooth`` (P_full from the RRT paths).
+        status: its answer.
+        wall_time: seconds.
+        cpu_time: CPU seconds.
+        iterations: IPOPT iterations (NLP bounds).
+        phases: the phase numbers k it ran on.
+        reason: why it failed ('' when feasible).
+    """
+
+    bound: Literal["full", "rrt", "smooth"]
+    status: BoundStatus
+    wall_time: float
+    cpu_time: float
+    iterations: int
+    phases: tuple[int, ...]
+    reason: str = ""
+
+
+@dataclass(frozen=True)
+class PhaseTrajectory:
+    """The final path of one phase.
+
+    Attributes:
+        path: the phase's path (``q``: agent → (m, n_dof) samples).
+        t: (m,) their times from the start of the subgoal (s).
+        method: ``line``, ``nlp`` (P_full), ``smooth`` (P_full from RRT) or ``rrt``.
+    """
+
+    path: PhasePath
+    t: Array
+    method: str
+
+
+@dataclass(frozen=True)
+class SubgoalPaths:
+    """The paths of one subgoal (§IV-F) and how they were found.
+
+    Attributes:
+        problem: the subgoal and its P_seq solution.
+        status: feasible when every phase has a path.
+        reason: why not ('' when feasible).
+        branch: ``full`` (P_full alone), ``rrt`` (P_RRT was needed), ``none`` (no path).
+        phases: one per phase, in order (empty when infeasible).
+        records: the bounds called, in order.
+        seq_restarts: P_seq's restarts for this subgoal (§IV-E).
+        wall_time: seconds of the path bounds.
+    """
+
+    problem: PathProblem
+    status: BoundStatus
+    reason: str
+    branch: Branch
+    phases: tuple[PhaseTrajectory, ...]
+    records: tuple[BoundRecord, ...]
+    seq_restarts: int
+    wall_time: float
+
+    @property
+    def feasible(self) -> bool:
+        """Every phase has a path."""
+        return self.status is BoundStatus.FEASIBLE
+
+    def trajectory(self) -> tuple[Array, dict[str, Array]]:
+        """(N,) times and agent → (N, n_dof) joint values of the whole subgoal."""
+        ts = [self.phases[0].t[:1]]
+        qs: dict[str, list[Array]] = {a: [] for a in self.problem.bound.start}
+        first = self.phases[0].path.q
+        assert first is not None
+        for a in qs:
+            qs[a].append(first[a][:1])
+        for p in self.phases:
+            assert p.path.q is not None
+            ts.append(p.t[1:])
+            for a in qs:
+                qs[a].append(p.path.q[a][1:])
+        return np.concatenate(ts), {a: np.concatenate(v) for a, v in qs.items()}
+
+    def switch_times(self) -> Array:
+        """(K + 1,) times of the subgoal's start and of each switch."""
+        return np.array([self.phases[0].t[0]] + [p.t[-1] for p in self.phases])
+
+    def final_configuration(self) -> dict[str, Array]:
+        """agent → (n_dof,) where the subgoal ends (the next one's start)."""
+        last = self.phases[-1].path.q
+        assert last is not None
+        return {a: v[-1].copy() for a, v in last.items()}
+
+
+def _record(
+    bound: Literal["full", "rrt", "smooth"], paths: Sequence[PhasePath], wall: float, cpu: float
+) -> BoundRecord:
+    bad = [p for p in paths if not p.feasible]
+    status = BoundStatus.FEASIBLE if not bad else bad[0].status
+    return BoundRecord(
+        bound,
+        status,
+        wall,
+        cpu,
+        sum(p.iterations for p in paths),
+        tuple(p.phase.k for p in paths),
+        bad[0].reason if bad else "",
+    )
+
+
+def plan_paths(
+    problem: PathProblem,
+    config: PlannerConfig,
+    deadline: Deadline,
+    options: PathsConfig | None = None,
+) -> SubgoalPaths:
+    """The paths of a subgoal from its P_seq solution, in the order of §IV-F.
+
+    Never raises for planning failures: an infeasible result says which bound gave up and why.
+    """
+    opt = options or PathsConfig()
+    t0 = time.perf_counter()
+    seq_restarts = problem.seq.restarts
+    full = solve_full(problem, config, deadline, opt.full)
+    records = [_record("full", full.paths, full.wall_time, full.cpu_time)]
+    chosen: dict[int, tuple[PhasePath, str]] = {
+        p.phase.k: (p, p.method) for p in full.paths if p.feasible
+    }
+    branch: Branch = "full"
+    failed = [p.phase.k for p in full.paths if not p.feasible]
+    if failed and not deadline.expired():
+        branch = "rrt"
+        rrt = solve_rrt(problem, config, deadline, opt.rrt, only=failed)
+        records.append(_record("rrt", rrt.paths, rrt.wall_time, rrt.cpu_time))
+        found = rrt.initial()
+        if found:
+            smooth = solve_full(
+                problem,
+                config,
+                deadline,
+                opt.full,
+                only=sorted(found),
+                init=found,
+                steps=opt.full.smooth_steps,
+            )
+            records.append(_record("smooth", smooth.paths, smooth.wall_time, smooth.cpu_time))
+            for p in smooth.paths:
+                if p.feasible:
+                    chosen[p.phase.k] = (p, "smooth")
+            for p in rrt.paths:
+                if p.feasible and p.phase.k not in chosen:
+                    chosen[p.phase.k] = (p, "rrt")
+    phases = problem.phases
+    missing = [ph.k for ph in phases if ph.k not in chosen]
+    wall = time.perf_counter() - t0
+    if missing:
+        why = next(
+            (r.reason for r in reversed(records) if r.reason),
+            "the deadline passed" if deadline.expired() else "no path",
+        )
+        status = BoundStatus.TIMEOUT if deadline.expired() else BoundStatus.INFEASIBLE
+        return SubgoalPaths(problem, status, why, "none", (), tuple(records), seq_restarts, wall)
+    out = []
+    t_start = 0.0
+    for ph in phases:
+        path, method = chosen[ph.k]
+        assert path.q is not None
+        t = t_start + _time_law(path.q, problem.bound.fleet, method)
+        out.append(PhaseTrajectory(path, t, method))
+        t_start = float(t[-1])
+    return SubgoalPaths(
+        problem, BoundStatus.FEASIBLE, "", branch, tuple(out), tuple(records), seq_restarts, wall
+    )
+
+
+def _time_law(q: Mapping[str, Array], fleet: Fleet, method: str) -> Array:
+    """(m,) sample times (s from the phase start) of a path: NLP paths are uniform in time
+    (their waypoints are), an RRT polyline in proportion to each segment's slowest joint."""
+    steps = np.zeros(len(next(iter(q.values()))) - 1)
+    for r in fleet.robots:
+        speed = np.where(np.array(r.joint_kinds) == "prismatic", PRISMATIC_SPEED, REVOLUTE_SPEED)
+        d = np.abs(np.diff(q[r.name], axis=0)) / speed
+        steps = np.maximum(steps, d.max(axis=1) if d.size else 0.0)
+    if method in ("line", "nlp", "smooth"):
+        dt = max(float(steps.max(initial=0.0)), MIN_PHASE_TIME / max(len(steps), 1))
+        return np.asarray(dt * np.arange(len(steps) + 1), dtype=float)
+    total = float(steps.sum())
+    if total <= 0:
+        return np.linspace(0.0, MIN_PHASE_TIME, len(steps) + 1)
+    scale = max(1.0, MIN_PHASE_TIME / total)
+    return np.concatenate([[0.0], np.cumsum(steps * scale)])
+
+
+# ---- plans -----------------------------------------------------------------------------------
+
+
+def _quat(T: Array) -> list[float]:
+    return [float(v) for v in matrix_to_quat(T[:3, :3])]
+
+
+def to_plan_steps(
+    paths: SubgoalPaths,
+    *,
+    subgoal: int = 0,
+    first_order: int = 0,
+    extra_timings: Sequence[BoundResult] = (),
+) -> list[PlanStep]:
+    """The plan steps of a solved subgoal: one per element, with both agents' trajectories
+    (``q`` in each agent's joint order), the actions and holding windows, and the bounds'
+    timings (``extra_timings``: earlier bounds of the subgoal, e.g. P_pose and P_seq)."""
+    if not paths.feasible:
+        raise ValueError(f"subgoal has no path: {paths.reason}")
+    bound = paths.problem.bound
+    fleet = bound.fleet
+    crane, mobile = fleet.crane.name, fleet.mobile.name
+    t_all, q_all = paths.trajectory()
+    T = paths.switch_times()
+    grasps = paths.problem.seq.grasps
+    timings = [
+        BoundTiming(
+            bound=cast(Bound, r.bound),
+            seconds=r.wall_time,
+            outcome=r.status.value,
+            restarts=r.restarts,
+            reason=r.reason or None,
+        )
+        for r in extra_timings
+    ]
+    for rec in paths.records:
+        timings.append(
+            BoundTiming(
+                bound="rrt" if rec.bound == "rrt" else "full",
+                seconds=rec.wall_time,
+                outcome=rec.status.value,
+                reason=rec.reason
+                or (
+                    f"smoothing after RRT (phases {list(rec.phases)})"
+                    if rec.bound == "smooth"
+                    else None
+                ),
+            )
+        )
+    steps = []
+    for j, eid in enumerate(bound.skeleton.elements):
+        t0, t1 = float(T[4 * j]), float(T[4 * j + 4])
+        inside = (t_all >= t0 - 1e-9) & (t_all <= t1 + 1e-9)
+        trajectories = [
+            Trajectory(
+                agent=a,
+                t=[float(v - t0) for v in t_all[inside]],
+                q=[[float(x) for x in row] for row in q_all[a][inside]],
+            )
+            for a in (crane, mobile)
+        ]
+        t_pick, t_hand, t_place = (float(T[4 * j + i]) - t0 for i in (1, 3, 4))
+        G = grasps[eid]
+        holding = [
+            Holding(
+                agent=crane,
+                t_start=t_pick,
+                t_end=t_hand,
+                grasp_position=[float(v) for v in G[crane][:3, 3]],
+                grasp_quaternion_wxyz=_quat(G[crane]),
+            ),
+            Holding(
+                agent=mobile,
+                t_start=t_hand,
+                t_end=t_place,
+                grasp_position=[float(v) for v in G[mobile][:3, 3]],
+                grasp_quaternion_wxyz=_quat(G[mobile]),
+            ),
+        ]
+        agents = {"pick": crane, "liftUp": crane, "handover": mobile, "place": mobile}
+        actions = [
+            ActionRecord(
+                action=a,
+                agent=agents[a],
+                element=eid,
+                t_start=float(T[4 * j + i]) - t0,
+                t_end=float(T[4 * j + i + 1]) - t0,
+            )
+            for i, a in enumerate(ELEMENT_ACTIONS)
+        ]
+        steps.append(
+            PlanStep(
+                order=first_order + j,
+                subgoal=subgoal,
+                element=eid,
+                actions=actions,
+                duration=t1 - t0,
+                trajectories=trajectories,
+                holding=holding,
+                timings=timings if j == 0 else [],
+                restarts=paths.seq_restarts if j == 0 else 0,
+                used_rrt=paths.branch == "rrt",
+            )
+        )
+    return steps
+
+
+def make_plan(
+    design: Design,
+    fleet: Fleet,
+    steps: Sequence[PlanStep],
+    *,
+    planning_seconds: float = 0.0,
+    parameters: Mapping[str, object] | None = None,
+    status: Literal["complete", "partial", "failed", "cancelled"] = "partial",
+) -> Plan:
+    """A plan of the given steps that embeds the fleet, with the totals of Table III."""
+    subgoals = sorted({s.subgoal for s in steps})
+    first = {g: next(s for s in steps if s.subgoal == g) for g in subgoals}
+    bound_seconds: dict[str, float] = {}
+    for s in steps:
+        for tm in s.timings:
+            bound_seconds[tm.bound] = bound_seconds.get(tm.bound, 0.0) + tm.seconds
+    n = max(1, len(subgoals))
+    summary = PlanSummary(
+        parts_total=len(design.elements),
+        parts_placed=len(steps),
+        planning_seconds=planning_seconds,
+        construction_seconds=float(sum(s.duration for s in steps)),
+        subgoals=len(subgoals),
+        restarts_percent=100.0 * sum(1 for g in subgoals if first[g].restarts > 0) / n,
+        rrt_percent=100.0 * sum(1 for g in subgoals if first[g].used_rrt) / n,
+        bound_seconds=bound_seconds,
+        horizon=[sum(1 for s in steps if s.subgoal == g) for g in subgoals],
+    )
+    return Plan(
+        design_name=design.name,
+        design_hash=design.content_hash,
+        parameters=dict(parameters or {}),
+        robots=fleet_to_dict(fleet),
+        steps=list(steps),
+        summary=summary,
+        status=status,
+    )
