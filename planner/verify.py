@@ -682,12 +682,20 @@ def _tool(fleet: Fleet, agent: str, q: Array) -> Array:
 
 
 def verify_plan(
-    plan: Plan, design: Design, fleet: Fleet | None = None, config: VerifyConfig | None = None
+    plan: Plan,
+    design: Design,
+    fleet: Fleet | None = None,
+    config: VerifyConfig | None = None,
+    *,
+    placed: Sequence[str] = (),
+    start: Mapping[str, Array] | None = None,
 ) -> VerifyReport:
     """Replay a plan against a design; every violation, none when the plan is sound.
 
     ``fleet`` defaults to the robots embedded in the plan (:func:`fleet_from_dict`), else the
-    design's default fleet.
+    design's default fleet. ``placed`` are elements standing before the first step (a plan
+    that continues another), ``start`` (agent → (n_dof,)) where the agents are then; without
+    it the first step's start is not checked for continuity.
     """
     t_start = time.perf_counter()
     cfg = config or VerifyConfig()
@@ -700,9 +708,17 @@ def verify_plan(
             log.warning("the plan embeds no robots: replaying with the design's default fleet")
             fleet = load_fleet(design)
     world = _World(design, fleet, cfg)
+    for eid in placed:
+        world.place(eid)
     violations: list[Violation] = []
-    previous: dict[str, Array] | None = None
+    previous: dict[str, Array] | None = (
+        None if start is None else {a: np.asarray(v, dtype=float) for a, v in start.items()}
+    )
+    # A continued plan: the last placed element was let go by the agent that places (the
+    # mobile robot), which may still touch it.
     released: tuple[str, str] | None = None
+    if placed and any(r.role == "mobile" for r in fleet.robots):
+        released = (fleet.mobile.name, placed[-1])
     states = 0
     known = {e.id for e in design.elements}
     for i, step in enumerate(plan.steps):
