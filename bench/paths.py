@@ -42,7 +42,6 @@ sys.path.insert(0, str(ROOT))
 
 from planner import load_design  # noqa: E402
 from planner.bounds import Deadline, pose_bound, seq_bound  # noqa: E402
-from planner.bounds.full import PathCache, PathProblem  # noqa: E402
 from planner.config import NlpConfig, PlannerConfig  # noqa: E402
 from planner.design import Design  # noqa: E402
 from planner.paths import PathsConfig, make_plan, plan_paths, to_plan_steps  # noqa: E402
@@ -164,7 +163,6 @@ def main(argv: list[str] | None = None) -> int:
     options = PathsConfig()
     order = growth_order(design)[: args.count]
     problem = make_problem(design, [order[0]], [])
-    cache = PathCache.of(problem)
     fleet = problem.fleet
     start = fleet.home()
     placed: list[str] = []
@@ -183,7 +181,7 @@ def main(argv: list[str] | None = None) -> int:
         seq = seq_bound(problem.with_hint(hint), config, Deadline.never())
         rec["seq"] = _bound(seq)
         if seq.feasible:
-            sp = plan_paths(PathProblem(problem, seq, cache), config, Deadline.never(), options)
+            sp = plan_paths(problem, seq, config, Deadline.never(), options)
             by = {b.bound: b for b in sp.records}
             rec["paths"] = {
                 "status": sp.status.value,

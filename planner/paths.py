@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.bounds.base import BoundResult, BoundStatus, Deadline
-from planner.bounds.full import FullConfig, PathProblem, PhasePath, solve_full
+from planner.bounds.full import FullConfig, PathCache, PathProblem, PhasePath, solve_full
 from planner.bounds.rrt import RrtConfig, solve_rrt
 from planner.config import PlannerConfig
 from planner.design import Design
@@ -40,7 +40,9 @@ from planner.plan import (
     PlanSummary,
     Trajectory,
 )
+from planner.problem import BoundProblem
 from planner.robots.fleet import Fleet
+from planner.steps import phase_durations
 from planner.verify import fleet_to_dict
 
 Array = NDArray[np.float64]
@@ -48,14 +50,12 @@ log = logging.getLogger(__name__)
 
 Branch = Literal["full", "rrt", "none"]
 
-#: Speed limits of the time law (m/s for prismatic, rad/s for revolute joints): a phase lasts
-#: long enough that no joint is faster at any step. The planner is kinematic (§V-C); these only
-#: give the plan a plausible clock (a construction crane's hook travels about 0.5 m/s).
+#: Relative joint speeds (m/s for prismatic, rad/s for revolute joints) that share out an RRT
+#: polyline's phase among its segments. A phase lasts what :func:`planner.steps.
+#: phase_durations` gives for its switching configurations — the clock of every plan step,
+#: so the holding windows of :mod:`planner.steps` and these trajectories agree.
 PRISMATIC_SPEED = 0.5
 REVOLUTE_SPEED = 0.5
-
-#: The shortest phase (s): even a motion of nothing takes a moment (a grasp, a release).
-MIN_PHASE_TIME = 1.0
 
 
 @dataclass(frozen=True)
@@ -155,6 +155,31 @@ class SubgoalPaths:
         """(K + 1,) times of the subgoal's start and of each switch."""
         return np.array([self.phases[0].t[0]] + [p.t[-1] for p in self.phases])
 
+    @property
+    def rrt_steps(self) -> tuple[int, ...]:
+        """Indices (in the skeleton) of the elements whose path used the RRT branch."""
+        return tuple(
+            sorted(
+                {(p.path.phase.k - 1) // 4 for p in self.phases if p.method in ("rrt", "smooth")}
+            )
+        )
+
+    def step_trajectories(self, index: int) -> list[Trajectory]:
+        """Both agents' trajectories of the skeleton's element ``index`` (its four phases),
+        times from the start of its step, ``q`` in each agent's joint order."""
+        t_all, q_all = self.trajectory()
+        T = self.switch_times()
+        t0, t1 = float(T[4 * index]), float(T[4 * index + 4])
+        inside = (t_all >= t0 - 1e-9) & (t_all <= t1 + 1e-9)
+        return [
+            Trajectory(
+                agent=a,
+                t=[float(v - t0) for v in t_all[inside]],
+                q=[[float(x) for x in row] for row in q_all[a][inside]],
+            )
+            for a in (r.name for r in self.problem.bound.fleet.robots)
+        ]
+
     def final_configuration(self) -> dict[str, Array]:
         """agent → (n_dof,) where the subgoal ends (the next one's start)."""
         last = self.phases[-1].path.q
@@ -179,19 +204,21 @@ def _record(
 
 
 def plan_paths(
-    problem: PathProblem,
+    problem: BoundProblem,
+    seq: BoundResult,
     config: PlannerConfig,
     deadline: Deadline,
     options: PathsConfig | None = None,
 ) -> SubgoalPaths:
     """The paths of a subgoal from its P_seq solution, in the order of §IV-F.
 
-    Never raises for planning failures: an infeasible result says which bound gave up and why.
+    The signature of :data:`planner.search.PathPlanner`. Never raises for planning failures:
+    an infeasible result says which bound gave up and why.
     """
     opt = options or PathsConfig()
     t0 = time.perf_counter()
-    seq_restarts = problem.seq.restarts
-    full = solve_full(problem, config, deadline, opt.full)
+    paths_problem = PathProblem(problem, seq, PathCache.of(problem))
+    full = solve_full(paths_problem, config, deadline, opt.full)
     records = [_record("full", full.paths, full.wall_time, full.cpu_time)]
     chosen: dict[int, tuple[PhasePath, str]] = {
         p.phase.k: (p, p.method) for p in full.paths if p.feasible
@@ -200,12 +227,12 @@ def plan_paths(
     failed = [p.phase.k for p in full.paths if not p.feasible]
     if failed and not deadline.expired():
         branch = "rrt"
-        rrt = solve_rrt(problem, config, deadline, opt.rrt, only=failed)
+        rrt = solve_rrt(paths_problem, config, deadline, opt.rrt, only=failed)
         records.append(_record("rrt", rrt.paths, rrt.wall_time, rrt.cpu_time))
         found = rrt.initial()
         if found:
             smooth = solve_full(
-                problem,
+                paths_problem,
                 config,
                 deadline,
                 opt.full,
@@ -220,7 +247,7 @@ def plan_paths(
             for p in rrt.paths:
                 if p.feasible and p.phase.k not in chosen:
                     chosen[p.phase.k] = (p, "rrt")
-    phases = problem.phases
+    phases = paths_problem.phases
     missing = [ph.k for ph in phases if ph.k not in chosen]
     wall = time.perf_counter() - t0
     if missing:
@@ -229,36 +256,44 @@ def plan_paths(
             "the deadline passed" if deadline.expired() else "no path",
         )
         status = BoundStatus.TIMEOUT if deadline.expired() else BoundStatus.INFEASIBLE
-        return SubgoalPaths(problem, status, why, "none", (), tuple(records), seq_restarts, wall)
+        return SubgoalPaths(
+            paths_problem, status, why, "none", (), tuple(records), seq.restarts, wall
+        )
+    durations = phase_durations({a: np.asarray(v) for a, v in (seq.configurations or {}).items()})
     out = []
     t_start = 0.0
-    for ph in phases:
+    for ph, duration in zip(phases, durations, strict=True):
         path, method = chosen[ph.k]
         assert path.q is not None
-        t = t_start + _time_law(path.q, problem.bound.fleet, method)
+        t = t_start + float(duration) * _time_law(path.q, problem.fleet, method)
         out.append(PhaseTrajectory(path, t, method))
         t_start = float(t[-1])
     return SubgoalPaths(
-        problem, BoundStatus.FEASIBLE, "", branch, tuple(out), tuple(records), seq_restarts, wall
+        paths_problem,
+        BoundStatus.FEASIBLE,
+        "",
+        branch,
+        tuple(out),
+        tuple(records),
+        seq.restarts,
+        wall,
     )
 
 
 def _time_law(q: Mapping[str, Array], fleet: Fleet, method: str) -> Array:
-    """(m,) sample times (s from the phase start) of a path: NLP paths are uniform in time
-    (their waypoints are), an RRT polyline in proportion to each segment's slowest joint."""
-    steps = np.zeros(len(next(iter(q.values()))) - 1)
+    """(m,) sample times of a path as fractions 0 … 1 of its phase: NLP waypoints are uniform
+    in time; an RRT polyline's vertices in proportion to each segment's slowest joint."""
+    n = len(next(iter(q.values())))
+    if method in ("line", "nlp", "smooth") or n < 2:
+        return np.linspace(0.0, 1.0, n)
+    steps = np.zeros(n - 1)
     for r in fleet.robots:
         speed = np.where(np.array(r.joint_kinds) == "prismatic", PRISMATIC_SPEED, REVOLUTE_SPEED)
-        d = np.abs(np.diff(q[r.name], axis=0)) / speed
-        steps = np.maximum(steps, d.max(axis=1) if d.size else 0.0)
-    if method in ("line", "nlp", "smooth"):
-        dt = max(float(steps.max(initial=0.0)), MIN_PHASE_TIME / max(len(steps), 1))
-        return np.asarray(dt * np.arange(len(steps) + 1), dtype=float)
+        steps = np.maximum(steps, (np.abs(np.diff(q[r.name], axis=0)) / speed).max(axis=1))
     total = float(steps.sum())
     if total <= 0:
-        return np.linspace(0.0, MIN_PHASE_TIME, len(steps) + 1)
-    scale = max(1.0, MIN_PHASE_TIME / total)
-    return np.concatenate([[0.0], np.cumsum(steps * scale)])
+        return np.linspace(0.0, 1.0, n)
+    return np.concatenate([[0.0], np.cumsum(steps) / total])
 
 
 # ---- plans -----------------------------------------------------------------------------------
@@ -283,7 +318,6 @@ def to_plan_steps(
     bound = paths.problem.bound
     fleet = bound.fleet
     crane, mobile = fleet.crane.name, fleet.mobile.name
-    t_all, q_all = paths.trajectory()
     T = paths.switch_times()
     grasps = paths.problem.seq.grasps
     timings = [
@@ -313,15 +347,7 @@ def to_plan_steps(
     steps = []
     for j, eid in enumerate(bound.skeleton.elements):
         t0, t1 = float(T[4 * j]), float(T[4 * j + 4])
-        inside = (t_all >= t0 - 1e-9) & (t_all <= t1 + 1e-9)
-        trajectories = [
-            Trajectory(
-                agent=a,
-                t=[float(v - t0) for v in t_all[inside]],
-                q=[[float(x) for x in row] for row in q_all[a][inside]],
-            )
-            for a in (crane, mobile)
-        ]
+        trajectories = paths.step_trajectories(j)
         t_pick, t_hand, t_place = (float(T[4 * j + i]) - t0 for i in (1, 3, 4))
         G = grasps[eid]
         holding = [
@@ -362,7 +388,7 @@ def to_plan_steps(
                 holding=holding,
                 timings=timings if j == 0 else [],
                 restarts=paths.seq_restarts if j == 0 else 0,
-                used_rrt=paths.branch == "rrt",
+                used_rrt=j in paths.rrt_steps,
             )
         )
     return steps

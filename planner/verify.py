@@ -197,16 +197,6 @@ def shape_box_corners(s: Shape) -> Array:
     return c @ s.T_link_shape[:3, :3].T + s.T_link_shape[:3, 3]
 
 
-def _thickness(P: Array) -> float:
-    """The smallest extent (m) of points P (n, 3) along their principal axes."""
-    if len(P) < 4:
-        return 0.0
-    C = P - P.mean(axis=0)
-    _, vecs = np.linalg.eigh(C.T @ C)
-    ext = C @ vecs
-    return float(np.min(ext.max(axis=0) - ext.min(axis=0)))
-
-
 def _depth_from(res: coal.CollisionResult) -> float:
     """Deepest penetration among a result's contacts (m, ≥ 0)."""
     n = res.numContacts()
@@ -261,9 +251,10 @@ class ElementMeshes:
         """Penetration (m) of two elements' solids deeper than ``tolerance``, else None.
 
         Triangle-level collision cannot tell faces that touch (neighbours at their targets)
-        from solids that overlap, so meshes that meet are intersected as solids (manifold3d)
-        and the overlap's thickness — its smallest extent along its principal axes — is the
-        depth.
+        from solids that overlap, so meshes that meet are intersected as solids (manifold3d).
+        The depth is the larger of the deepest vertex of the overlap (a vertex on one surface,
+        as far inside the other — exact for a sheet of overlap or a corner poking in) and the
+        overlap's mean thickness 2·volume/area (for solids passing through each other).
         """
         oa = self.object(a, T_a)
         ob = self.object(b, T_b)
@@ -274,15 +265,26 @@ class ElementMeshes:
             return None
         ma, mb = self._solid(a), self._solid(b)
         if ma is None or mb is None:
-            # An open mesh has no inside: trust the triangles, which see touching as contact.
-            return tolerance * 2
+            # An open mesh has no inside: the triangles meet, count it as contact-deep.
+            return 2 * tolerance
         inter = ma.transform(np.ascontiguousarray(T_a[:3])) ^ mb.transform(
             np.ascontiguousarray(T_b[:3])
         )
-        if inter.volume() <= 1e-12:
+        volume = float(inter.volume())
+        if volume <= 0.0:
             return None
-        P = np.asarray(inter.to_mesh().vert_properties, dtype=float)[:, :3]
-        depth = _thickness(P)
+        area = float(inter.surface_area())
+        depth = 2 * volume / area if area > 0 else 0.0
+        P = np.asarray(inter.to_mesh64().vert_properties, dtype=float)[:, :3]
+        for p in P:
+            # On one surface (distance ~0) and inside the other: its distance to that one.
+            depth = max(
+                depth,
+                min(
+                    max(self.point_distance(a, T_a, p), self.point_distance(b, T_b, p)),
+                    max(depth, 1.0),
+                ),
+            )
         return depth if depth > tolerance else None
 
     def _solid(self, element_id: str) -> Any:
@@ -291,9 +293,9 @@ class ElementMeshes:
             import manifold3d
 
             e = self.design.element(element_id)
-            mesh = manifold3d.Mesh(
-                vert_properties=np.asarray(e.vertices, dtype=np.float32),
-                tri_verts=np.asarray(e.faces, dtype=np.uint32),
+            mesh = manifold3d.Mesh64(
+                vert_properties=np.asarray(e.vertices, dtype=np.float64),
+                tri_verts=np.asarray(e.faces, dtype=np.uint64),
             )
             solid = manifold3d.Manifold(mesh)
             ok = solid.status() == manifold3d.Error.NoError and solid.volume() > 0

@@ -36,6 +36,7 @@ from __future__ import annotations
 import logging
 import math
 import time
+import weakref
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
@@ -698,8 +699,17 @@ class PathCache:
 
     @classmethod
     def of(cls, problem: BoundProblem) -> PathCache:
-        """A cache for the design, fleet and scene of a problem."""
-        return cls(problem.workspace, ElementMeshes(problem.design))
+        """The cache of the workspace of a problem (made on first use).
+
+        Kept beside the colleague's :class:`planner.nlp.workspace.Workspace` (weakly, so it
+        goes with it): the subgoals of one run share a workspace, and a phase NLP takes
+        seconds to build. A cache changes no answer.
+        """
+        ws = problem.workspace
+        cache = _CACHES.get(ws)
+        if cache is None:
+            cache = _CACHES[ws] = cls(ws, ElementMeshes(problem.design))
+        return cache
 
     def nlp(self, fleet: Fleet, shape: PhaseShape, opt: FullConfig) -> PhaseNlp:
         """The compiled NLP of a phase shape (built on first use)."""
@@ -723,6 +733,10 @@ class PathCache:
             self._checkers.clear()
             self._checkers[key] = PathChecker(problem, self.meshes, self.distances(problem))
         return self._checkers[key]
+
+
+#: Path caches by workspace: a cache, not state (see :meth:`PathCache.of`).
+_CACHES: weakref.WeakKeyDictionary[Any, PathCache] = weakref.WeakKeyDictionary()
 
 
 def rest_profile(n: int) -> Array:
