@@ -25,18 +25,24 @@ from backend.api import create_app
 from backend.api.state import ServiceState
 from backend.client import iter_sse
 from backend.settings import Settings
+from planner.plan import PlanStep
 
 HERE = Path(__file__).resolve().parent
-STANDIN = "standin_engine:plan_design"
+#: The planning engine the service runs (its default setting, named here so tests say so).
+ENGINE = "planner.run:plan_design"
+#: The failure-injection engine of :mod:`failing_engine` (the real one, made to raise).
+FAILING_ENGINE = "failing_engine:plan_design"
+#: Planner parameters of the job tests: P_stab, P_pose and P_seq, no motion paths (fast).
+FAST: dict[str, Any] = {"paths": False}
 SAMPLES = REPO / "samples"
 
 
 def make_settings(tmp_path: Path, **over: Any) -> Settings:
-    """Settings for a test: its own SQLite file, short leases, the stand-in engine, no preload."""
+    """Settings for a test: its own SQLite file, short leases, the real engine, no preload."""
     values: dict[str, Any] = {
         "database_url": f"sqlite:///{tmp_path / 'montage.sqlite'}",
         "data_dir": tmp_path,
-        "engine": STANDIN,
+        "engine": ENGINE,
         "lease_seconds": 3.0,
         "heartbeat_seconds": 0.5,
         "reap_seconds": 0.5,
@@ -50,7 +56,8 @@ def make_settings(tmp_path: Path, **over: Any) -> Settings:
 
 
 def child_env(**extra: str) -> dict[str, str]:
-    """The environment for a server process whose children import the stand-in engine."""
+    """The environment of a server process: this checkout (and the failure-injection engine)
+    importable by it and by its planning children."""
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join(
         p for p in (str(HERE), str(REPO), env.get("PYTHONPATH")) if p
@@ -236,6 +243,62 @@ def wall_zip(
 ) -> bytes:
     """:func:`wall_meshes` as a bundle."""
     return bundle(wall_meshes(columns, rows, names), name=name)
+
+
+#: The stone block of the generated stacks and towers, m (small enough for both robots).
+BLOCK = (0.6, 0.4, 0.3)
+
+
+def stack_meshes(height: int, x: float = 0.0, prefix: str = "s") -> dict[str, Any]:
+    """``height`` stone blocks stacked on z = 0 at ``x``: ``{prefix}0`` at the bottom."""
+    return {f"{prefix}{i}": box(BLOCK, (x, 0.0, BLOCK[2] * (i + 0.5))) for i in range(height)}
+
+
+def stack_zip(height: int, names: list[str] | None = None, name: str = "stack") -> bytes:
+    """A stack as a bundle (elements renamed bottom up by ``names`` when given)."""
+    meshes = stack_meshes(height)
+    if names:
+        meshes = dict(zip(names, meshes.values(), strict=True))
+    return bundle(meshes, name=name, material="stone", site={"ground_z": 0})
+
+
+def tower_zip() -> bytes:
+    """Three stacked blocks ``a``, ``b``, ``c`` and ``d`` on the ground beside them."""
+    meshes = dict(zip("abc", stack_meshes(3).values(), strict=True))
+    meshes["d"] = box(BLOCK, (1.5, 0.0, BLOCK[2] / 2))
+    return bundle(meshes, name="tower", material="stone", site={"ground_z": 0})
+
+
+#: Element -> the element it rests on, in :func:`tower_zip`.
+TOWER_BELOW = {"b": "a", "c": "b"}
+
+
+def stack_below(height: int, prefix: str = "s") -> dict[str, str]:
+    """Element -> the element it rests on, in a :func:`stack_zip` of ``height``."""
+    return {f"{prefix}{i}": f"{prefix}{i - 1}" for i in range(1, height)}
+
+
+def check_real_steps(
+    steps: list[dict[str, Any]], elements: set[str], below: dict[str, str]
+) -> None:
+    """What a real plan must hold: each element placed exactly once, in ``order`` 0, 1, …;
+    never floating (each block after the one ``below`` it); both agents' motions present."""
+    assert [st["order"] for st in steps] == list(range(len(steps)))
+    placed = [st["element"] for st in steps]
+    assert len(placed) == len(set(placed)) and set(placed) == elements, placed
+    for upper, lower in below.items():
+        assert placed.index(lower) < placed.index(upper), (upper, lower, placed)
+    for st in steps:
+        agents = {tr["agent"] for tr in st["trajectories"]}
+        assert agents == {"crane", "mobile"}, (st["element"], agents)
+        assert all(len(tr["t"]) == len(tr["q"]) >= 2 for tr in st["trajectories"])
+        assert {a["action"] for a in st["actions"]} >= {"pick", "place"}
+        assert [a["agent"] for a in st["actions"]].count("mobile") >= 1
+
+
+def step(order: int, subgoal: int, element: str) -> PlanStep:
+    """A bare step record, for tests of the store alone (no motions)."""
+    return PlanStep(order=order, subgoal=subgoal, element=element)
 
 
 def sample_files() -> list[Path]:

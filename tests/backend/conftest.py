@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 HERE = Path(__file__).resolve().parent
-# backend_helpers and the stand-in engine are imported by name, here and in child processes.
+# backend_helpers and the failure-injection engine are imported by name, here and in children.
 sys.path.insert(0, str(HERE))
 
 from backend_helpers import REPO  # noqa: E402
@@ -27,8 +27,9 @@ def pytest_configure(config: pytest.Config) -> None:
 
 
 @pytest.fixture(scope="session", autouse=True)
-def _children_find_the_standin() -> Iterator[None]:
-    """Planning children of in-process servers inherit this PYTHONPATH."""
+def _children_import_this_checkout() -> Iterator[None]:
+    """Planning children of in-process servers inherit this PYTHONPATH: this checkout's
+    packages (whatever the venv's editable install points at) and :mod:`failing_engine`."""
     old = os.environ.get("PYTHONPATH")
     os.environ["PYTHONPATH"] = os.pathsep.join(p for p in (str(HERE), str(REPO), old) if p)
     yield

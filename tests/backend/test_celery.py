@@ -1,5 +1,6 @@
 """The scale-out path: the API with ``--executor celery`` on PostgreSQL, ``montage worker``
 processes on Redis; jobs finish, a SIGKILLed child resumes, claims never collide on PostgreSQL.
+The jobs run the real engine (``paths: false``) on stacks of stone blocks.
 
 Needs the services of ``tests/backend/services.sh`` (marker ``services``): each test gets a
 database of its own on that PostgreSQL server, and the broker's database is flushed.
@@ -18,12 +19,16 @@ from pathlib import Path
 import httpx
 import pytest
 from backend_helpers import (
+    FAST,
     REPO,
     ServerProcess,
+    check_real_steps,
     child_env,
     child_pids,
     free_port,
     read_events,
+    stack_below,
+    stack_zip,
     upload,
     wait_for,
     wait_job,
@@ -71,7 +76,6 @@ def broker() -> str:
 
 def _env() -> dict[str, str]:
     return child_env(
-        MONTAGE_ENGINE="standin_engine:plan_design",
         MONTAGE_LEASE_SECONDS="3",
         MONTAGE_HEARTBEAT_SECONDS="0.5",
         MONTAGE_REAP_SECONDS="0.5",
@@ -119,16 +123,18 @@ def test_celery_workers_run_jobs_from_postgresql(
     api, _ = cluster
     with httpx.Client(base_url=api.url, timeout=60) as c:
         assert c.get("/api/health").json()["executor"] == "celery"
-        design = upload(c, wall_zip(3, 2)).json()
+        design = upload(c, stack_zip(4)).json()
+        params = {**FAST, "n_max": 2}
         jobs = [
-            c.post("/api/jobs", json={"design_id": design["id"], "params": {"n_max": 2}}).json()
+            c.post("/api/jobs", json={"design_id": design["id"], "params": params}).json()
             for _ in range(3)
         ]
         for job in jobs:
-            done = wait_job(c, job["id"], timeout=90)
+            done = wait_job(c, job["id"], timeout=240)
             assert done["status"] == "succeeded", api.log()
             plan = c.get(f"/api/jobs/{job['id']}/plan").json()
-            assert [s["order"] for s in plan["steps"]] == list(range(6))
+            assert plan["status"] == "complete" and plan["parameters"]["n_max"] == 2
+            check_real_steps(plan["steps"], {f"s{i}" for i in range(4)}, stack_below(4))
             events = read_events(c, job["id"])
             assert events[-1][1] == "job_finished" and "celery" in events[1][2]["worker"]
 
@@ -137,19 +143,18 @@ def test_a_sigkilled_child_under_celery_resumes(
     cluster: tuple[ServerProcess, list[subprocess.Popen[bytes]]],
 ) -> None:
     api, _ = cluster
-    names = [f"slow{i}" for i in range(6)]
     with httpx.Client(base_url=api.url, timeout=60) as c:
-        design = upload(c, wall_zip(3, 2, names=names)).json()
-        job = c.post("/api/jobs", json={"design_id": design["id"]}).json()
+        design = upload(c, stack_zip(6)).json()
+        job = c.post("/api/jobs", json={"design_id": design["id"], "params": FAST}).json()
         wait_for(
-            lambda: c.get(f"/api/jobs/{job['id']}").json()["progress"]["placed"] >= 2, timeout=60
+            lambda: c.get(f"/api/jobs/{job['id']}").json()["progress"]["placed"] >= 2, timeout=240
         )
         (pid,) = wait_for(lambda: child_pids(job["id"]))
         os.kill(pid, signal.SIGKILL)
-        done = wait_job(c, job["id"], timeout=90)
+        done = wait_job(c, job["id"], timeout=240)
         assert done["status"] == "succeeded" and done["attempts"] == 2
         plan = c.get(f"/api/jobs/{job['id']}/plan").json()
-        assert [s["order"] for s in plan["steps"]] == list(range(6))
+        check_real_steps(plan["steps"], {f"s{i}" for i in range(6)}, stack_below(6))
 
 
 def test_four_processes_claim_each_job_once_on_postgresql(pg_url: str, tmp_path: Path) -> None:

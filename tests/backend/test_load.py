@@ -1,7 +1,8 @@
-"""A bounded load test on loopback: 50 concurrent uploads and 10 concurrent jobs on small
-designs, against ``montage serve`` in its own process. Nothing may be lost: every upload is
-stored with its bytes, every job finishes with each step exactly once. The figures are
-printed (run with ``-s``) and written to ``load.json`` in the test's folder."""
+"""A bounded load test on loopback: 50 concurrent uploads (the small samples and tiny stacks)
+and 10 concurrent jobs of the real engine (``paths: false``) on the tiny ones, against
+``montage serve`` in its own process. Nothing may be lost: every upload is stored with its
+bytes, every job finishes with each step exactly once. The figures are printed (run with
+``-s``) and written to ``load.json`` in the test's folder."""
 
 from __future__ import annotations
 
@@ -14,19 +15,37 @@ from typing import Any
 
 import httpx
 import pytest
-from backend_helpers import ServerProcess, child_env, free_port, sample_files, wall_zip
+from backend_helpers import (
+    FAST,
+    ServerProcess,
+    check_real_steps,
+    child_env,
+    free_port,
+    sample_files,
+    stack_below,
+    stack_zip,
+    tower_zip,
+)
 
 UPLOADS = 50
 JOBS = 10
+#: Designs of at most this many elements get the jobs (the real engine plans them in seconds).
+TINY = 5
 #: The whole test must end within this, whatever the machine does.
-BOUND_SECONDS = 240
+BOUND_SECONDS = 280
 
 
 def _small_designs() -> list[tuple[str, bytes]]:
+    """Uploads alternate between tiny designs (planned below) and the small samples."""
+    tiny = [
+        ("stack-3.zip", stack_zip(3)),
+        ("tower-4.zip", tower_zip()),
+        ("stack-5.zip", stack_zip(5)),
+    ]
     small = [
         (p.name, p.read_bytes()) for p in sample_files() if p.name.startswith(("arch", "wall"))
     ]
-    return small or [("wall-15.zip", wall_zip(5, 3)), ("wall-40.zip", wall_zip(8, 5))]
+    return [d for pair in zip(tiny, small, strict=False) for d in pair] + tiny[len(small) :]
 
 
 def _quantiles(xs: list[float]) -> dict[str, float]:
@@ -61,11 +80,13 @@ async def _run(url: str) -> dict[str, Any]:
         for _, design, data in uploads[:: max(UPLOADS // 10, 1)]:
             assert (await c.get(f"/api/designs/{design['id']}/file")).content == data
 
-        picked = [uploads[i][1] for i in range(JOBS)]
+        picked = [u[1] for u in uploads if u[1]["elements"] <= TINY][:JOBS]
+        assert len(picked) == JOBS
 
         async def one_job(design: dict[str, Any]) -> tuple[float, dict[str, Any]]:
             t = time.monotonic()
-            r = await c.post("/api/jobs", json={"design_id": design["id"], "params": {"n_max": 2}})
+            params = {**FAST, "n_max": 2}
+            r = await c.post("/api/jobs", json={"design_id": design["id"], "params": params})
             assert r.status_code == 201, r.text
             job = r.json()
             while job["status"] not in ("succeeded", "failed", "cancelled"):
@@ -73,8 +94,12 @@ async def _run(url: str) -> dict[str, Any]:
                 job = (await c.get(f"/api/jobs/{job['id']}")).json()
             assert job["status"] == "succeeded", job
             plan = (await c.get(f"/api/jobs/{job['id']}/plan")).json()
-            assert [s["order"] for s in plan["steps"]] == list(range(design["elements"]))
-            assert len({s["element"] for s in plan["steps"]}) == design["elements"]
+            assert plan["status"] == "complete", plan["summary"]
+            n = design["elements"]
+            if n == 4:  # the tower
+                check_real_steps(plan["steps"], set("abcd"), {"b": "a", "c": "b"})
+            else:
+                check_real_steps(plan["steps"], {f"s{i}" for i in range(n)}, stack_below(n))
             return time.monotonic() - t, job
 
         t0 = time.monotonic()
@@ -97,7 +122,7 @@ async def _run(url: str) -> dict[str, Any]:
 @pytest.mark.slow
 def test_fifty_uploads_and_ten_jobs_at_once_lose_nothing(tmp_path: Path) -> None:
     url = f"sqlite:///{tmp_path / 'montage.sqlite'}"
-    env = child_env(MONTAGE_ENGINE="standin_engine:plan_design", MONTAGE_MAX_ACTIVE_JOBS=str(JOBS))
+    env = child_env(MONTAGE_MAX_ACTIVE_JOBS=str(JOBS))
     proc = ServerProcess(
         tmp_path,
         free_port(),

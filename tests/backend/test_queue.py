@@ -10,8 +10,7 @@ import time
 from pathlib import Path
 
 import pytest
-from backend_helpers import make_settings, wall_zip
-from standin_engine import _step
+from backend_helpers import make_settings, step, wall_zip
 
 from backend.errors import ConflictError, NotFoundError, TooManyJobsError
 from backend.jobs.executor import owner_gone, worker_name
@@ -72,9 +71,9 @@ def test_an_expired_lease_is_reaped_and_the_old_owner_is_fenced_off(
     second = q.claim_next("worker-b")
     assert second is not None and second.attempt == 2
     # worker-a comes back from a long pause: nothing it writes lands.
-    assert not q.record(first, [{"type": "progress"}], [_step(0, 0, "x")]).held
+    assert not q.record(first, [{"type": "progress"}], [step(0, 0, "x")]).held
     assert not q.finish(first, "succeeded")
-    assert q.record(second, [], [_step(0, 0, "r0c0")]).held
+    assert q.record(second, [], [step(0, 0, "r0c0")]).held
     assert q.finish(second, "succeeded")
     job = service.get(service_account(store), job_id)
     assert job.status == "succeeded" and job.progress.placed == 1 and job.attempts == 2
@@ -92,7 +91,7 @@ def test_steps_are_stored_once_however_often_they_are_reported(
     _setup(store, settings)
     claim = q.claim_next("w")
     assert claim is not None
-    steps = [_step(0, 0, "r0c0"), _step(1, 0, "r0c1")]
+    steps = [step(0, 0, "r0c0"), step(1, 0, "r0c1")]
     assert q.record(claim, [{"type": "subgoal_solved"}], steps).held
     assert q.record(claim, [{"type": "subgoal_solved"}], steps[:1]).held
     inp = q.job_input(claim)

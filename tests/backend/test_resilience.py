@@ -1,7 +1,9 @@
 """Jobs survive crashes: a SIGKILLed planning child, a SIGKILLed server, a restarted server.
 
 Each job must finish with every step stored exactly once, and the run after the crash must
-continue from the stored steps rather than plan them again.
+continue from the stored steps rather than plan them again. The jobs run the real engine
+(``paths: false``) on a stack of eight stone blocks: about a second per block on a loaded
+machine, time enough to kill the planning mid-job.
 """
 
 from __future__ import annotations
@@ -15,26 +17,31 @@ from typing import Any
 import httpx
 import pytest
 from backend_helpers import (
+    FAST,
     LiveServer,
     ServerProcess,
+    check_real_steps,
     child_env,
     child_pids,
     free_port,
     make_settings,
     read_events,
+    stack_below,
+    stack_zip,
     upload,
     wait_for,
     wait_job,
-    wall_zip,
 )
 
 ELEMENTS = 8
-NAMES = [f"slow{i}" for i in range(ELEMENTS)]
+NAMES = {f"s{i}" for i in range(ELEMENTS)}
+#: Seconds to wait for a real job on a loaded machine (two child start-ups included).
+TIMEOUT = 240
 
 
-def _start_slow_job(c: httpx.Client) -> tuple[dict[str, Any], dict[str, Any]]:
-    design = upload(c, wall_zip(4, 2, names=NAMES)).json()
-    job = c.post("/api/jobs", json={"design_id": design["id"]}).json()
+def _start_job(c: httpx.Client) -> tuple[dict[str, Any], dict[str, Any]]:
+    design = upload(c, stack_zip(ELEMENTS)).json()
+    job = c.post("/api/jobs", json={"design_id": design["id"], "params": FAST}).json()
     return design, job
 
 
@@ -48,16 +55,20 @@ def _check_exactly_once_and_resumed(
 ) -> list[tuple[int, str, dict[str, Any]]]:
     plan = c.get(f"/api/jobs/{job_id}/plan").json()
     assert plan["status"] == "complete"
-    assert [s["order"] for s in plan["steps"]] == list(range(ELEMENTS))
-    assert sorted(s["element"] for s in plan["steps"]) == sorted(NAMES)
+    check_real_steps(plan["steps"], NAMES, stack_below(ELEMENTS))
+    assert plan["summary"]["parts_placed"] == ELEMENTS
+    assert c.get(f"/api/jobs/{job_id}/plan/steps").json()["count"] == ELEMENTS
     events = read_events(c, job_id)
     starts = [i for i, e in enumerate(events) if e[1] == "job_started"]
     assert len(starts) >= 2
     resumed = [
         s["order"] for e in events[starts[-1] :] if e[1] == "subgoal_solved" for s in e[2]["steps"]
     ]
-    # The last run planned only what had not been stored: it resumed.
+    # The last run planned only what had not been stored: it resumed, and its steps continue
+    # the stored ones (each order once over all runs' reports).
     assert resumed and min(resumed) >= placed_before
+    every = [s["order"] for e in events if e[1] == "subgoal_solved" for s in e[2]["steps"]]
+    assert sorted(set(every)) == list(range(ELEMENTS))
     return events
 
 
@@ -69,12 +80,13 @@ def server(tmp_path: Path) -> Iterator[LiveServer]:
 
 def test_a_sigkilled_child_is_restarted_and_resumes(server: LiveServer) -> None:
     with server.client() as c:
-        _, job = _start_slow_job(c)
-        wait_for(lambda: _placed(c, job["id"]) >= 3)
+        _, job = _start_job(c)
+        wait_for(lambda: _placed(c, job["id"]) >= 3, timeout=TIMEOUT)
         (pid,) = wait_for(lambda: child_pids(job["id"]))
         os.kill(pid, signal.SIGKILL)
         before = _placed(c, job["id"])
-        done = wait_job(c, job["id"], timeout=60)
+        assert before < ELEMENTS, "the job ended before the kill"
+        done = wait_job(c, job["id"], timeout=TIMEOUT)
         assert done["status"] == "succeeded" and done["attempts"] == 2
         events = _check_exactly_once_and_resumed(c, job["id"], before)
         (requeued,) = [e for e in events if e[1] == "job_requeued"]
@@ -83,7 +95,6 @@ def test_a_sigkilled_child_is_restarted_and_resumes(server: LiveServer) -> None:
 
 def _process(tmp_path: Path) -> ServerProcess:
     env = child_env(
-        MONTAGE_ENGINE="standin_engine:plan_design",
         MONTAGE_LEASE_SECONDS="2",
         MONTAGE_HEARTBEAT_SECONDS="0.4",
         MONTAGE_REAP_SECONDS="0.3",
@@ -95,7 +106,7 @@ def _process(tmp_path: Path) -> ServerProcess:
     )
 
 
-@pytest.mark.slow  # three starts of a server process: about 15 s
+@pytest.mark.slow  # three starts of a server process and two real jobs: about a minute
 def test_the_server_killed_or_stopped_mid_job_finishes_it_after_a_restart(tmp_path: Path) -> None:
     """First SIGKILL (a crash: the restarted server sees that the old worker process is gone
     and requeues the job, one more attempt), then SIGTERM (a clean stop: the job is given back
@@ -107,8 +118,8 @@ def test_the_server_killed_or_stopped_mid_job_finishes_it_after_a_restart(tmp_pa
                 (signal.SIGKILL, 2, ("is gone", "expired")),  # whichever the reaper saw first
                 (signal.SIGTERM, 1, ("stopped",)),
             ):
-                _, job = _start_slow_job(c)
-                wait_for(lambda job=job: _placed(c, job["id"]) >= 3)
+                _, job = _start_job(c)
+                wait_for(lambda job=job: _placed(c, job["id"]) >= 3, timeout=TIMEOUT)
                 wait_for(lambda job=job: child_pids(job["id"]))
                 proc.kill(sig)
                 # An orphaned child notices that its supervisor is gone and exits.
@@ -116,7 +127,7 @@ def test_the_server_killed_or_stopped_mid_job_finishes_it_after_a_restart(tmp_pa
                 proc.start()
                 placed_before = _placed(c, job["id"])
                 assert 3 <= placed_before < ELEMENTS
-                done = wait_job(c, job["id"], timeout=60)
+                done = wait_job(c, job["id"], timeout=TIMEOUT)
                 assert done["status"] == "succeeded", proc.log()
                 assert done["attempts"] == attempts, sig
                 events = _check_exactly_once_and_resumed(c, job["id"], placed_before)
