@@ -244,9 +244,9 @@ def plan_paths(
             for p in smooth.paths:
                 if p.feasible:
                     chosen[p.phase.k] = (p, "smooth")
-            for p in rrt.paths:
-                if p.feasible and p.phase.k not in chosen:
-                    chosen[p.phase.k] = (p, "rrt")
+            for k, p in rrt.usable().items():
+                if k not in chosen:
+                    chosen[k] = (p, "rrt")
     phases = paths_problem.phases
     missing = [ph.k for ph in phases if ph.k not in chosen]
     wall = time.perf_counter() - t0

@@ -121,8 +121,10 @@ class FullConfig:
     ipopt_max_iter: int = 300
     """IPOPT's iteration limit per solve."""
 
-    ipopt_max_wall_time: float = 3.0
-    """IPOPT's wall-time limit per solve (s)."""
+    ipopt_max_time: float = 3.0
+    """IPOPT's CPU-time limit per solve (s): CPU, not wall, so that a loaded machine (two
+    cores shared by several processes) gives the same answers; the wall-time limit is four
+    times that."""
 
     ipopt_tol: float = 1e-6
     """IPOPT's convergence and constraint-violation tolerance."""
@@ -378,6 +380,12 @@ class PathChecker:
 
     def valid(self, phase: Phase, q: Mapping[str, Array]) -> bool:
         """Is the state valid (for a sampler: contacts at the phase's ends are exempt)?"""
+        held = {}
+        if phase.holder is not None and phase.grasp is not None:
+            held[phase.holder] = Held(phase.element, phase.grasp)
+        quick = self.scene.check(State(q, held), stop_at_first=True)
+        if quick.valid and phase.T_static is None:
+            return True  # the common case, at a fraction of the full query's cost
         hits = self.state_hits(phase, q)
         if not hits:
             return True
@@ -667,7 +675,8 @@ def build_phase_nlp(fleet: Fleet, shape: PhaseShape, opt: FullConfig) -> PhaseNl
             "constr_viol_tol": opt.ipopt_tol,
             "acceptable_tol": 1e-4,
             "acceptable_constr_viol_tol": opt.ipopt_tol,
-            "max_wall_time": opt.ipopt_max_wall_time,
+            "max_cpu_time": opt.ipopt_max_time,
+            "max_wall_time": 4 * opt.ipopt_max_time,
             # The adaptive barrier update takes a third of the iterations of the monotone one
             # here: the straight-line guesses start far from feasible.
             "mu_strategy": "adaptive",
@@ -1307,17 +1316,32 @@ def solve_phase(
 
 
 def joint_scale(fleet: Fleet) -> dict[str, Array]:
-    """agent → (n_dof,) metres per unit of each joint: 1 for a prismatic joint, for a revolute
-    one the reach of what it turns (at home) plus a metre for what it may hold."""
+    """agent → (n_dof,) metres per unit of each joint: 1 for a prismatic joint; for a revolute
+    one how far, at home, the farthest point it turns is from its axis (shape corners and the
+    tool, plus a metre for what the tool may hold), at least 1. A sampler's metric in these
+    units measures motion in metres for every joint alike."""
     out = {}
     for r in fleet.robots:
         s = np.ones(r.n_dof)
         bodies = r.kinematics.body_poses(r.home)
-        pts = np.stack([(bodies[sh.link] @ sh.T_link_shape)[:3, 3] for sh in r.shapes])
+        pts = [(bodies[sh.link], shape_box_corners(sh), sh.link) for sh in r.shapes]
+        T_tool = r.tool_pose(r.home)
         for j, kind in enumerate(r.joint_kinds):
-            if kind == "revolute":
-                origin = bodies[j + 1][:3, 3]
-                s[j] = max(1.0, float(np.max(np.linalg.norm(pts - origin, axis=1))) + 1.0)
+            if kind != "revolute":
+                continue
+            T_j = bodies[j + 1]
+            axis, origin = T_j[:3, :3] @ r.axes[j], T_j[:3, 3]
+            reach = 0.0
+            for T, corners, link in pts:
+                if link <= j:
+                    continue
+                P = corners @ T[:3, :3].T + T[:3, 3] - origin
+                radial = P - np.outer(P @ axis, axis)
+                reach = max(reach, float(np.max(np.linalg.norm(radial, axis=1))))
+            if r.tool_link > j:
+                d = T_tool[:3, 3] - origin
+                reach = max(reach, float(np.linalg.norm(d - (d @ axis) * axis)) + 1.0)
+            s[j] = max(1.0, reach)
         out[r.name] = s
     return out
 

@@ -55,8 +55,9 @@ class RrtConfig:
     range: float = 1.5
     """RRT-Connect's largest extension step."""
 
-    resolution: float = 0.02
-    """OMPL checks motions at states this far apart."""
+    resolution: float = 0.05
+    """OMPL checks motions at states this far apart; the found path is then checked exactly
+    at ``check_step`` (and the smoothing solve keeps its clearance)."""
 
     simplify_time: float = 1.0
     """Budget (s) of OMPL's path simplifier (shortcuts and B-spline smoothing)."""
@@ -170,6 +171,10 @@ class RrtSolution:
         """Phase number k → agent → (m, n_dof) path, for the smoothing solve of P_full."""
         return {p.phase.k: p.q for p in self.paths if p.q is not None and p.feasible}
 
+    def usable(self) -> dict[int, PhasePath]:
+        """Phase number k → the RRT path that passed the exact check (usable unsmoothed)."""
+        return {p.phase.k: p for p in self.paths if p.feasible and not p.hits}
+
 
 def rrt_phase(
     problem: PathProblem, phase: Phase, opt: RrtConfig, stop: Callable[[], bool], budget: float
@@ -232,25 +237,27 @@ def rrt_phase(
     t = _arc_times(Q, scale)
     hits, states = checker.check(phase, t, Q, opt.check_step)
     wall = time.perf_counter() - t0
+    # A path OMPL found at its resolution solves eq. (4) and initialises the smoothing solve
+    # even when the finer exact check finds it grazing something (``hits``); only a path
+    # without hits may be used as it is.
+    reason = ""
     if hits:
-        worst = hits[0]
+        worst = max(hits, key=lambda h: max(h.pairs.values(), default=0.0))
         words = "; ".join(f"{a} hits {b} ({d * 1e3:.1f} mm)" for (a, b), d in worst.pairs.items())
-        return (
-            PhasePath(
-                phase,
-                Q,
-                BoundStatus.INFEASIBLE,
-                f"{phase.label}: the exact check rejects the RRT path: {words}",
-                "rrt",
-                states=states,
-                wall_time=wall,
-                hits=tuple(hits),
-            ),
-            out.checks,
-        )
-    return PhasePath(
-        phase, Q, BoundStatus.FEASIBLE, "", "rrt", states=states, wall_time=wall
-    ), out.checks
+        reason = f"{phase.label}: the exact check finds the RRT path grazing: {words}"
+    return (
+        PhasePath(
+            phase,
+            Q,
+            BoundStatus.FEASIBLE,
+            reason,
+            "rrt",
+            states=states,
+            wall_time=wall,
+            hits=tuple(hits),
+        ),
+        out.checks,
+    )
 
 
 def _arc_times(Q: Mapping[str, Array], scale: Mapping[str, Array]) -> Array:
