@@ -49,6 +49,12 @@ MIN_STEP_WALL = 0.4
 #: Seconds a live session waits before reading a closed event stream again.
 RECONNECT_SECONDS = 1.0
 COLOUR_MODES = {"order (Fig. 4)": "order", "ψ after the step": "psi"}
+#: Where the camera starts: from the front left, above the scene ...
+VIEW_DIRECTION = np.array([-0.35, -0.9, 0.6])
+#: ... this many scene diagonals away ...
+VIEW_DISTANCE = 0.75
+#: ... looking at a point this many diagonals right of the centre (the panel covers the right).
+PANEL_SHIFT = 0.1
 
 
 @dataclass(frozen=True)
@@ -69,6 +75,7 @@ class PlanView:
     """One plan in a session: its design, robots, steps, timeline, live state and scene."""
 
     label: str
+    short: str
     job_id: int | None
     design: Design
     fleet: Fleet
@@ -188,6 +195,7 @@ class ReviewSession:
             self.plans.append(
                 PlanView(
                     label,
+                    "AB"[i] if len(design_ids) > 1 else "",
                     int(job["id"]) if job else None,
                     design,
                     fleet,
@@ -235,9 +243,14 @@ class ReviewSession:
                 title=plan.label if compare else None,
             )
         client.camera.up_direction = (0.0, 0.0, 1.0)
-        # viser moves look_at along with position: set the position first.
-        client.camera.position = tuple(centre + np.array([-0.45, -0.75, 0.5]) * size)
-        client.camera.look_at = tuple(centre)
+        # From the front left, above; the target is shifted right so that the scene sits left
+        # of the panel. viser moves look_at along with position: set the position first.
+        view = VIEW_DIRECTION / np.linalg.norm(VIEW_DIRECTION)
+        right = np.cross(-view, [0.0, 0.0, 1.0])
+        right /= np.linalg.norm(right)
+        target = centre + PANEL_SHIFT * size * right
+        client.camera.position = tuple(target + VIEW_DISTANCE * size * view)
+        client.camera.look_at = tuple(target)
         self._build_panel()
         n = self.n
         self.k = n
@@ -374,7 +387,7 @@ class ReviewSession:
                     step,
                     self.k,
                     p.live.set_aside.get(element),
-                    p.label if compare else None,
+                    p.short if compare else None,
                 )
             )
         self._gui["selected"].content = "\n\n".join(texts)
@@ -466,7 +479,7 @@ class ReviewSession:
             total = len(p.design.elements)
             return T.position_text(min(k, p.timeline.n), u, p.timeline.n, total)
         return "  \n".join(
-            f"{p.label}: " + T.position_text(min(k, p.timeline.n), u, p.timeline.n)
+            f"{p.short}: " + T.position_text(min(k, p.timeline.n), u, p.timeline.n)
             for p in self.plans
         )
 
@@ -479,7 +492,7 @@ class ReviewSession:
                 texts.append(f"{p.label}: no steps yet" if compare else "No steps yet.")
                 continue
             step = p.steps[min(k, n - 1)]
-            texts.append(T.step_text(step, p.label if compare else None))
+            texts.append(T.step_text(step, p.short if compare else None))
         return "\n\n".join(texts)
 
     def _live_text(self) -> str:
@@ -494,7 +507,7 @@ class ReviewSession:
                 cands = len(
                     candidates(p.design.neighbors, set(p.design.supports), placed, p.live.set_aside)
                 )
-            texts.append(T.live_text(p.live, p.label if compare else None, cands))
+            texts.append(T.live_text(p.live, p.short if compare else None, cands))
         return "  \n".join(texts)
 
     # --- playback ------------------------------------------------------------------------------

@@ -182,6 +182,15 @@ setInterval(() => {
 
 await loadDesigns();
 await loadJobs();
+// /?plan=ID (from the upload page) opens that design's planning form.
+const wanted = new URLSearchParams(location.search).get("plan");
+if (wanted) {
+  const form = document.querySelector(`form[data-design="${CSS.escape(wanted)}"]`);
+  if (form) {
+    form.closest("tr").classList.remove("hidden");
+    form.scrollIntoView({ block: "center" });
+  }
+}
 // New jobs (from other tabs or scripts) show up within a few seconds.
 setInterval(async () => {
   try {

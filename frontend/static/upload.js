@@ -1,6 +1,6 @@
 // Upload a design: drag and drop, the file's elements listed before upload, the server's
 // validation message placed next to the element it names, then the stored design's preview.
-import { api, fmtSeconds, h, header, problemText, upload } from "/assets/app.js";
+import { fmtSeconds, h, header, problemText, upload } from "/assets/app.js";
 
 header("/upload");
 const main = document.getElementById("app");
@@ -164,16 +164,7 @@ function showDesign(d) {
     h("h2", {}, "Preview"),
     h("img", { class: "preview", src: `/designs/${d.id}/preview.svg`, alt: `${d.name}: ${d.elements} elements`, id: "preview" }),
     h("div", { class: "row", style: "margin-top:0.8rem" },
-      h("button", { onclick: () => plan(d) }, "Plan it now (ψ neighbors)"),
+      h("a", { class: "button", href: `/?plan=${d.id}` }, "Plan it…"),
       h("a", { class: "button secondary", href: `/viser/designs/${d.id}/` }, "Open in 3D"),
       h("a", { class: "button secondary", href: "/" }, "All designs"))));
-}
-
-async function plan(d) {
-  try {
-    const job = await api("/api/jobs", { method: "POST", json: { design_id: d.id, params: {} } });
-    location.href = `/jobs/${job.id}`;
-  } catch (err) {
-    result.append(h("div", { class: "problem" }, problemText(err)));
-  }
 }

@@ -169,8 +169,11 @@ class LiveApp:
         return httpx.Client(base_url=self.url, timeout=timeout)
 
 
-def zip_bundle(meshes: dict[str, Any], name: str = "test") -> bytes:
-    """A ``montage.design/1`` ZIP of meshes (id → trimesh) in world coordinates."""
+def zip_bundle(
+    meshes: dict[str, Any], name: str = "test", paths: dict[str, str] | None = None
+) -> bytes:
+    """A ``montage.design/1`` ZIP of meshes (id → trimesh) in world coordinates; ``paths``
+    points elements at other mesh files than their own (to break a bundle)."""
     buf = io.BytesIO()
     with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
         for eid, mesh in meshes.items():
@@ -178,7 +181,9 @@ def zip_bundle(meshes: dict[str, Any], name: str = "test") -> bytes:
         doc = {
             "format": "montage.design/1",
             "name": name,
-            "elements": [{"id": eid, "mesh": f"meshes/{eid}.obj"} for eid in meshes],
+            "elements": [
+                {"id": eid, "mesh": (paths or {}).get(eid, f"meshes/{eid}.obj")} for eid in meshes
+            ],
         }
         zf.writestr("design.json", json.dumps(doc))
     return buf.getvalue()
