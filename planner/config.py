@@ -120,12 +120,19 @@ class NlpConfig:
     ipopt_mu_init: float = 0.01
     """IPOPT's initial barrier parameter: small, because the guesses start near feasibility."""
 
-    ipopt_max_wall_time: float = 1.0
-    """IPOPT stops a single solve after this many seconds: a deadline or cancel token is
-    honoured between solves, so this bounds how late a bound can notice it."""
+    ipopt_max_cpu_time: float = 1.0
+    """IPOPT stops a single solve after this many seconds of CPU: a solve that long is lost."""
 
-    ipopt_tol: float = 1e-6
-    """IPOPT's convergence tolerance (and constraint-violation tolerance, m)."""
+    ipopt_max_wall_time: float = 3.0
+    """... and after this many seconds on the wall clock: a deadline or cancel token is
+    honoured between solves, so this bounds how late a bound notices it on a busy machine."""
+
+    ipopt_tol: float = 1e-3
+    """IPOPT's convergence tolerance on the scaled optimality error (the cost's optimality
+    matters less to a bound than its feasibility)."""
+
+    ipopt_constr_viol_tol: float = 1e-6
+    """IPOPT's constraint-violation tolerance (m, rad): what the exact checks build on."""
 
 
 @dataclass(frozen=True)

@@ -170,7 +170,12 @@ class Validity:
     @property
     def reason(self) -> str:
         """The failure in words (empty when valid)."""
-        words = [f"{c.a} hits {c.b} ({-c.distance * 1e3:.1f} mm deep)" for c in self.collisions]
+        words = [
+            f"{c.a} hits {c.b} ({-c.distance * 1e3:.1f} mm deep)"
+            if np.isfinite(c.distance) and c.distance > -1e3
+            else f"{c.a} hits {c.b}"
+            for c in self.collisions
+        ]
         return "; ".join(words + list(self.limit_violations))
 
 

@@ -265,7 +265,7 @@ class ConstructionAttempt:
             sol = self.cnlp.komo.solve(x, p, should_stop, fixed)
             iterations += sol.iterations
             x = sol.x
-            if sol.violation > 10 * cfg.ipopt_tol:
+            if sol.violation > 10 * cfg.ipopt_constr_viol_tol:
                 return AttemptReport(
                     False,
                     f"the NLP found no feasible point (IPOPT {sol.status}; rows {sol.worst} "
