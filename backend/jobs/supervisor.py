@@ -59,11 +59,16 @@ def resume_plan(inp: JobInput) -> Plan | None:
     if not inp.steps:
         return None
     steps = [PlanStep.model_validate_json(t) for t in inp.steps]
-    summary = PlanSummary(
-        parts_total=inp.elements,
-        parts_placed=len(steps),
-        planning_seconds=0.0,
-        construction_seconds=sum(st.duration for st in steps),
+    # The horizon, the elements set aside and their retries come from the events: the engine
+    # continues from them, not only from the steps (see backend.services.runstate).
+    run = {"planning_seconds": 0.0, **inp.run}
+    summary = PlanSummary.model_validate(
+        {
+            **run,
+            "parts_total": inp.elements,
+            "parts_placed": len(steps),
+            "construction_seconds": sum(st.duration for st in steps),
+        }
     )
     return Plan(
         design_name=inp.design_name,

@@ -17,6 +17,7 @@ from sqlalchemy import func, select
 
 from backend.schemas.plans import StepsPublic
 from backend.services import owned
+from backend.services.runstate import run_state
 from backend.store import Store
 from backend.store import models as m
 from planner.plan import PLAN_FORMAT, PlanStep
@@ -39,13 +40,16 @@ CSV_COLUMNS = [
     "psi",
     "stable",
     "needs_support",
+    "support_parts",
     "restarts",
     "used_rrt",
     *(f"{b}_s" for b in ("stab", "pose", "seq", "full", "rrt")),
 ]
 
 
-def _partial_header(job: m.Job, design: m.Design, steps: list[str]) -> dict[str, Any]:
+def _partial_header(
+    job: m.Job, design: m.Design, steps: list[str], run: dict[str, Any]
+) -> dict[str, Any]:
     end = job.finished_at or m.utcnow()
     seconds = (end - job.started_at).total_seconds() if job.started_at else 0.0
     durations = [float(json.loads(t).get("duration", 0.0)) for t in steps]
@@ -56,6 +60,7 @@ def _partial_header(job: m.Job, design: m.Design, steps: list[str]) -> dict[str,
         "parameters": dict(job.params),
         "robots": {},
         "summary": {
+            **run,
             "parts_total": design.elements,
             "parts_placed": len(steps),
             "planning_seconds": round(max(seconds, 0.0), 3),
@@ -88,7 +93,7 @@ class PlanService:
             else:
                 design = s.get(m.Design, job.design_id)
                 assert design is not None, "a job's design exists"
-                header = _partial_header(job, design, steps)
+                header = _partial_header(job, design, steps, run_state(s, job_id, steps))
         header.pop("steps", None)
         head = json.dumps(header, separators=(",", ":"), allow_nan=False)
         return head[:-1] + ',"steps":[' + ",".join(steps) + "]}"
@@ -159,6 +164,7 @@ class PlanService:
                         "" if st.psi is None else st.psi,
                         "" if st.stable is None else st.stable,
                         st.needs_support,
+                        " ".join(st.support_parts),
                         st.restarts,
                         st.used_rrt,
                         *(round(v, 6) for v in seconds.values()),

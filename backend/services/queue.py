@@ -19,6 +19,7 @@ from sqlalchemy import Table, bindparam, func, select, update
 from sqlalchemy.orm import Session
 
 from backend.services.events import append_events
+from backend.services.runstate import run_state
 from backend.settings import Settings
 from backend.store import Store
 from backend.store import models as m
@@ -54,6 +55,8 @@ class JobInput:
     elements: int
     steps: list[str] = field(default_factory=list)
     """Stored steps as JSON text, in order: the partial plan a resumed run continues from."""
+    run: dict[str, Any] = field(default_factory=dict)
+    """The run's state beyond its steps (summary fields, :func:`.runstate.replay`)."""
 
 
 @dataclass(frozen=True)
@@ -174,6 +177,7 @@ class JobQueue:
                 design_hash=design.content_hash,
                 elements=design.elements,
                 steps=list(steps),
+                run=run_state(s, job.id, steps) if steps else {},
             )
 
     def record(

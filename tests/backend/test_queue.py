@@ -14,12 +14,15 @@ from backend_helpers import make_settings, step, wall_zip
 
 from backend.errors import ConflictError, NotFoundError, TooManyJobsError
 from backend.jobs.executor import owner_gone, worker_name
+from backend.jobs.supervisor import resume_plan
 from backend.schemas.designs import DesignOptions
 from backend.schemas.jobs import JobCreate
 from backend.services.accounts import AccountService
 from backend.services.designs import DesignService
 from backend.services.jobs import JobService
+from backend.services.plans import PlanService
 from backend.services.queue import JobQueue
+from backend.services.runstate import replay
 from backend.settings import Settings
 from backend.store import Store
 
@@ -197,3 +200,57 @@ def test_a_dead_local_worker_is_reaped_before_its_lease_expires(
     assert q.reap() == []  # the lease has ten minutes left
     time.sleep(0.15)  # two heartbeats missed
     assert q.reap(gone=owner_gone) == [job_id]
+
+
+def test_a_resumed_run_gets_the_horizon_set_asides_and_retries_of_the_killed_one(
+    store: Store, tmp_path: Path
+) -> None:
+    """The engine resumes from ``summary.horizon``, ``failures`` and ``retries`` as well as
+    from the steps; they are replayed from the events stored with the steps."""
+    settings = make_settings(tmp_path)
+    q = JobQueue(store, settings)
+    account, _, (job_id,) = _setup(store, settings)
+    claim = q.claim_next("w")
+    assert claim is not None
+    aside = {"element": "r0c1", "bound": "seq", "reason": "P_seq: no solution within t_max"}
+    q.record(
+        claim,
+        [
+            {"type": "subgoal_solved", "subgoal": 0, "n_h": 2, "seconds": 1.5, "steps": []},
+            {"type": "subgoal_failed", "subgoal": 1, "n_h": 1, "seconds": 2.0, "reason": "x"},
+            {"type": "set_aside", "failures": [aside]},
+            {"type": "retry", "elements": ["r0c1"]},
+            {"type": "subgoal_failed", "subgoal": 1, "n_h": 1, "seconds": 0.5, "reason": "x"},
+            {"type": "set_aside", "failures": [aside]},
+        ],
+        [step(0, 0, "r0c0")],
+    )
+    q.release(claim, "the planning process ended with signal SIGKILL")
+    again = q.claim_next("w")
+    assert again is not None
+    plan = resume_plan(q.job_input(again))
+    assert plan is not None and [s.element for s in plan.steps] == ["r0c0"]
+    assert plan.summary.horizon == [2] and plan.summary.subgoals == 1
+    assert [f.element for f in plan.summary.failures] == ["r0c1"]
+    assert plan.summary.retries == {"r0c1": 1}
+    assert plan.summary.planning_seconds == 4.0
+    q.finish(again, "cancelled")
+    header = PlanService(store).document(account, job_id)
+    assert '"retries":{"r0c1":1}' in header and '"horizon":[2]' in header
+
+
+def test_a_retry_brings_back_what_rested_on_the_retried_element() -> None:
+    failures = [
+        {"element": "a", "bound": "pose", "reason": "out of reach"},
+        {"element": "b", "bound": "stab", "reason": "it rests only on a"},
+        {"element": "c", "bound": "seq", "reason": "no solution"},
+    ]
+    events = [
+        {"type": "set_aside", "failures": failures},
+        {"type": "retry", "elements": ["a"]},
+    ]
+    state = replay(events, placed=set(), subgoals=[])
+    assert [f["element"] for f in state["failures"]] == ["c"] and state["retries"] == {"a": 1}
+    placed_later = replay(events[:1], placed={"a"}, subgoals=[0, 0, 1])
+    assert [f["element"] for f in placed_later["failures"]] == ["b", "c"]
+    assert placed_later["horizon"] == [1, 1]

@@ -56,7 +56,11 @@ def _check_exactly_once_and_resumed(
     plan = c.get(f"/api/jobs/{job_id}/plan").json()
     assert plan["status"] == "complete"
     check_real_steps(plan["steps"], NAMES, stack_below(ELEMENTS))
-    assert plan["summary"]["parts_placed"] == ELEMENTS
+    summary = plan["summary"]
+    assert summary["parts_placed"] == ELEMENTS and not summary["failures"]
+    # The resumed run was given the killed run's horizon: one subgoal of n_h = 1 per block.
+    assert summary["horizon"] == [1] * ELEMENTS and summary["subgoals"] == ELEMENTS
+    assert sorted({s["subgoal"] for s in plan["steps"]}) == list(range(ELEMENTS))
     assert c.get(f"/api/jobs/{job_id}/plan/steps").json()["count"] == ELEMENTS
     events = read_events(c, job_id)
     starts = [i for i, e in enumerate(events) if e[1] == "job_started"]
