@@ -12,6 +12,7 @@ structure (and move the timeline along when it was at the end, "follow").
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import itertools
 import logging
@@ -416,6 +417,10 @@ class ReviewSession:
                         {s.element: s.needs_support for s in p.steps},
                     )
                 )
+            elif p.job_id is None:
+                # No order yet: low parts dark, high parts light.
+                by_height = sorted(p.design.elements, key=lambda e: float(e.com_world[2]))
+                colours.append(C.order_colours({e.id: i for i, e in enumerate(by_height)}))
             else:
                 total = len(p.design.elements) if p.following_live else None
                 colours.append(C.order_colours(p.timeline.order_of(), total))
@@ -425,7 +430,16 @@ class ReviewSession:
         """The frame of every plan at the session's point of the timeline."""
         with self._lock:
             k, u = self.k, self.u
-        return [p.timeline.frame(k, u, p.tool_pose) for p in self.plans]
+        out = []
+        for p in self.plans:
+            frame = p.timeline.frame(k, u, p.tool_pose)
+            if p.job_id is None:
+                # A design without a plan stands complete.
+                frame = dataclasses.replace(
+                    frame, placed=frozenset(e.id for e in p.design.elements)
+                )
+            out.append(frame)
+        return out
 
     def _render(self, sync_sliders: bool = False) -> None:
         if self.closed or not self._gui:

@@ -240,3 +240,60 @@ class FakeViewer:
     def close(self) -> None:
         """Close the connection (the review session ends)."""
         self.ws.close()
+
+
+class PlanWriter:
+    """Stores a job's plan as a worker would, step by step, through the service's job queue
+    (with ``executor="none"`` no worker competes for the job): the review then reads real
+    rows over the real API, at the pace the test chooses."""
+
+    def __init__(self, app: LiveApp, job_id: int) -> None:
+        from backend.services.queue import JobQueue
+
+        state = app.app.state.montage
+        self.queue = JobQueue(state.store, state.settings)
+        claim = self.queue.claim_next("test-writer")
+        assert claim is not None and claim.job_id == job_id, claim
+        self.claim = claim
+        self.steps: list[PlanStep] = []
+        self.subgoal = 0
+
+    def solve(self, *steps: PlanStep, n_h: int = 1) -> None:
+        """One solved subgoal: its events and its steps, stored in one transaction."""
+        started = {
+            "type": "subgoal_started",
+            "subgoal": self.subgoal,
+            "n_h": n_h,
+            "parts_placed": len(self.steps),
+        }
+        self.steps += steps
+        solved = {
+            "type": "subgoal_solved",
+            "subgoal": self.subgoal,
+            "n_h": n_h,
+            "seconds": 0.5,
+            "parts_placed": len(self.steps),
+            "steps": [{"order": s.order, "element": s.element} for s in steps],
+        }
+        assert self.queue.record(self.claim, [started, solved], list(steps)).held
+        self.subgoal += 1
+
+    def finish(self, total: int) -> None:
+        """Close the job as succeeded with the plan of the steps stored."""
+        from planner.plan import Plan, PlanSummary
+
+        summary = PlanSummary(
+            parts_total=total,
+            parts_placed=len(self.steps),
+            planning_seconds=1.0,
+            construction_seconds=sum(s.duration for s in self.steps),
+            subgoals=self.subgoal,
+        )
+        plan = Plan(
+            design_name="test",
+            design_hash="",
+            steps=self.steps,
+            summary=summary,
+            status="complete" if len(self.steps) == total else "partial",
+        )
+        assert self.queue.finish(self.claim, "succeeded", plan=plan)

@@ -1,65 +1,72 @@
 """The 3D review end to end without a browser: the websocket proxy, the hub, the sessions.
 
-A real uvicorn serves the app with the backend tests' stand-in engine (fast steps, a crane
-trajectory and no holds); websocket clients stand in for viser's page. Each connection gets
-a session of its own, built from what the API says.
+A real uvicorn serves the app with no workers; the test stores each job's steps and events
+through the service's job queue, as a worker would, at its own pace (so the live review is
+tested without racing a planner). A websocket client stands in for viser's page. Each
+connection gets a session of its own, built from what the API says.
 """
 
 from __future__ import annotations
 
-import os
 from collections.abc import Iterator
-from typing import Any
 
+import numpy as np
 import pytest
 from frontend_helpers import (
-    STANDIN,
-    STANDIN_DIR,
     FakeViewer,
     LiveApp,
+    PlanWriter,
+    make_step,
     settings_for,
     wait_for,
-    wait_job,
     zip_bundle,
 )
 from helpers import box
 
 from frontend.review import SESSION_PREFIX, ReviewHub, ReviewSession, connection_path
 from frontend.web import frontend_state
+from planner import load_design
+from planner.robots.fleet import load_fleet
 
 pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")
 def app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveApp]:
-    old = os.environ.get("PYTHONPATH")
-    os.environ["PYTHONPATH"] = os.pathsep.join(p for p in (str(STANDIN_DIR), old) if p)
     tmp = tmp_path_factory.mktemp("review")
-    try:
-        with LiveApp(settings_for(tmp, engine=STANDIN)) as live:
-            yield live
-    finally:
-        if old is None:
-            os.environ.pop("PYTHONPATH", None)
-        else:
-            os.environ["PYTHONPATH"] = old
+    with LiveApp(settings_for(tmp, executor="none")) as live:
+        yield live
 
 
-def _design(app: LiveApp, name: str, ids: list[str]) -> int:
-    meshes = {e: box((1.0, 0.4, 0.5), (1.0 * i, 0.0, 0.25)) for i, e in enumerate(ids)}
-    with app.client() as c:
-        r = c.post("/api/designs", files={"file": (f"{name}.zip", zip_bundle(meshes, name))})
-        assert r.status_code == 201, r.text
-        return int(r.json()["id"])
+class Stored:
+    """A design stored over the API, and a job of it whose plan the test writes."""
 
+    def __init__(self, app: LiveApp, ids: list[str], name: str = "row") -> None:
+        meshes = {e: box((1.0, 0.4, 0.5), (1.0 * i, 0.0, 0.25)) for i, e in enumerate(ids)}
+        data = zip_bundle(meshes, name)
+        self.ids = ids
+        self.home = load_fleet(load_design(data, filename="row.zip")).home()
+        with app.client() as c:
+            r = c.post("/api/designs", files={"file": (f"{name}.zip", data)})
+            assert r.status_code == 201, r.text
+            self.design = int(r.json()["id"])
+        self.app = app
 
-def _job(app: LiveApp, design: int, wait: bool = True, **params: Any) -> int:
-    with app.client() as c:
-        r = c.post("/api/jobs", json={"design_id": design, "params": params})
-        assert r.status_code == 201, r.text
+    def job(self, **params: object) -> tuple[int, PlanWriter]:
+        with self.app.client() as c:
+            r = c.post("/api/jobs", json={"design_id": self.design, "params": params})
+            assert r.status_code == 201, r.text
         job = int(r.json()["id"])
-        if wait:
-            assert wait_job(c, job)["status"] == "succeeded"
+        return job, PlanWriter(self.app, job)
+
+    def step(self, order: int, element: str) -> object:
+        return make_step(order, element, base=self.home)
+
+    def planned(self, order: list[str] | None = None, **params: object) -> int:
+        job, writer = self.job(**params)
+        for i, e in enumerate(order or self.ids):
+            writer.solve(self.step(i, e))  # type: ignore[arg-type]
+        writer.finish(len(self.ids))
         return job
 
 
@@ -88,8 +95,8 @@ def _text(session: ReviewSession, name: str) -> str:
 
 
 def test_a_review_shows_the_plan_and_scrubs(app: LiveApp) -> None:
-    design = _design(app, "trio", ["a", "b", "c"])
-    job = _job(app, design)
+    stored = Stored(app, ["a", "b", "c"], "trio")
+    job = stored.planned(["b", "a", "c"])
     ws, session = _open(app, f"/viser/jobs/{job}/")
     try:
         assert session.n == 3 and session.k == 3
@@ -98,13 +105,17 @@ def test_a_review_shows_the_plan_and_scrubs(app: LiveApp) -> None:
         session._nudge(-2)
         assert session.k == 1
         assert "**Placed 1 / 3**" in _text(session, "position")
-        assert "step 2" in _text(session, "stepinfo")
+        assert "step 2" in _text(session, "stepinfo") and "`a`" in _text(session, "stepinfo")
         frame = session.frames()[0]
-        assert len(frame.placed) == 1
-        first = session.plans[0].steps[0].element
-        session._select(0, first)
+        assert frame.placed == {"b"} and frame.moving is not None
+        assert frame.moving.element == "a"
+        # Playback moves the robots: the crane is where its trajectory says.
+        session.u = 0.5
+        crane = session.frames()[0].configurations["crane"]
+        assert np.allclose(crane, stored.home["crane"] + 0.1)
+        session._select(0, "b")
         assert "step 1" in _text(session, "selected") and "(placed)" in _text(session, "selected")
-        session._select(0, session.plans[0].steps[2].element)
+        session._select(0, "c")
         session._goto_selected()
         assert session.k == 2
         # The connection reached viser on the path the proxy registered.
@@ -117,8 +128,7 @@ def test_a_review_shows_the_plan_and_scrubs(app: LiveApp) -> None:
 
 
 def test_each_reviewer_has_a_timeline_of_their_own(app: LiveApp) -> None:
-    design = _design(app, "pair", ["p", "q"])
-    job = _job(app, design)
+    job = Stored(app, ["p", "q"], "pair").planned()
     ws1, s1 = _open(app, f"/viser/jobs/{job}/")
     ws2, s2 = _open(app, f"/viser/jobs/{job}")
     try:
@@ -131,37 +141,54 @@ def test_each_reviewer_has_a_timeline_of_their_own(app: LiveApp) -> None:
 
 
 def test_two_plans_side_by_side_share_the_timeline(app: LiveApp) -> None:
-    design = _design(app, "duo", ["x", "y", "z"])
-    a = _job(app, design, n_max=1)
-    b = _job(app, design, n_max=2)
+    stored = Stored(app, ["x", "y", "z"], "duo")
+    a = stored.planned(["x", "y", "z"])
+    b = stored.planned(["z", "y", "x"], stability="statics")
     ws, session = _open(app, f"/viser/jobs/{a},{b}/")
     try:
         assert len(session.plans) == 2 and session.n == 3
         assert [p.job_id for p in session.plans] == [a, b]
-        assert "A: duo" in _text(session, "title") and "B: duo" in _text(session, "title")
-        session._nudge(-1)
-        frames = session.frames()
-        assert [len(f.placed) for f in frames] == [2, 2]
-        assert "A: " in _text(session, "stepinfo") and "B: " in _text(session, "stepinfo")
+        title = _text(session, "title")
+        assert "A: duo" in title and "B: duo" in title and "ψ statics" in title
+        session._nudge(-2)
+        placed = [f.placed for f in session.frames()]
+        assert placed == [{"x"}, {"z"}]
+        assert "A: **Placed 1 / 3**" in _text(session, "position")
+        assert "B: **Placed 1 / 3**" in _text(session, "position")
+        # The same part, clicked: its step in each plan.
+        session._select(1, "x")
+        assert "A: step 1" in _text(session, "selected")
+        assert "B: step 3" in _text(session, "selected")
     finally:
         ws.close()
 
 
 def test_a_running_job_grows_in_the_review(app: LiveApp) -> None:
-    ids = [f"slow{i}" for i in range(8)]
-    design = _design(app, "slow", ids)
-    job = _job(app, design, wait=False)
+    stored = Stored(app, ["r0", "r1", "r2", "r3"], "growing")
+    job, writer = stored.job()
+    writer.solve(stored.step(0, "r0"))  # type: ignore[arg-type]
     ws, session = _open(app, f"/viser/jobs/{job}/")
     try:
         plan = session.plans[0]
-        start = plan.timeline.n
-        assert start < len(ids)
-        wait_for(lambda: plan.timeline.n > start, 30)
-        wait_for(lambda: plan.live.final, 60)
-        wait_for(lambda: plan.timeline.n == len(ids), 10)
+        assert plan.timeline.n == 1 and session.k == 1
+        assert "running" in _text(session, "live") and "current n_h = 1" in _text(session, "live")
+        # The candidates: parts on the ground next to the placed one.
+        assert "candidate parts" in _text(session, "live")
+        writer.solve(stored.step(1, "r1"), stored.step(2, "r2"), n_h=2)
+        wait_for(lambda: plan.timeline.n == 3, 20)
         # It followed the planner: the timeline stands at the end.
-        wait_for(lambda: session.k == len(ids), 10)
-        assert "succeeded" in _text(session, "live")
+        wait_for(lambda: session.k == 3, 10)
+        wait_for(lambda: "current n_h = 2" in _text(session, "live"), 10)
+        # A reviewer who scrubs back stays where they are when more arrives.
+        session._gui["follow"].value = False
+        wait_for(lambda: not session.follow, 10)
+        session._nudge(-2)
+        writer.solve(stored.step(3, "r3"))
+        wait_for(lambda: plan.timeline.n == 4, 20)
+        assert session.k == 1
+        writer.finish(4)
+        wait_for(lambda: plan.live.final, 20)
+        wait_for(lambda: "succeeded" in _text(session, "live"), 10)
     finally:
         ws.close()
 
@@ -171,5 +198,15 @@ def test_a_job_that_is_not_yours_is_refused_in_the_panel(app: LiveApp) -> None:
     try:
         wait_for(lambda: not any(t.is_alive() for t in session._threads), 30)
         assert session.plans == [] and session._gui == {}
+    finally:
+        ws.close()
+
+
+def test_a_design_alone_in_3d(app: LiveApp) -> None:
+    stored = Stored(app, ["d0", "d1"], "alone")
+    ws, session = _open(app, f"/viser/designs/{stored.design}/")
+    try:
+        assert "design only" in _text(session, "title")
+        assert session.frames()[0].placed == {"d0", "d1"}
     finally:
         ws.close()
