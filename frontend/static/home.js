@@ -29,7 +29,8 @@ function startForm(design) {
     h("label", {}, "Budget per subgoal (s)", h("input", { name: "t_subgoal", type: "number", min: 1, max: 3600, value: 60, style: "width:6em" })),
     h("label", {}, "Seed", h("input", { name: "seed", type: "number", min: 0, value: 0, style: "width:5em" })),
     h("label", { style: "flex-direction:row;align-items:center;gap:0.4rem" },
-      h("input", { name: "paths", type: "checkbox", checked: true }), "plan the motions (P_full / RRT)"),
+      h("input", { name: "paths", type: "checkbox", checked: true }), "plan the motions (P_full / RRT)",
+      h("span", { class: "muted small" }, "— off: switching configurations only, much faster")),
     h("button", { type: "submit" }, "Start planning"),
     h("span", { class: "error small", "data-role": "error" }));
   form.addEventListener("submit", async (e) => {

@@ -112,9 +112,9 @@ async function showSteps() {
     const agents = [...new Set((s.actions || []).map((a) => a.agent))].join(", ");
     return h("tr", { "data-order": s.order, class: s.needs_support ? "bad" : "" },
       h("td", { class: "num" }, s.order + 1), h("td", {}, h("code", {}, s.element)), h("td", { class: "num" }, s.subgoal),
-      h("td", {}, agents), h("td", { class: "small" }, (s.actions || []).map((a) => a.action).join(" → ")),
+      h("td", {}, agents), h("td", { class: "small", title: (s.actions || []).map((a) => `${a.action} (${a.agent}) ${a.t_start.toFixed(1)}–${a.t_end.toFixed(1)} s`).join("\n") }, (s.actions || []).length),
       h("td", { class: "num" }, fmtSeconds(s.duration)), h("td", { class: "num" }, s.psi === null ? "–" : s.psi.toPrecision(3)),
-      h("td", {}, s.needs_support ? `needs support${s.support_note ? ": " + s.support_note : ""}` : (s.stable === false ? "does not stand" : "")),
+      h("td", { title: s.support_note || "" }, s.needs_support ? `needs support (${(s.support_parts || []).length || 1})` : (s.stable === false ? "does not stand" : "")),
       h("td", { class: "num" }, s.restarts || ""), h("td", {}, s.used_rrt ? "RRT" : ""),
       ["stab", "pose", "seq", "full", "rrt"].map((b) => h("td", { class: "num small" }, secs[b] !== undefined ? fmtSeconds(secs[b]) : "")));
   });
@@ -130,7 +130,19 @@ async function showSteps() {
 }
 await showSteps();
 
-// A report may be offered by the server; link it only if it answers.
-fetch(`/api/jobs/${id}/report.pdf`, { method: "HEAD", headers: token() ? { Authorization: `Bearer ${token()}` } : {} })
-  .then((r) => { if (r.ok) document.getElementById("report").replaceChildren(download(`/api/jobs/${id}/report.pdf`, `plan-${id}-report.pdf`)); })
-  .catch(() => {});
+// Reports and exports come from other parts of the service: link the ones this server offers
+// (asked of its OpenAPI document, so that no report is rendered just to find out).
+api("/api/openapi.json").then((spec) => {
+  const paths = spec.paths || {};
+  const offers = [
+    ["/api/jobs/{job_id}/report.pdf", `plan-${id}-report.pdf`, "report (PDF)"],
+    ["/api/jobs/{job_id}/report.html", `plan-${id}-report.html`, "report (HTML)"],
+    ["/api/jobs/{job_id}/plan.gltf", `plan-${id}.gltf`, "animated glTF"],
+  ].filter(([path]) => paths[path] && paths[path].get);
+  document.getElementById("report").replaceChildren(
+    ...offers.map(([path, name, text]) => {
+      const a = download(path.replace("{job_id}", id), name);
+      a.textContent = text;
+      return a;
+    }));
+}).catch(() => {});
