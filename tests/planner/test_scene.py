@@ -41,12 +41,7 @@ def _brute(scene: Scene, state: State, tol: SceneConfig) -> set[frozenset[str]]:
     for r in fleet.robots:
         q = state.q.get(r.name, r.home)
         for s, T in zip(r.shapes, r.shape_poses(q), strict=True):
-            geom = {
-                "box": lambda s=s: coal.Box(*s.dims),
-                "capsule": lambda s=s: coal.Capsule(s.dims[0], s.dims[1]),
-                "sphere": lambda s=s: coal.Sphere(s.dims[0]),
-                "cylinder": lambda s=s: coal.Cylinder(s.dims[0], s.dims[1]),
-            }[s.kind]()
+            geom = _geometry(s)
             objs.append((f"{r.name}/{s.name}", coal.CollisionObject(geom, _tf(T)), "robot", (r, s)))
         tools[r.name] = r.tool_pose(q)
     held_by: dict[str, list] = {}
@@ -119,6 +114,16 @@ def _brute(scene: Scene, state: State, tol: SceneConfig) -> set[frozenset[str]]:
         if hit(oa, ob, t):
             hits.add(frozenset((na, nb)))
     return hits
+
+
+def _geometry(s) -> coal.CollisionGeometry:
+    if s.kind == "box":
+        return coal.Box(*s.dims)
+    if s.kind == "sphere":
+        return coal.Sphere(s.dims[0])
+    if s.kind == "capsule":
+        return coal.Capsule(s.dims[0], s.dims[1])
+    return coal.Cylinder(s.dims[0], s.dims[1])
 
 
 def _pose(o: coal.CollisionObject) -> np.ndarray:
@@ -199,24 +204,17 @@ def test_distance_agrees_with_brute_force(blocks) -> None:
     scene = Scene(blocks, fleet)
     scene.add_placed(sorted(scene.hulls))
     rng = np.random.default_rng(1)
+    placed = {e: _element_obj(scene, e, blocks.element(e).T_world_element) for e in scene.placed}
     for _ in range(25):
         q = {r.name: rng.uniform(r.lower, r.upper) for r in fleet.robots}
         d = scene.distance(State(q))
         best = np.inf
         for r in fleet.robots:
             for s, T in zip(r.shapes, r.shape_poses(q[r.name]), strict=True):
-                geom = (
-                    coal.Capsule(s.dims[0], s.dims[1]) if s.kind == "capsule" else coal.Box(*s.dims)
-                )
-                o = coal.CollisionObject(geom, _tf(T))
-                for e in scene.placed:
+                o = coal.CollisionObject(_geometry(s), _tf(T))
+                for obj in placed.values():
                     res = coal.DistanceResult()
-                    coal.distance(
-                        o,
-                        _element_obj(scene, e, blocks.element(e).T_world_element),
-                        coal.DistanceRequest(),
-                        res,
-                    )
+                    coal.distance(o, obj, coal.DistanceRequest(), res)
                     best = min(best, res.min_distance)
         # The scene's minimum also covers robot–robot, self and ground pairs: never larger.
         assert d.distance <= best + 1e-9
