@@ -63,8 +63,10 @@ class VerifyConfig:
     """The same for an element against an element, the ground or a keep-out zone (m): the
     design loader accepts overlaps of this depth between neighbours as touching."""
 
-    touch_tolerance: float = 2e-3
-    """A tool takes an element by touch: its tool point is this close (m) to the mesh."""
+    touch_tolerance: float = 3e-3
+    """A tool takes an element by touch: its tool point is this close (m) to the mesh, on
+    either side — the band of ``robot_tolerance``, in which a tool touches and does not
+    collide."""
 
     grasp_tolerance: float = 1e-3
     """Both holders of a handover agree on the element's pose within this (m, rad)."""

@@ -187,8 +187,10 @@ def rrt_phase(
     bound.scene.sync(phase.placed)
     scale = joint_scale(fleet)
     moving = [fleet.robot(a) for a in phase.moving]
-    lower = np.concatenate([r.lower * scale[r.name] for r in moving])
-    upper = np.concatenate([r.upper * scale[r.name] for r in moving])
+    # The switching configurations may sit on a limit to within the NLP's tolerance, which
+    # OMPL (strict about bounds) would call an invalid start or goal.
+    lower = np.concatenate([(r.lower - 1e-6) * scale[r.name] for r in moving])
+    upper = np.concatenate([(r.upper + 1e-6) * scale[r.name] for r in moving])
     cuts = np.cumsum([0] + [r.n_dof for r in moving])
 
     def config(x: Array) -> dict[str, Array]:
@@ -200,6 +202,26 @@ def rrt_phase(
     def scaled(q: Mapping[str, Array]) -> Array:
         return np.concatenate([np.asarray(q[r.name]) * scale[r.name] for r in moving])
 
+    for end, q in (("start", phase.q0), ("goal", phase.q1)):
+        if not checker.valid(phase, q):
+            hits = checker.state_hits(phase, q)
+            contacts = checker.contacts(phase)
+            words = "; ".join(
+                f"{a} hits {b} ({d * 1e3:.1f} mm)"
+                for (a, b), d in hits.items()
+                if (a, b) not in contacts
+            )
+            return (
+                PhasePath(
+                    phase,
+                    None,
+                    BoundStatus.INFEASIBLE,
+                    f"{phase.label}: the {end} configuration is invalid: {words}",
+                    "rrt",
+                    wall_time=time.perf_counter() - t0,
+                ),
+                0,
+            )
     out = _ompl_connect(
         lower,
         upper,

@@ -1,0 +1,189 @@
+"""Plan replay (planner.verify): a real plan passes, and each kind of defect is reported.
+
+The plan is made by the real planner (P_seq, then the paths of §IV-F) for the first block of
+the wall-40 sample; the defects are then put into copies of it by hand.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from helpers import REPO
+
+from planner import load_design
+from planner.bounds import Deadline, seq_bound
+from planner.config import PlannerConfig
+from planner.design import Design
+from planner.paths import make_plan, plan_paths, to_plan_steps
+from planner.plan import Plan
+from planner.problem import make_problem
+from planner.robots import load_fleet
+from planner.verify import (
+    ElementMeshes,
+    VerifyConfig,
+    densify,
+    fleet_from_dict,
+    fleet_to_dict,
+    robot_points,
+    verify_plan,
+)
+
+WALL = REPO / "samples" / "wall-40.zip"
+FIRST = "c00-b03"  # the block on the ground nearest the stock area
+
+
+@pytest.fixture(scope="module")
+def design() -> Design:
+    return load_design(WALL)
+
+
+@pytest.fixture(scope="module")
+def plan(design: Design) -> Plan:
+    """One step: the first block, planned by the real bounds."""
+    problem = make_problem(design, [FIRST], [])
+    config = PlannerConfig()
+    seq = seq_bound(problem, config, Deadline.never())
+    assert seq.feasible, seq.reason
+    paths = plan_paths(problem, seq, config, Deadline.never())
+    assert paths.feasible, paths.reason
+    return make_plan(design, problem.fleet, to_plan_steps(paths, extra_timings=[seq]))
+
+
+def _edit(plan: Plan, agent: str, edit: object) -> Plan:
+    """A copy of the plan with ``edit(t, q)`` applied to one agent's trajectory of step 0."""
+    doc = json.loads(plan.to_json())
+    for tr in doc["steps"][0]["trajectories"]:
+        if tr["agent"] == agent:
+            t, q = np.array(tr["t"]), np.array(tr["q"])
+            edit(t, q)  # type: ignore[operator]
+            tr["q"] = q.tolist()
+    return Plan.model_validate(doc)
+
+
+def test_a_real_plan_replays_without_violations(plan: Plan, design: Design) -> None:
+    report = verify_plan(plan, design)
+    assert report.ok, report.summary()
+    assert report.states > 100
+    assert report.steps == 1
+
+
+def test_the_plan_replays_from_its_json_without_the_robot_file(plan: Plan, design: Design) -> None:
+    again = Plan.from_json(plan.to_json())
+    assert again.robots == plan.robots
+    assert verify_plan(again, design).ok
+
+
+def test_fleet_round_trips_through_the_plan(design: Design) -> None:
+    fleet = load_fleet(design)
+    other = load_design(REPO / "samples" / "arch-15.zip")  # refs resolved: any design will do
+    back = fleet_from_dict(fleet_to_dict(fleet), other)
+    for a, b in zip(fleet.robots, back.robots, strict=True):
+        assert a.joint_names == b.joint_names
+        np.testing.assert_allclose(a.lower, b.lower)
+        np.testing.assert_allclose(a.upper, b.upper)
+        q = (a.lower + a.upper) / 2
+        np.testing.assert_allclose(a.shape_poses(q), b.shape_poses(q), atol=1e-12)
+        np.testing.assert_allclose(a.tool_pose(q), b.tool_pose(q), atol=1e-12)
+
+
+def test_a_hook_driven_into_the_ground_is_a_collision_with_its_depth(
+    plan: Plan, design: Design
+) -> None:
+    fleet = load_fleet(design)
+    z = fleet.crane.joint_names.index("z")
+
+    def sink(t: np.ndarray, q: np.ndarray) -> None:
+        mid = len(t) // 2
+        q[mid, z] = fleet.crane.lower[z]  # 5 cm above the ground: the hook reaches below it
+
+    report = verify_plan(_edit(plan, "crane", sink), design)
+    hits = [v for v in report.violations if v.kind == "collision"]
+    assert hits, report.summary()
+    assert any("@ground" in v.bodies for v in hits)
+    assert all(v.depth > VerifyConfig().robot_tolerance for v in hits)
+    # The state was only at one sample: the run is reported once per pair, with its time.
+    t = np.array(plan.steps[0].trajectories[0].t)
+    assert any(t[0] < v.time < t[-1] for v in hits)
+
+
+def test_a_joint_beyond_its_limit_is_reported(plan: Plan, design: Design) -> None:
+    fleet = load_fleet(design)
+    pitch = fleet.crane.joint_names.index("pitch")
+
+    def tilt(t: np.ndarray, q: np.ndarray) -> None:
+        q[1, pitch] = fleet.crane.upper[pitch] + 0.05
+
+    report = verify_plan(_edit(plan, "crane", tilt), design)
+    limits = [v for v in report.violations if v.kind == "joint_limit"]
+    assert len(limits) == 1
+    assert limits[0].bodies == ("crane.pitch",)
+    assert limits[0].depth == pytest.approx(0.05)
+
+
+def test_an_element_set_down_off_its_target_is_reported(plan: Plan, design: Design) -> None:
+    fleet = load_fleet(design)
+    x = fleet.mobile.joint_names.index("x")
+
+    def shift(t: np.ndarray, q: np.ndarray) -> None:
+        q[-1, x] += 0.01  # the last sample: the place
+
+    report = verify_plan(_edit(plan, "mobile", shift), design)
+    kinds = {v.kind for v in report.violations}
+    assert "target" in kinds
+    target = next(v for v in report.violations if v.kind == "target")
+    assert target.depth == pytest.approx(0.01, abs=1e-3)
+
+
+def test_holders_that_disagree_at_the_handover_are_reported(plan: Plan, design: Design) -> None:
+    doc = json.loads(plan.to_json())
+    mobile = doc["steps"][0]["holding"][1]
+    mobile["grasp_position"][0] += 0.02  # along the gripper's approach axis: 2 cm off the face
+    report = verify_plan(Plan.model_validate(doc), design)
+    handover = [v for v in report.violations if v.kind == "handover"]
+    assert len(handover) == 1
+    assert handover[0].depth == pytest.approx(0.02, abs=1e-6)
+    grasps = [v for v in report.violations if v.kind == "grasp"]
+    assert grasps and all(v.depth == pytest.approx(0.02, abs=2e-3) for v in grasps)
+
+
+def test_a_step_that_starts_elsewhere_is_discontinuous(plan: Plan, design: Design) -> None:
+    start = {t.agent: np.array(t.q[0]) for t in plan.steps[0].trajectories}
+    start["mobile"] = start["mobile"] + 0.1
+    report = verify_plan(plan, design, start=start)
+    assert [v.kind for v in report.violations] == ["continuity"]
+
+
+def test_a_plan_about_an_unknown_element_is_malformed(plan: Plan, design: Design) -> None:
+    doc = json.loads(plan.to_json())
+    doc["steps"][0]["element"] = "no-such-block"
+    report = verify_plan(Plan.model_validate(doc), design)
+    assert [v.kind for v in report.violations] == ["plan"]
+
+
+def test_neighbours_that_touch_are_not_colliding_and_overlaps_have_their_depth(
+    design: Design,
+) -> None:
+    meshes = ElementMeshes(design)
+    a, b = design.element("c00-b02"), design.element("c00-b03")  # side by side on the ground
+    assert meshes.element_pair(a.id, a.T_world_element, b.id, b.T_world_element, 5e-3) is None
+    for push in (0.004, 0.01, 0.03):
+        T = a.T_world_element.copy()
+        T[0, 3] += push  # into b, which stands at larger x
+        depth = meshes.element_pair(a.id, T, b.id, b.T_world_element, 0.0)
+        assert depth == pytest.approx(push, rel=0.05)
+
+
+def test_densify_bounds_the_motion_between_checked_states(design: Design) -> None:
+    fleet = load_fleet(design)
+    q0 = {r.name: r.home for r in fleet.robots}
+    q1 = {r.name: r.home + 0.3 * (r.upper - r.home) for r in fleet.robots}
+    t = np.array([0.0, 1.0])
+    q = {a: np.stack([q0[a], q1[a]]) for a in q0}
+    points = robot_points(fleet)
+    td, qd = densify(t, q, lambda _t, s: points(s), 0.05)
+    P = np.stack([points({a: qd[a][i] for a in qd}) for i in range(len(td))])
+    step = np.linalg.norm(np.diff(P, axis=0), axis=2).max()
+    assert step <= 0.05 + 1e-9
+    assert td[0] == 0.0 and td[-1] == 1.0
