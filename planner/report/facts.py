@@ -3,6 +3,7 @@ parameters, the agents, Table III's row, the sequence table and the diagnoses in
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -18,6 +19,10 @@ BOUND_WORDS = {
     "full": "no collision-free motion was found by the path optimiser (P_full)",
     "rrt": "no collision-free motion was found by the sampling planner (P_RRT)",
 }
+
+#: The prefix of a bound's reason that names the bound and the part ("P_seq: placing element
+#: 'seg-001': …").
+_SAID = re.compile(r"^P_\w+: placing element '[^']*':\s*")
 
 #: A plan's status in a sentence ("The plan is …").
 STATUS_WORDS = {
@@ -167,7 +172,8 @@ def _support_words(step: PlanStep) -> str:
 
 def _failure_words(f: Failure) -> str:
     what = BOUND_WORDS.get(f.bound, f"the bound {f.bound} failed")
-    reason = f.reason.strip().rstrip(".")
+    # The part and the bound are said already; parts failing alike then share a diagnosis.
+    reason = _SAID.sub("", f.reason.strip()).rstrip(".")
     return f"not placed: {what}. {reason[:1].upper() + reason[1:]}."
 
 
