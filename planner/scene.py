@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 
 from planner.config import SceneConfig
 from planner.design import Design, Element
+from planner.robots._coal import convex_geometry, shape_geometry
 from planner.robots.fleet import GROUND_NAME, Fleet, Robot
 from planner.robots.shapes import Shape
 
@@ -215,26 +216,6 @@ class SegmentCheck:
     validity: Validity | None = None
 
 
-def _convex(vertices: Array, faces: NDArray[np.int64]) -> coal.ConvexBase:
-    bvh = coal.BVHModelOBBRSS()
-    bvh.beginModel(len(faces), len(vertices))
-    bvh.addVertices(np.asarray(vertices, dtype=float))
-    bvh.addTriangles(np.asarray(faces, dtype=np.int64))
-    bvh.endModel()
-    bvh.buildConvexRepresentation(False)
-    return bvh.convex
-
-
-def _shape_geometry(s: Shape) -> coal.CollisionGeometry:
-    if s.kind == "box":
-        return coal.Box(*s.dims)
-    if s.kind == "sphere":
-        return coal.Sphere(s.dims[0])
-    if s.kind == "capsule":
-        return coal.Capsule(s.dims[0], s.dims[1])
-    return coal.Cylinder(s.dims[0], s.dims[1])
-
-
 def _tf(T: Array) -> coal.Transform3s:
     return coal.Transform3s(np.ascontiguousarray(T[:3, :3]), np.ascontiguousarray(T[:3, 3]))
 
@@ -273,7 +254,7 @@ class Scene:
         boxes = []
         for e in design.elements:
             h = self.hulls[e.id]
-            geom = _convex(h.vertices, h.faces)
+            geom = convex_geometry(h.vertices, h.faces)
             self._static[f"element:{e.id}"] = coal.CollisionObject(geom, _tf(e.T_world_element))
             self._held_objs[e.id] = coal.CollisionObject(geom, _tf(e.T_world_element))
             V = h.vertices @ e.T_world_element[:3, :3].T + e.T_world_element[:3, 3]
@@ -300,7 +281,7 @@ class Scene:
             self._manager.registerObject(obj)
         self._manager.setup()
         self._robot_objs: dict[tuple[str, str], coal.CollisionObject] = {
-            (r.name, s.name): coal.CollisionObject(_shape_geometry(s), coal.Transform3s())
+            (r.name, s.name): coal.CollisionObject(shape_geometry(s), coal.Transform3s())
             for r in fleet.robots
             for s in r.shapes
         }

@@ -24,6 +24,7 @@ from pydantic import ValidationError
 from planner.design import Design
 from planner.errors import DesignError
 from planner.geometry import transform
+from planner.robots._coal import shape_geometry
 from planner.robots._pinocchio import JointDef, Kinematics, build_model
 from planner.robots.extent import DesignExtent
 from planner.robots.schema import DesignRef, FleetSpec, OriginSpec, RobotSpec, Scalar
@@ -128,6 +129,14 @@ class Robot:
                 iy = i
         return None if ix is None or iy is None else (ix, iy)
 
+    def geometry_model(self) -> pin.GeometryModel:
+        """The robot's shapes as a pinocchio GeometryModel (coal geometries on its joints)."""
+        gm = pin.GeometryModel()
+        for s in self.shapes:
+            M = pin.SE3(s.T_link_shape[:3, :3].copy(), s.T_link_shape[:3, 3].copy())
+            gm.addGeometryObject(pin.GeometryObject(s.name, s.link, M, shape_geometry(s)))
+        return gm
+
     def within_limits(self, q: Array, tol: float = 1e-6) -> bool:
         """True when every joint of ``q`` (n_dof,) is inside its limits (± tol)."""
         q = np.asarray(q, dtype=float)
@@ -228,10 +237,17 @@ def _robot(spec: RobotSpec, extent: DesignExtent) -> Robot:
         elif s.type == "sphere":
             assert s.radius is not None
             dims = np.array([res(s.radius, f"{s.name}.radius"), 0.0, 0.0])
+        elif s.type == "convex":
+            assert s.vertices is not None
+            points = np.asarray(s.vertices, dtype=float)
+            dims = np.ptp(points, axis=0)
         else:
             assert s.radius is not None and s.length is not None
             dims = np.array([res(s.radius, s.name), res(s.length, s.name), 0.0])
-        if np.any(dims[: 3 if s.type == "box" else (1 if s.type == "sphere" else 2)] <= 0):
+        used = {"box": 3, "sphere": 1, "convex": 0}.get(s.type, 2)
+        if np.any(dims[:used] <= 0) or (
+            s.type == "convex" and np.linalg.matrix_rank(points - points.mean(axis=0)) < 3
+        ):
             raise RobotFileError(
                 f"robot {spec.name!r}: shape {s.name!r} has a non-positive size for this design",
                 field=f"robots.{spec.name}.shapes.{s.name}",
@@ -239,7 +255,8 @@ def _robot(spec: RobotSpec, extent: DesignExtent) -> Robot:
         T_link = res.origin(s.origin, s.name)
         if body[s.link] == 0:
             T_link = T_base @ T_link
-        shapes.append(Shape(s.name, s.type, body[s.link], T_link, dims))
+        pts = np.asarray(s.vertices, dtype=float) if s.type == "convex" else np.zeros((0, 3))
+        shapes.append(Shape(s.name, s.type, body[s.link], T_link, dims, pts))
     T_tool = res.origin(spec.tool.origin, "tool")
     tool_link = body[spec.tool.link]
     if tool_link == 0:

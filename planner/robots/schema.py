@@ -130,17 +130,23 @@ class ShapeSpec(_Model):
     """A collision shape attached to a body of the chain.
 
     ``box``: ``size`` (x, y, z); ``sphere``: ``radius``; ``capsule`` and ``cylinder``:
-    ``radius`` and ``length`` along the shape's z axis, centred at its origin.
+    ``radius`` and ``length`` along the shape's z axis, centred at its origin; ``convex``:
+    ``vertices``, points in the shape frame whose convex hull is the shape.
     """
 
     name: str = Field(min_length=1, description="Unique name within the robot.")
     link: str = Field(
         description="Name of the joint whose body carries the shape, or 'base' for the fixed root."
     )
-    type: Literal["box", "sphere", "capsule", "cylinder"] = Field(description="Shape type.")
+    type: Literal["box", "sphere", "capsule", "cylinder", "convex"] = Field(
+        description="Shape type."
+    )
     size: Vec3 | None = Field(default=None, description="Box edge lengths (m).")
     radius: Scalar | None = Field(default=None, description="Sphere, capsule or cylinder radius.")
     length: Scalar | None = Field(default=None, description="Capsule or cylinder length (m).")
+    vertices: list[Annotated[list[float], Field(min_length=3, max_length=3)]] | None = Field(
+        default=None, description="Points of a convex shape (m); at least four, not coplanar."
+    )
     origin: OriginSpec = Field(default_factory=OriginSpec, description="Shape frame in the body.")
 
     @model_validator(mode="after")
@@ -151,6 +157,8 @@ class ShapeSpec(_Model):
             raise ValueError(f"shape {self.name!r}: a {self.type} needs 'radius'")
         if self.type in ("capsule", "cylinder") and self.length is None:
             raise ValueError(f"shape {self.name!r}: a {self.type} needs 'length'")
+        if self.type == "convex" and (self.vertices is None or len(self.vertices) < 4):
+            raise ValueError(f"shape {self.name!r}: a convex shape needs at least 4 'vertices'")
         return self
 
 

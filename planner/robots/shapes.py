@@ -8,14 +8,14 @@ keeps the shape clear too (the conservative direction; coal re-checks the exact 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
-ShapeKind = Literal["box", "sphere", "capsule", "cylinder"]
+ShapeKind = Literal["box", "sphere", "capsule", "cylinder", "convex"]
 
 #: A box is covered by at most this many capsules side by side: beyond four the NLP grows
 #: faster than the shape gets tighter.
@@ -32,7 +32,8 @@ class Shape:
         link: body index: 0 is the fixed base, ``i`` the body moved by the robot's joint ``i-1``.
         T_link_shape: (4, 4) shape frame in the body frame.
         dims: (3,) box edge lengths; (radius, length, 0) for capsules and cylinders;
-            (radius, 0, 0) for spheres.
+            (radius, 0, 0) for spheres; the extent of the points for convex shapes.
+        points: (n, 3) the points of a convex shape in the shape frame (empty otherwise).
     """
 
     name: str
@@ -40,6 +41,7 @@ class Shape:
     link: int
     T_link_shape: Array
     dims: Array
+    points: Array = field(default_factory=lambda: np.zeros((0, 3)))
 
     def covering_capsules(self) -> tuple[Array, Array]:
         """Capsules containing the shape, in the body frame.
@@ -48,9 +50,23 @@ class Shape:
             segments: (m, 2, 3) end points of each capsule's axis in the body frame.
             radii: (m,) capsule radii.
         """
-        segs, radii = _local_capsules(self.kind, self.dims)
+        if self.kind == "convex":
+            segs, radii = _points_capsule(self.points)
+        else:
+            segs, radii = _local_capsules(self.kind, self.dims)
         R, p = self.T_link_shape[:3, :3], self.T_link_shape[:3, 3]
         return segs @ R.T + p, radii
+
+
+def _points_capsule(points: Array) -> tuple[Array, Array]:
+    """One capsule around points: along their principal axis, through their centroid."""
+    c = points.mean(axis=0)
+    _, _, Vt = np.linalg.svd(points - c)
+    axis = Vt[0]
+    t = (points - c) @ axis
+    a, b = c + t.min() * axis, c + t.max() * axis
+    radial = (points - c) - np.outer(t, axis)
+    return np.array([[a, b]]), np.array([float(np.linalg.norm(radial, axis=1).max())])
 
 
 def _local_capsules(kind: ShapeKind, dims: Array) -> tuple[Array, Array]:

@@ -160,3 +160,52 @@ def test_covering_capsules_contain_the_shape(kind: str, dims, seed: int) -> None
     closest = a[None] + t[..., None] * ab[None]
     dist = np.linalg.norm(pts[:, None] - closest, axis=2)
     assert np.all((dist <= radii[None] + 1e-9).any(axis=1))
+
+
+def test_pinocchio_geometry_follows_the_shapes(wall) -> None:
+    import pinocchio as pin
+
+    rng = np.random.default_rng(3)
+    for robot in load_fleet(wall).robots:
+        gm = robot.geometry_model()
+        data, gdata = robot.model.createData(), pin.GeometryData(gm)
+        for _ in range(10):
+            q = rng.uniform(robot.lower, robot.upper)
+            pin.updateGeometryPlacements(robot.model, data, gm, gdata, q)
+            for k, T in enumerate(robot.shape_poses(q)):
+                np.testing.assert_allclose(gdata.oMg[k].homogeneous, T, atol=1e-12)
+
+
+def test_a_convex_shape_is_covered_and_collides(wall) -> None:
+    import coal
+
+    from planner.robots._coal import shape_geometry
+
+    doc = _doc()
+    crane = next(r for r in doc["robots"] if r["role"] == "crane")
+    pts = [[0.0, 0.0, 0.0], [0.4, 0.0, 0.0], [0.0, 0.3, 0.0], [0.0, 0.0, 0.5], [0.3, 0.3, 0.4]]
+    crane["shapes"].append({"name": "tag", "link": "pitch", "type": "convex", "vertices": pts})
+    robot = resolve_fleet(parse_fleet(doc), wall).crane
+    tag = next(s for s in robot.shapes if s.name == "tag")
+    segs, radii = tag.covering_capsules()
+    for p in np.array(pts):  # every point inside the covering capsule
+        a, b = segs[0]
+        t = np.clip((p - a) @ (b - a) / ((b - a) @ (b - a)), 0, 1)
+        assert np.linalg.norm(p - (a + t * (b - a))) <= radii[0] + 1e-9
+    geom = shape_geometry(tag)
+    o1 = coal.CollisionObject(geom, coal.Transform3s())
+    o2 = coal.CollisionObject(
+        coal.Sphere(0.05), coal.Transform3s(np.eye(3), np.array([0.1, 0.1, 0.1]))
+    )
+    res = coal.CollisionResult()
+    coal.collide(o1, o2, coal.CollisionRequest(), res)
+    assert res.isCollision()
+
+
+def test_a_flat_convex_shape_is_refused(wall) -> None:
+    doc = _doc()
+    crane = next(r for r in doc["robots"] if r["role"] == "crane")
+    flat = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 0.0]]
+    crane["shapes"].append({"name": "flat", "link": "pitch", "type": "convex", "vertices": flat})
+    with pytest.raises(RobotFileError, match="flat"):
+        resolve_fleet(parse_fleet(doc), wall)
