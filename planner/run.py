@@ -11,7 +11,7 @@ from collections.abc import Callable
 from dataclasses import replace
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, StrictBool
 
 from planner.bounds.base import CancelToken, Deadline
 from planner.bounds.stab import StabConfig
@@ -48,13 +48,13 @@ class PlannerParams(BaseModel):
     n_max: JsonInt = Field(default=1, ge=1, le=4, description="Largest horizon n_h (§V-D.2).")
     seed: JsonInt = Field(default=0, ge=0, le=2**31 - 1, description="Seed of the restarts.")
     t_subgoal: JsonFloat = Field(default=60.0, ge=1, le=3600, description="Budget per subgoal, s.")
-    time_limit_s: JsonFloat | None = Field(
-        default=None, ge=1, le=7 * 24 * 3600, description="Budget of the whole run, s."
-    )
-    paths: bool = Field(
+    time_limit_s: (
+        Annotated[float, Field(ge=1, le=7 * 24 * 3600), BeforeValidator(_number_not_text)] | None
+    ) = Field(default=None, description="Budget of the whole run, s.")
+    paths: StrictBool = Field(
         default=True, description="Plan the motions between switches (P_full / P_RRT)."
     )
-    allow_support: bool = Field(
+    allow_support: StrictBool = Field(
         default=True,
         description="With statics: place elements that need temporary support (flagged), "
         "rather than fail.",
