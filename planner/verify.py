@@ -277,16 +277,15 @@ class ElementMeshes:
             return None
         area = float(inter.surface_area())
         depth = 2 * volume / area if area > 0 else 0.0
-        P = np.asarray(inter.to_mesh64().vert_properties, dtype=float)[:, :3]
+        mesh = inter.to_mesh64()
+        V = np.asarray(mesh.vert_properties, dtype=float)[:, :3]
+        F = np.asarray(mesh.tri_verts, dtype=np.int64)
+        # Vertices and face centres of the overlap: each lies on one surface and inside the
+        # other; the deepest is the overlap's depth (a face centre for a slab whose rim
+        # vertices sit on both surfaces).
+        P = np.concatenate([V, V[F].mean(axis=1)]) if len(F) else V
         for p in P:
-            # On one surface (distance ~0) and inside the other: its distance to that one.
-            depth = max(
-                depth,
-                min(
-                    max(self.point_distance(a, T_a, p), self.point_distance(b, T_b, p)),
-                    max(depth, 1.0),
-                ),
-            )
+            depth = max(depth, self.point_distance(a, T_a, p), self.point_distance(b, T_b, p))
         return depth if depth > tolerance else None
 
     def _solid(self, element_id: str) -> Any:
@@ -359,17 +358,31 @@ def densify(
         (m,) times and agent → (m, n_dof) joint values, the original samples included.
     """
     names = list(q)
-    n = len(t)
-    P = [points(float(t[i]), {a: q[a][i] for a in names}) for i in range(n)]
+    t = np.asarray(t, dtype=float)
+
+    def probe(times: Array) -> Array:
+        Q = {a: interpolate(times, t, q[a]) for a in names}
+        return np.stack(
+            [points(float(x), {a: Q[a][i] for a in names}) for i, x in enumerate(times)]
+        )
+
+    P = probe(t)
     ts: list[Array] = []
-    for i in range(n - 1):
-        d = float(np.max(np.linalg.norm(P[i + 1] - P[i], axis=1))) if len(P[i]) else 0.0
+    for i in range(len(t) - 1):
+        d = float(np.max(np.linalg.norm(P[i + 1] - P[i], axis=1))) if P.shape[1] else 0.0
         m = max(1, math.ceil(d / max_step))
         ts.append(t[i] + (t[i + 1] - t[i]) * np.arange(m) / m)
-    ts.append(np.asarray(t[-1:], dtype=float))
+    ts.append(t[-1:])
     t_out = np.concatenate(ts)
-    q_out = {a: interpolate(t_out, t, q[a]) for a in names}
-    return t_out, q_out
+    # A rotation's arc is longer than its chord: split where a sub-step still moves too far.
+    for _ in range(8):
+        P = probe(t_out)
+        far = np.max(np.linalg.norm(np.diff(P, axis=0), axis=2), axis=1) > max_step
+        if not far.any():
+            break
+        mids = (t_out[:-1][far] + t_out[1:][far]) / 2
+        t_out = np.sort(np.concatenate([t_out, mids]))
+    return t_out, {a: interpolate(t_out, t, q[a]) for a in names}
 
 
 def interpolate(t_new: Array, t: Array, q: Array) -> Array:
