@@ -52,8 +52,12 @@ def _xyzw(R: Array) -> list[float]:
 
 
 def shape_mesh(shape: Shape) -> trimesh.Trimesh:
-    """A triangle mesh of a collision shape in its own frame (capsule and cylinder along z)."""
+    """A triangle mesh of a collision shape in its own frame (capsule and cylinder along z;
+    a convex shape is the hull of its points)."""
     r, length = float(shape.dims[0]), float(shape.dims[1])
+    if shape.kind == "convex":
+        hull: trimesh.Trimesh = trimesh.convex.convex_hull(shape.points)
+        return hull
     if shape.kind == "box":
         return trimesh.creation.box(extents=shape.dims)
     if shape.kind == "sphere":

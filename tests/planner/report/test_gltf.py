@@ -119,3 +119,24 @@ def test_gltf_json_embeds_its_buffer(tower_plan: Plan, tower: Design, tmp_path: 
     path.write_bytes(data)
     back = pygltflib.GLTF2().load(str(path))
     assert len(back.animations[0].channels) == len(doc["animations"][0]["channels"])
+
+
+@pytest.mark.parametrize("kind", ["box", "sphere", "capsule", "cylinder", "convex"])
+def test_every_shape_kind_has_a_mesh(kind: str) -> None:
+    from planner.export.gltf import shape_mesh
+    from planner.robots.shapes import Shape
+
+    points = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 1]], dtype=float)
+    dims = {"box": [1.0, 0.5, 0.25], "sphere": [0.3, 0, 0], "convex": [1.0, 1.0, 1.0]}
+    shape = Shape(
+        name=kind,
+        kind=kind,  # type: ignore[arg-type]
+        link=1,
+        T_link_shape=np.eye(4),
+        dims=np.array(dims.get(kind, [0.2, 1.0, 0.0])),
+        points=points if kind == "convex" else np.zeros((0, 3)),
+    )
+    mesh = shape_mesh(shape)
+    assert mesh.is_watertight and mesh.volume > 0
+    if kind == "convex":
+        assert np.allclose(mesh.bounds, [[0, 0, 0], [1, 1, 1]])
