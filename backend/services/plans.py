@@ -20,6 +20,7 @@ from backend.services import owned
 from backend.services.runstate import run_state
 from backend.store import Store
 from backend.store import models as m
+from planner.export.sequence import CSV_COLUMNS, sequence_row
 from planner.plan import PLAN_FORMAT, PlanStep
 
 #: Plan status of a job that has no stored plan yet, by job status.
@@ -30,20 +31,6 @@ PARTIAL_STATUS = {
     m.FAILED: "failed",
     m.CANCELLED: "cancelled",
 }
-
-CSV_COLUMNS = [
-    "order",
-    "element",
-    "subgoal",
-    "agents",
-    "duration_s",
-    "psi",
-    "stable",
-    "needs_support",
-    "restarts",
-    "used_rrt",
-    *(f"{b}_s" for b in ("stab", "pose", "seq", "full", "rrt")),
-]
 
 
 def _partial_header(
@@ -149,23 +136,6 @@ class PlanService:
             for text in texts:
                 st = PlanStep.model_validate_json(text)
                 after = st.order
-                seconds = {b: 0.0 for b in ("stab", "pose", "seq", "full", "rrt")}
-                for t in st.timings:
-                    seconds[t.bound] += t.seconds
-                agents = sorted({a.agent for a in st.actions})
-                writer.writerow(
-                    [
-                        st.order,
-                        st.element,
-                        st.subgoal,
-                        " ".join(agents),
-                        round(st.duration, 6),
-                        "" if st.psi is None else st.psi,
-                        "" if st.stable is None else st.stable,
-                        st.needs_support,
-                        st.restarts,
-                        st.used_rrt,
-                        *(round(v, 6) for v in seconds.values()),
-                    ]
-                )
+                # The exporter's row: the API's CSV and ``montage export`` agree column by column.
+                writer.writerow(sequence_row(st))
             yield buf.getvalue()
