@@ -1,0 +1,135 @@
+"""The paths of §IV-F on a real design: the first blocks of the wall-40 sample, planned by the
+real bounds (P_seq, P_full, the RRT fallback when needed), turned into plan steps and replayed
+by planner.verify with zero violations."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from helpers import REPO
+
+from planner import load_design
+from planner.bounds import BoundStatus, Deadline, seq_bound
+from planner.config import PlannerConfig
+from planner.design import Design
+from planner.paths import SubgoalPaths, make_plan, plan_paths, to_plan_steps
+from planner.plan import Plan
+from planner.problem import make_problem
+from planner.steps import phase_durations
+from planner.verify import verify_plan
+
+WALL = REPO / "samples" / "wall-40.zip"
+#: The first course, growing from the block nearest the stock area along the contacts.
+ORDER = ("c00-b03", "c00-b02", "c00-b01")
+
+
+@pytest.fixture(scope="module")
+def design() -> Design:
+    return load_design(WALL)
+
+
+@pytest.fixture(scope="module")
+def subgoals(design: Design) -> list[SubgoalPaths]:
+    """One subgoal per block, each starting where the previous one ended."""
+    config = PlannerConfig()
+    problem = make_problem(design, [ORDER[0]], [])
+    start = problem.fleet.home()
+    out = []
+    for i, eid in enumerate(ORDER):
+        problem = make_problem(design, [eid], ORDER[:i], workspace=problem.workspace, start=start)
+        seq = seq_bound(problem, config, Deadline.never())
+        assert seq.feasible, seq.reason
+        paths = plan_paths(problem, seq, config, Deadline.never())
+        assert paths.feasible, paths.reason
+        out.append(paths)
+        start = paths.final_configuration()
+    return out
+
+
+@pytest.fixture(scope="module")
+def plan(subgoals: list[SubgoalPaths], design: Design) -> Plan:
+    steps = []
+    for i, sg in enumerate(subgoals):
+        steps += to_plan_steps(
+            sg, subgoal=i, first_order=len(steps), extra_timings=[sg.problem.seq]
+        )
+    return make_plan(design, subgoals[0].problem.bound.fleet, steps, status="partial")
+
+
+def test_every_block_gets_a_path_and_the_plan_replays_without_violations(
+    plan: Plan, design: Design
+) -> None:
+    assert [s.element for s in plan.steps] == list(ORDER)
+    report = verify_plan(Plan.from_json(plan.to_json()), design)
+    assert report.ok, report.summary()
+    assert report.steps == len(ORDER)
+
+
+def test_each_subgoal_records_its_branch_times_and_restarts(
+    subgoals: list[SubgoalPaths],
+) -> None:
+    for sg in subgoals:
+        assert sg.branch in ("full", "rrt")
+        assert sg.records[0].bound == "full"
+        assert all(r.wall_time > 0 for r in sg.records)
+        if sg.branch == "full":
+            assert [r.bound for r in sg.records] == ["full"]
+            assert sg.records[0].status is BoundStatus.FEASIBLE
+        else:
+            assert sg.records[0].status is not BoundStatus.FEASIBLE
+            assert [r.bound for r in sg.records][:2] == ["full", "rrt"]
+        assert sg.seq_restarts == sg.problem.seq.restarts
+        assert {p.method for p in sg.phases} <= {"line", "nlp", "smooth", "rrt"}
+    # The first block stands alone in free space: the straight lines are valid.
+    assert [p.method for p in subgoals[0].phases] == ["line"] * 4
+    # Its neighbours need the NLP somewhere (the mobile robot works beside placed blocks).
+    assert any(p.method != "line" for sg in subgoals[1:] for p in sg.phases)
+
+
+def test_paths_join_the_switching_configurations_of_p_seq(subgoals: list[SubgoalPaths]) -> None:
+    for sg in subgoals:
+        switches = sg.problem.seq.configurations
+        assert switches is not None
+        for k, p in enumerate(sg.phases):
+            assert p.path.q is not None
+            for agent, q in p.path.q.items():
+                np.testing.assert_allclose(q[0], switches[agent][k], atol=1e-9)
+                np.testing.assert_allclose(q[-1], switches[agent][k + 1], atol=1e-9)
+            assert np.all(np.diff(p.t) > 0)
+        # The clock is the plan steps' one (planner.steps), so holding windows agree.
+        durations = phase_durations({a: np.asarray(v) for a, v in switches.items()})
+        np.testing.assert_allclose(np.diff(sg.switch_times()), durations)
+
+
+def test_plan_steps_carry_both_agents_in_their_joint_order(
+    plan: Plan, subgoals: list[SubgoalPaths]
+) -> None:
+    fleet = subgoals[0].problem.bound.fleet
+    for step in plan.steps:
+        agents = {tr.agent: tr for tr in step.trajectories}
+        assert set(agents) == {r.name for r in fleet.robots}
+        for r in fleet.robots:
+            q = np.asarray(agents[r.name].q)
+            assert q.shape[1] == r.n_dof
+            assert np.all(q >= r.lower - 1e-6) and np.all(q <= r.upper + 1e-6)
+        assert [a.action for a in step.actions] == ["pick", "liftUp", "handover", "place"]
+        crane, mobile = step.holding
+        assert crane.t_end == mobile.t_start  # the handover: no instant without a holder
+        assert step.timings and step.timings[0].bound == "seq"
+        assert {t.bound for t in step.timings} >= {"seq", "full"}
+    assert plan.summary.parts_placed == len(ORDER)
+    assert plan.summary.rrt_percent == pytest.approx(
+        100 * sum(sg.branch == "rrt" for sg in subgoals) / len(subgoals)
+    )
+
+
+def test_the_search_interface_is_served(subgoals: list[SubgoalPaths]) -> None:
+    """planner.search and planner.steps call the path planner through these."""
+    sg = subgoals[1]
+    assert sg.status is BoundStatus.FEASIBLE and sg.reason == ""
+    trajectories = sg.step_trajectories(0)
+    assert {t.agent for t in trajectories} == set(sg.problem.bound.start)
+    end = sg.final_configuration()
+    for t in trajectories:
+        np.testing.assert_allclose(t.q[-1], end[t.agent])
+    assert set(sg.rrt_steps) <= {0}
