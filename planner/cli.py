@@ -216,6 +216,10 @@ def add_commands(sub: Any) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=cmd_plan)
 
+    from planner.report.cli import add_commands as add_report_commands
+
+    add_report_commands(sub)
+
     p = sub.add_parser("schema", help="print a JSON Schema")
     p.add_argument("name", choices=["design", "plan"])
     p.set_defaults(func=cmd_schema)

@@ -472,8 +472,10 @@ def test_openapi_schemas_and_the_free_root(server: LiveServer) -> None:
         assert c.get("/api/schemas/design").json()["type"] == "object"
         assert c.get("/api/schemas/plan").json()["title"] == "montage.plan/1"
         assert c.get("/api/health").json()["auth"] == "token"
-        for path in ("/", "/viser", "/viser/"):  # left to the frontend
-            _problem(c.get(path), 404, "not-found")
+        # "/" and "/viser" are the frontend's: the API occupies nothing outside /api.
+        root = c.get("/")
+        assert root.status_code == 200 and "text/html" in root.headers["content-type"]
+        _problem(c.get("/api/nothing-here"), 404, "not-found")
         r = c.put("/api/designs")
         assert r.status_code == 405 and r.headers["allow"] == "GET, POST"
         assert c.delete("/api/jobs/1/plan").headers["allow"] == "GET"
