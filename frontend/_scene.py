@@ -108,6 +108,7 @@ class PlanScene:
         self.fleet = fleet
         self.ids = [e.id for e in design.elements]
         self.T_world = {e.id: e.T_world_element for e in design.elements}
+        self.offset = np.asarray(offset, dtype=float)
         scene.add_frame(root, show_axes=False, position=tuple(offset))
         site = design.site
         cx, cy, cz = site.stock_center

@@ -56,6 +56,9 @@ VIEW_DIRECTION = np.array([-0.35, -0.9, 0.6])
 VIEW_DISTANCE = 0.75
 #: ... looking at a point this many diagonals right of the centre (the panel covers the right).
 PANEL_SHIFT = 0.1
+#: "Look at this step": metres from the element, at least, and in element sizes.
+CLOSE_UP_MIN = 6.0
+CLOSE_UP_SPANS = 6.0
 
 
 @dataclass(frozen=True)
@@ -283,6 +286,7 @@ class ReviewSession:
             g["legend"] = gui.add_markdown(T.legend_text(self.mode))
         with gui.add_folder("Current step"):
             g["stepinfo"] = gui.add_markdown("")
+            g["look"] = gui.add_button("Look at this step")
         with gui.add_folder("Selected part"):
             g["selected"] = gui.add_markdown("Click a part to see its step.")
             g["goto"] = gui.add_button("Go to its step", visible=False)
@@ -299,6 +303,7 @@ class ReviewSession:
         if "follow" in g:
             g["follow"].on_update(lambda _e: self._on_follow())
         g["goto"].on_click(lambda _e: self._goto_selected())
+        g["look"].on_click(lambda _e: self._look_at_step())
 
     def _title(self) -> str:
         if not any(p.job_id for p in self.plans):
@@ -405,6 +410,29 @@ class ReviewSession:
             self.k, self.u = step.order, 0.0
         self._render(sync_sliders=True)
 
+    def _look_at_step(self) -> None:
+        """Move this reviewer's camera close to the current step's element (first plan)."""
+        p = self.plans[0]
+        if p.timeline.n == 0 or p.scene is None:
+            return
+        with self._lock:
+            k = min(self.k, p.timeline.n - 1)
+        frame = self.frames()[0]
+        element = p.design.element(p.timeline.motions[k].element)
+        centre = element.aabb_world.mean(axis=0)
+        if frame.moving is not None and frame.moving.element == element.id:
+            # Where it is now (carried, or waiting at the stock), not where it will be.
+            T = frame.moving.T_world_element @ np.linalg.inv(element.T_world_element)
+            centre = T[:3, :3] @ centre + T[:3, 3]
+        span = float(np.linalg.norm(element.aabb_world[1] - element.aabb_world[0]))
+        distance = max(CLOSE_UP_MIN, CLOSE_UP_SPANS * span)
+        view = VIEW_DIRECTION / np.linalg.norm(VIEW_DIRECTION)
+        right = np.cross(-view, [0.0, 0.0, 1.0])
+        right /= np.linalg.norm(right)
+        target = centre + p.scene.offset + PANEL_SHIFT * 2 * distance * right
+        self.client.camera.position = tuple(target + distance * view)
+        self.client.camera.look_at = tuple(target)
+
     # --- drawing -------------------------------------------------------------------------------
 
     def _recolour(self) -> None:
@@ -458,13 +486,16 @@ class ReviewSession:
                             frame.placed,
                             p.live.set_aside,
                         )
+                    # The parts set aside are marked once the timeline has reached the point
+                    # where the planner gave up on them (its end); before that they are ghosts.
+                    aside = p.live.set_aside if frame.k >= p.timeline.n else {}
                     looks = element_looks(
                         [e.id for e in p.design.elements],
                         frame,
                         colours,
                         ghosts=self.ghosts,
                         candidates=cands,
-                        set_aside=p.live.set_aside,
+                        set_aside=aside,
                         selected=self.selected,
                     )
                     assert p.scene is not None

@@ -62,8 +62,18 @@ function render() {
   set("remaining", fmtSeconds(remaining({ ...job, progress: { placed: state.placed, total: state.total } }, state.estimate)));
   cancelButton.disabled = !(job.status === "queued" || job.status === "running") || job.cancel_requested;
   const err = main.querySelector("[data-role=error]");
-  err.replaceChildren(job.error ? h("div", { class: "problem" }, `${job.error.code || "error"}: ${job.error.detail || ""}`) : "");
+  err.replaceChildren(job.error ? problemBox(job.error) : "");
   drawSubgoalChart(document.getElementById("chart"), state.bars);
+}
+
+// A failed run's message lists every part it gave up on: show its start, the rest on demand.
+function problemBox(error) {
+  const detail = String(error.detail || "");
+  const head = `${error.code || "error"}: ${detail.slice(0, 300)}${detail.length > 300 ? " …" : ""}`;
+  if (detail.length <= 300) return h("div", { class: "problem" }, head);
+  return h("div", { class: "problem" }, head,
+    h("details", {}, h("summary", {}, "the whole message"), h("div", { class: "small" }, detail)),
+    h("div", { class: "small" }, "The plan page lists the parts not placed with the reason for each."));
 }
 
 function logLine(seq, type, data) {

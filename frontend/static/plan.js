@@ -59,7 +59,8 @@ const paths = boundSeconds("full") + boundSeconds("rrt");
 const total = summary.planning_seconds ?? 0;
 
 main.append(
-  h("h1", {}, `Plan of job ${id} `, badge(job.status), " ", h("span", { class: "badge", "data-role": "plan-status" }, plan.status || "")),
+  h("h1", {}, `Plan of job ${id} `, badge(job.status), " ",
+    h("span", { class: "badge", "data-role": "plan-status", title: "the plan document's status" }, `plan ${plan.status || ""}`)),
   h("p", { class: "muted" }, h("a", { href: "/" }, "Designs & jobs"), " · ", h("a", { href: `/jobs/${id}` }, `job ${id}`), " · ", design.name, " · ", paramsText(job.params)),
   h("div", { class: "row" },
     h("a", { class: "button", href: `/viser/jobs/${id}/` }, "Open the 3D review"),
@@ -84,9 +85,15 @@ main.append(
 );
 
 if ((summary.failures || []).length) {
-  main.append(h("h2", {}, "Not placed"), h("table", {},
+  const failures = summary.failures;
+  const byBound = {};
+  for (const f of failures) byBound[f.bound] = (byBound[f.bound] || 0) + 1;
+  const table = h("table", {},
     h("thead", {}, h("tr", {}, ["Element", "Bound", "Why"].map((t) => h("th", {}, t)))),
-    h("tbody", {}, summary.failures.slice(0, 200).map((f) => h("tr", {}, h("td", {}, h("code", {}, f.element)), h("td", {}, f.bound), h("td", { class: "small" }, f.reason))))));
+    h("tbody", {}, failures.slice(0, 400).map((f) => h("tr", {}, h("td", {}, h("code", {}, f.element)), h("td", {}, f.bound), h("td", { class: "small" }, f.reason)))));
+  main.append(h("h2", {}, `Not placed (${failures.length})`),
+    h("p", { class: "muted" }, "by the bound that gave up: ", Object.entries(byBound).map(([b, n]) => `${b} ${n}`).join(" · ")),
+    failures.length > 10 ? h("details", {}, h("summary", {}, "the parts and why"), table) : table);
 }
 if ((summary.needs_support || []).length) {
   main.append(h("h2", {}, "Needs temporary support"), h("p", {}, summary.needs_support.map((e) => h("code", {}, e)).flatMap((c) => [c, " "])));

@@ -118,6 +118,13 @@ def test_a_review_shows_the_plan_and_scrubs(app: LiveApp) -> None:
         session._select(0, "c")
         session._goto_selected()
         assert session.k == 2
+        # A close look at the part of the step: where it waits, at the stock.
+        session._look_at_step()
+        frame = session.frames()[0]
+        assert frame.moving is not None
+        stock = frame.moving.T_world_element[:3, 3]
+        look = np.asarray(session.client.camera.look_at)
+        assert np.linalg.norm(look[:2] - stock[:2]) < 5.0
         # The connection reached viser on the path the proxy registered.
         client_id = next(c for c, s in _hub(app)._sessions.items() if s is session)
         path = connection_path(_hub(app).server, client_id)
