@@ -219,6 +219,9 @@ class ElementMeshes:
         self._objs: dict[str, coal.CollisionObject] = {}
         self._corners: dict[str, Array] = {}
         self._solids: dict[str, Any] = {}
+        self._local: dict[str, coal.CollisionObject] = {}
+        self._probe = coal.CollisionObject(coal.Sphere(1e-6), coal.Transform3s())
+        self._request = coal.DistanceRequest()
 
     def object(self, element_id: str, T_world_element: Array) -> coal.CollisionObject:
         """The element's mesh as a collision object at a pose."""
@@ -248,7 +251,7 @@ class ElementMeshes:
         return c
 
     def element_pair(
-        self, a: str, T_a: Array, b: str, T_b: Array, tolerance: float
+        self, a: str, T_a: Array, b: str, T_b: Array, tolerance: float, *, precise: bool = True
     ) -> float | None:
         """Penetration (m) of two elements' solids deeper than ``tolerance``, else None.
 
@@ -257,6 +260,7 @@ class ElementMeshes:
         The depth is the larger of the deepest vertex of the overlap (a vertex on one surface,
         as far inside the other — exact for a sheet of overlap or a corner poking in) and the
         overlap's mean thickness 2·volume/area (for solids passing through each other).
+        ``precise=False`` answers as soon as the mean thickness exceeds the tolerance.
         """
         oa = self.object(a, T_a)
         ob = self.object(b, T_b)
@@ -277,6 +281,8 @@ class ElementMeshes:
             return None
         area = float(inter.surface_area())
         depth = 2 * volume / area if area > 0 else 0.0
+        if depth > tolerance and not precise:
+            return depth  # deep already on average: enough to say that it collides
         mesh = inter.to_mesh64()
         V = np.asarray(mesh.vert_properties, dtype=float)[:, :3]
         F = np.asarray(mesh.tri_verts, dtype=np.int64)
@@ -327,13 +333,21 @@ class ElementMeshes:
 
     def point_distance(self, element_id: str, T_world_element: Array, point: Array) -> float:
         """Distance (m) from a world point to the element's mesh surface."""
-        oe = self.object(element_id, T_world_element)
-        T = np.eye(4)
-        T[:3, 3] = point
-        probe = coal.CollisionObject(coal.Sphere(1e-6), _tf(T))
+        oe = self._plain(element_id)
+        # In the element's frame: the mesh stays put, only the probe moves.
+        local = np.linalg.solve(T_world_element[:3, :3], np.asarray(point) - T_world_element[:3, 3])
+        self._probe.setTranslation(local)
         res = coal.DistanceResult()
-        coal.distance(probe, oe, coal.DistanceRequest(), res)
+        coal.distance(self._probe, oe, self._request, res)
         return max(0.0, float(res.min_distance))
+
+    def _plain(self, element_id: str) -> coal.CollisionObject:
+        """The element's mesh at the identity (for queries in its own frame)."""
+        obj = self._local.get(element_id)
+        if obj is None:
+            geom = self.object(element_id, np.eye(4)).collisionGeometry()
+            obj = self._local[element_id] = coal.CollisionObject(geom, coal.Transform3s())
+        return obj
 
 
 # ---- sampling --------------------------------------------------------------------------------

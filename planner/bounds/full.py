@@ -39,6 +39,7 @@ import time
 import weakref
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Literal
 
 import casadi as ca
@@ -131,6 +132,11 @@ class FullConfig:
 
     t_max: float = 30.0
     """Budget (s) of one call for all phases; a phase unsolved by then is infeasible."""
+
+    compile_dir: str | None = None
+    """Compile the phase NLPs to machine code there (C, by the system's compiler; cached by
+    the hash of their code, see :meth:`planner.nlp.komo.KomoBuilder.build`); None runs them
+    in CasADi's virtual machine. Compiling takes minutes once per phase shape."""
 
     ipopt_options: tuple[tuple[str, Any], ...] = ()
     """Further IPOPT options (name, value), e.g. (("mu_strategy", "adaptive"),)."""
@@ -329,7 +335,7 @@ class PathChecker:
             if c.a.startswith("held:") and c.b.startswith("element:"):
                 other = c.b.split(":", 1)[1]
                 T_o = self.problem.design.element(other).T_world_element
-                d = self.meshes.element_pair(phase.element, T_e, other, T_o, tol_e)
+                d = self.meshes.element_pair(phase.element, T_e, other, T_o, tol_e, precise=False)
                 if d is None:
                     continue
                 out[(c.a, c.b)] = d
@@ -419,18 +425,18 @@ class PathChecker:
         checked = 0
         i = 0
         while i < m:
-            # Conservative advancement: with clearance d at state i, no point moving less than
-            # d/2 (two bodies may close in on each other) can make contact, so the states up to
-            # there need no check.
+            # The clearance d bounds the distance of every pair the scene checks whose distance
+            # can change in the phase (hulls ⊇ meshes, the robots' primitives): with d ≥ 0 the
+            # state is valid, and — conservative advancement — no point moving less than d/2
+            # (two bodies may close in on each other) can make contact, so the states up to
+            # there are valid too. Only where d < 0 (touching, or hulls of neighbours
+            # overlapping) does the exact query run; and at the two ends, for what is static.
             d = self.distances.clearance(phase, states[i], self.fleet)
-            if d > 2 * step:
-                j = int(np.searchsorted(moved, moved[i] + (d - step) / 2, side="right")) - 1
-                if j > i:
-                    i = j
-                    continue
-            hits[i] = self.state_hits(phase, states[i])
             checked += 1
-            i += 1
+            if d < 0 or i in (0, m - 1):
+                hits[i] = self.state_hits(phase, states[i])
+            j = int(np.searchsorted(moved, moved[i] + max(d, 0.0) / 2, side="right")) - 1
+            i = max(i + 1, min(j, m - 1))
         contacts = self.contacts(phase)
         for end, first, direction in (("start", 0, 1), ("end", len(td) - 1, -1)):
             for p in [p for p, e in contacts.items() if e == end]:
@@ -683,6 +689,7 @@ def build_phase_nlp(fleet: Fleet, shape: PhaseShape, opt: FullConfig) -> PhaseNl
             "print_level": 0,
             **dict(opt.ipopt_options),
         },
+        None if opt.compile_dir is None else Path(opt.compile_dir),
     )
     outs = [ca.vertcat(*[ca.vec(ca.vertcat(A, B)).T for A, B in ends[a]]) for a in names]
     outs.append(ca.vertcat(*[ca.horzcat(ca.vec(R).T, p.T) for R, p in poses]))

@@ -1,0 +1,161 @@
+"""P_RRT (planner.bounds.rrt): the OMPL adapter on a toy problem, and a scene where P_full is
+trapped — the mobile robot stands behind a wall of placed elements with a narrow door off the
+straight line to its handover configuration — solved by the RRT branch of §IV-F and verified.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from helpers import box, obj_bytes
+
+from planner import load_design
+from planner.bounds import BoundStatus, Deadline, seq_bound
+from planner.bounds.full import FullConfig, PathProblem, solve_full
+from planner.bounds.rrt import RrtConfig, _ompl_connect, rrt_bound, solve_rrt
+from planner.config import PlannerConfig
+from planner.design import Design
+from planner.paths import PathsConfig, make_plan, plan_paths, to_plan_steps
+from planner.problem import BoundProblem, make_problem
+from planner.scene import State
+from planner.verify import verify_plan
+
+WALLS = ("wall_w", "wall_e")
+
+
+def test_the_adapter_finds_the_gap_in_a_wall_and_asks_python_bools() -> None:
+    """RRT-Connect in the unit square with a wall at x = 0.5 open only for 0.45 < y < 0.55."""
+    kinds = set()
+
+    def valid(x: np.ndarray) -> bool:
+        inside = abs(x[0] - 0.5) < 0.05 and not (0.45 < x[1] < 0.55)
+        result = not inside
+        kinds.add(type(result))
+        return result
+
+    out = _ompl_connect(
+        np.zeros(2),
+        np.ones(2),
+        np.array([0.1, 0.9]),
+        np.array([0.9, 0.9]),
+        valid,
+        RrtConfig(resolution=0.005, range=0.2),
+        5.0,
+        lambda: False,
+    )
+    assert out.status == "exact"
+    assert out.path is not None and out.checks > 0
+    np.testing.assert_allclose(out.path[0], [0.1, 0.9])
+    np.testing.assert_allclose(out.path[-1], [0.9, 0.9])
+    # every vertex is valid and the wall is crossed through the gap
+    assert all(valid(p) for p in out.path)
+    crossing = [
+        a + (b - a) * (0.5 - a[0]) / (b[0] - a[0])
+        for a, b in zip(out.path[:-1], out.path[1:], strict=True)
+        if (a[0] - 0.5) * (b[0] - 0.5) < 0
+    ]
+    assert crossing and all(0.45 <= c[1] <= 0.55 for c in crossing)
+    assert kinds == {bool}
+
+
+def _door(root: Path) -> Design:
+    """A 0.6 m block to place at the origin; a wall of two placed elements at y = -4.5 with a
+    1.6 m door 3 m east of the straight way north."""
+    meshes = {
+        "target": box((0.6, 0.6, 0.4), (0.0, 0.0, 0.2)),
+        "wall_w": box((7.0, 0.3, 1.0), (-1.5, -4.5, 0.5)),
+        "wall_e": box((2.0, 0.3, 1.0), (4.8, -4.5, 0.5)),
+    }
+    (root / "meshes").mkdir(parents=True)
+    for eid, mesh in meshes.items():
+        (root / "meshes" / f"{eid}.obj").write_bytes(obj_bytes(mesh))
+    doc = {
+        "format": "montage.design/1",
+        "name": "door",
+        "units": "m",
+        "up_axis": "z",
+        "site": {"ground_z": 0.0, "stock_area": {"center": [5.0, 0.0, 0.0], "size": [2.0, 2.0]}},
+        "elements": [{"id": e, "mesh": f"meshes/{e}.obj", "support": True} for e in meshes],
+    }
+    (root / "design.json").write_text(json.dumps(doc))
+    return load_design(root)
+
+
+@pytest.fixture(scope="module")
+def trapped(tmp_path_factory: pytest.TempPathFactory) -> tuple[Design, BoundProblem]:
+    design = _door(tmp_path_factory.mktemp("door"))
+    first = make_problem(design, ["target"], WALLS)
+    start = first.fleet.home()
+    # South of the wall, facing north, the arm above the wall's top.
+    start[first.fleet.mobile.name] = np.array([0.0, -8.0, np.pi / 2, 0.6, 0.0, 0.0])
+    problem = make_problem(design, ["target"], WALLS, workspace=first.workspace, start=start)
+    problem.scene.sync(problem.placed)
+    assert problem.scene.check(State(start)).valid
+    return design, problem
+
+
+@pytest.mark.slow
+def test_p_full_is_trapped_behind_the_wall_and_the_rrt_branch_finds_the_door(
+    trapped: tuple[Design, BoundProblem],
+) -> None:
+    design, problem = trapped
+    config = PlannerConfig()
+    seq = seq_bound(problem, config, Deadline.never())
+    assert seq.feasible, seq.reason
+    # The handover (phase 3) brings the mobile robot from behind the wall to the block.
+    assert seq.configurations is not None
+    assert seq.configurations["mobile"][3][1] > -4.5 > seq.configurations["mobile"][0][1]
+
+    options = PathsConfig(full=FullConfig(smooth_steps=10), rrt=RrtConfig(phase_time=90, t_max=90))
+    paths = plan_paths(problem, seq, config, Deadline.never(), options)
+    assert paths.feasible, paths.reason
+    assert paths.branch == "rrt"
+    full, rrt, smooth = paths.records
+    assert (full.bound, full.status) == ("full", BoundStatus.INFEASIBLE)
+    assert "handover" in full.reason
+    assert (rrt.bound, rrt.status, rrt.phases) == ("rrt", BoundStatus.FEASIBLE, (3,))
+    assert smooth.bound == "smooth" and smooth.phases == (3,)
+    assert paths.phases[2].method in ("smooth", "rrt")
+    assert paths.rrt_steps == (0,)
+
+    # The path goes through the door: where the base crosses the wall line, x is in the door.
+    q = paths.phases[2].path.q
+    assert q is not None
+    xy = q["mobile"][:, :2]
+    crossings = [
+        a + (b - a) * (-4.5 - a[1]) / (b[1] - a[1])
+        for a, b in itertools.pairwise(xy)
+        if (a[1] + 4.5) * (b[1] + 4.5) < 0
+    ]
+    assert len(crossings) == 1 and 2.2 < crossings[0][0] < 3.8
+
+    # ... and the smoothed plan replays with the exact meshes without a violation.
+    plan = make_plan(design, problem.fleet, to_plan_steps(paths, extra_timings=[seq]))
+    report = verify_plan(plan, design, placed=WALLS, start=problem.start)
+    assert report.ok, report.summary()
+    assert plan.steps[0].used_rrt and plan.summary.rrt_percent == 100.0
+
+
+@pytest.mark.slow
+def test_rrt_bound_answers_for_every_phase(trapped: tuple[Design, BoundProblem]) -> None:
+    _, problem = trapped
+    config = PlannerConfig()
+    seq = seq_bound(problem, config, Deadline.never())
+    pp = PathProblem(problem, seq)
+    # The first phases are short: the crane picks and lifts in free space.
+    sol = solve_rrt(pp, config, Deadline.never(), RrtConfig(phase_time=20), only=[1, 2])
+    assert sol.feasible and sol.checks > 0
+    for p in sol.paths:
+        assert p.q is not None
+        for agent in p.phase.q0:
+            np.testing.assert_allclose(p.q[agent][0], p.phase.q0[agent])
+            np.testing.assert_allclose(p.q[agent][-1], p.phase.q1[agent])
+        assert np.all(p.q["mobile"] == p.phase.q0["mobile"])  # the mobile robot waits
+    smooth = solve_full(pp, config, Deadline.never(), only=[1], init=sol.initial())
+    assert smooth.feasible and smooth.paths[0].method == "nlp"
+    result = rrt_bound(pp, config, Deadline.after(-1.0))
+    assert result.status is BoundStatus.TIMEOUT
