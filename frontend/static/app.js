@@ -168,7 +168,7 @@ export function elapsed(job) {
 
 /** Seconds left: the engine's estimate when it gave one, else the pace so far. */
 export function remaining(job, estimate) {
-  if (["succeeded", "failed", "cancelled"].includes(job.status)) return 0;
+  if (["succeeded", "failed", "cancelled"].includes(job.status)) return null;
   if (estimate !== null && estimate !== undefined) return estimate;
   const p = job.progress || {};
   const t = elapsed(job);
