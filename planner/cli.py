@@ -184,6 +184,38 @@ def cmd_plan(args: argparse.Namespace) -> int:
     return 0 if plan.status == "complete" else 1
 
 
+def cmd_verify(args: argparse.Namespace) -> int:
+    """``montage verify PLAN [--design FILE]``: replay a plan with exact geometry (0: sound)."""
+    from planner.design import load_design
+    from planner.plan import Plan
+    from planner.verify import VerifyConfig, verify_plan
+
+    plan = Plan.from_json(Path(args.plan).read_bytes())
+    source = args.design or plan.parameters.get("design")
+    if not source:
+        print("the plan does not name its design file: pass --design FILE", file=sys.stderr)
+        return 2
+    try:
+        design = load_design(source)
+    except DesignError as exc:
+        print(f"invalid: {exc}", file=sys.stderr)
+        return 1
+    if plan.design_hash and plan.design_hash != design.content_hash:
+        print(f"warning: {source} is not the design the plan was made for", file=sys.stderr)
+    report = verify_plan(plan, design, config=VerifyConfig(max_step=args.max_step))
+    if args.json:
+        doc = {
+            "ok": report.ok,
+            "states": report.states,
+            "steps": report.steps,
+            "violations": [v.__dict__ | {"bodies": list(v.bodies)} for v in report.violations],
+        }
+        print(json.dumps(doc, indent=1))
+    else:
+        print(report.summary())
+    return 0 if report.ok else 1
+
+
 def add_commands(sub: Any) -> None:
     """Register the engine's subcommands on an argparse subparsers object."""
     p = sub.add_parser("validate", help="check a design and print its figures or its errors")
@@ -219,6 +251,13 @@ def add_commands(sub: Any) -> None:
     from planner.report.cli import add_commands as add_report_commands
 
     add_report_commands(sub)
+
+    p = sub.add_parser("verify", help="replay a plan with exact geometry and list its violations")
+    p.add_argument("plan", help="a montage.plan/1 JSON file")
+    p.add_argument("--design", help="the design it was made for (default: the plan's own)")
+    p.add_argument("--max-step", type=float, default=0.01, help="largest motion between states, m")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=cmd_verify)
 
     p = sub.add_parser("schema", help="print a JSON Schema")
     p.add_argument("name", choices=["design", "plan"])

@@ -7,6 +7,7 @@ the wall-40 sample; the defects are then put into copies of it by hand.
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -187,3 +188,25 @@ def test_densify_bounds_the_motion_between_checked_states(design: Design) -> Non
     step = np.linalg.norm(np.diff(P, axis=0), axis=2).max()
     assert step <= 0.05 + 1e-9
     assert td[0] == 0.0 and td[-1] == 1.0
+
+
+def test_montage_verify_exits_zero_for_a_sound_plan_and_one_for_violations(
+    plan: Plan, design: Design, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from planner.cli import main
+
+    good = tmp_path / "good.json"
+    good.write_text(plan.to_json())
+    assert main(["verify", str(good), "--design", str(WALL)]) == 0
+    assert capsys.readouterr().out.startswith("ok: 1 steps")
+    fleet = load_fleet(design)
+    pitch = fleet.crane.joint_names.index("pitch")
+
+    def tilt(t: np.ndarray, q: np.ndarray) -> None:
+        q[1, pitch] = 0.5
+
+    bad = tmp_path / "bad.json"
+    bad.write_text(_edit(plan, "crane", tilt).to_json())
+    assert main(["verify", str(bad), "--design", str(WALL), "--json"]) == 1
+    doc = json.loads(capsys.readouterr().out)
+    assert not doc["ok"] and doc["violations"][0]["kind"] == "joint_limit"
