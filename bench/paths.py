@@ -265,6 +265,41 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def plot(records: list[dict[str, Any]], out: Path) -> None:
+    """Per element: the path bounds' CPU and wall time, by branch, and failures marked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(11, 4))
+    colours = {"full": "tab:blue", "rrt": "tab:orange"}
+    for r in records:
+        i = r["index"]
+        p = r.get("paths")
+        if not p:
+            ax.axvline(i, color="0.85", lw=3, zorder=0)  # no P_seq solution: no path asked
+            continue
+        if p["status"] != "feasible":
+            ax.plot(i, p["wall_s"], "kx")
+            continue
+        cpu = sum(b["cpu_s"] for k, b in p.items() if k in ("full", "rrt", "smooth"))
+        ax.bar(i, p["wall_s"], color=colours[p["branch"]], alpha=0.35, width=0.8)
+        ax.bar(i, cpu, color=colours[p["branch"]], width=0.5)
+        if not r.get("verify", {}).get("ok", False):
+            ax.plot(i, p["wall_s"] * 1.05, "rv")
+    ax.set_xlabel("element (growth order)")
+    ax.set_ylabel("path bounds per element [s]")
+    ax.set_title(
+        "P_full / P_RRT + smoothing per element: solid CPU, light wall; blue full, orange RRT; "
+        "grey no P_seq; x no path; red ▼ verify violation",
+        fontsize=9,
+    )
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+
+
 def _write(
     args: argparse.Namespace,
     design: Design,
