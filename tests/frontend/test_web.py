@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from collections.abc import Iterator
-from pathlib import Path
 
 import pytest
 from fastapi.testclient import TestClient
@@ -12,12 +11,13 @@ from helpers import box
 
 from backend.api import create_app
 from frontend.preview import hull_2d, preview_svg
+from frontend.web import TOKEN_COOKIE, _base_url, _token
 from planner import Design
 
 
-@pytest.fixture
-def client(tmp_path: Path) -> Iterator[TestClient]:
-    app = create_app(settings_for(tmp_path, executor="none"))
+@pytest.fixture(scope="module")
+def client(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestClient]:
+    app = create_app(settings_for(tmp_path_factory.mktemp("web"), executor="none"))
     with TestClient(app) as c:
         yield c
 
@@ -97,3 +97,11 @@ def test_hull_of_a_square_with_inner_points() -> None:
     hull = hull_2d(pts)
     assert len(hull) == 4
     assert {tuple(p) for p in hull} == {(0, 0), (1, 0), (1, 1), (0, 1)}
+
+
+def test_credentials_come_from_the_header_or_the_pages_cookie() -> None:
+    assert _token({"authorization": "Bearer abc"}, {TOKEN_COOKIE: "zzz"}) == "abc"
+    assert _token({}, {TOKEN_COOKIE: "zzz"}) == "zzz"
+    assert _token({}, {}) is None
+    assert _base_url({"server": ("0.0.0.0", 8000)}) == "http://127.0.0.1:8000"
+    assert _base_url({"server": ("::1", 81)}) == "http://[::1]:81"
