@@ -10,25 +10,30 @@ Formulation choices (the reasons are in the comments where they matter):
 
 * The switching configurations stay where P_seq put them. P_seq already satisfied the switch
   constraints (touch, stable grasps, postLift, preHandover, fitPose) and coal accepted them, so
-  the grasps are numbers and every phase is a path between two fixed configurations, the
-  problem P_RRT (eq. (4)) solves with a sampler too. Each phase starts and ends at rest, so the
-  whole path is C¹ and the K phases are independent NLPs (solved one by one).
-* Collision rows are *swept*: a capsule's distance bound to a polytope (:mod:`planner.nlp.
-  features`) is taken over the four end points of its axis at two consecutive waypoints, and a
-  held element's separating plane must separate its vertices at both waypoints. For a
-  translation that is the exact swept volume; for the small rotations between two waypoints it
-  is off by the chord's sagitta. So a solution is clear between waypoints, not only at them.
-* Pairs in contact at a fixed end (a tool touching the element it takes or lets go, an element
-  resting against its neighbours at its target) are exempt for ``contact_steps`` steps next to
-  that end; the exact check below decides those steps.
+  the grasps are numbers and every phase is a path between two fixed configurations — the
+  problem P_RRT (eq. (4)) solves with a sampler. Each phase starts and ends at rest, so the
+  whole path is C¹ (C² within phases) and the K phases are independent NLPs, one compiled
+  NLP per set of moving agents (the waiting agent is a parameter).
+* Collision avoidance is a half-space linearisation of the signed distance, re-planned between
+  solves (as TrajOpt does): for each of the nearest (capsule, obstacle), (element, obstacle)
+  and (capsule, element) pairs of a step, coal's nearest points give a plane with the obstacle
+  behind it, and the capsule's axis ends — or the element's vertices — at the step's two
+  waypoints *and half-way between* stay ``margin`` in front of it. The rows are linear in the
+  points (no smoothing bias, no extra variables), a plane with all of them in front certifies
+  the swept hull clear (exactly so for translations; for the rotations of a step, up to a
+  quarter of the chord's sagitta), and IPOPT converges in tens of iterations.
+* A pair closer than the margin at a fixed end (a tool touching the element it takes or lets
+  go, an element beside its neighbours at its target) keeps, in the ``contact_steps`` steps
+  next to that end, only the clearance it has there.
 * When the straight line between the two switching configurations with the rest-to-rest time
-  law (the unconstrained minimiser of the squared accelerations) passes the exact check, it is
+  law — the unconstrained minimiser of the squared accelerations — passes the exact check, it is
   the solution and no NLP runs.
 
-Every NLP solution is checked exactly (:class:`PathChecker`: the collision world of
-:mod:`planner.scene` at states ``check_step`` apart, held elements against placed ones re-checked
-with their meshes); a collision with a pair the NLP did not carry adds that pair and solves
-again from the current iterate, KOMO's way of activating collision pairs.
+Every path is checked exactly (:class:`PathChecker`): the collision world of
+:mod:`planner.scene`, held elements against placed ones re-checked with their meshes, at
+states ``check_step`` apart, skipped by conservative advancement where a clearance bound shows
+them free. A collision with a pair the NLP did not carry adds that pair and solves again from
+the current iterate, KOMO's way of activating collision pairs.
 """
 
 from __future__ import annotations
@@ -98,7 +103,7 @@ class FullConfig:
     """(Capsule, obstacle) pairs per step and moving agent."""
 
     element_slots: int = 3
-    """Obstacles per step the held element is kept clear of (separating planes)."""
+    """Obstacles per step the held element is kept clear of."""
 
     element_capsules: int = 4
     """Robot capsules per step kept clear of the element (held, or waiting at the stock)."""
@@ -107,10 +112,11 @@ class FullConfig:
     """(Crane capsule, mobile capsule) pairs per step."""
 
     prefilter: float = 1.0
-    """A pair enters a slot when its smooth clearance in the current iterate is below this."""
+    """A pair enters a slot when its distance in the current iterate is below this (m)."""
 
     contact_steps: int = 2
-    """Steps next to a fixed end in which pairs in contact at that end are exempt."""
+    """Steps next to a fixed end in which a pair closer than ``margin`` at that end keeps only
+    the clearance it has there (a touch, neighbours at the target)."""
 
     check_step: float = 0.02
     """The exact check's spacing: no robot or element point moves more than this (m) between
@@ -763,10 +769,10 @@ def rest_profile(n: int) -> Array:
     # Unknowns s_1 … s_{n-1}; residuals: accelerations at waypoints 0 … n.
     m = n - 1
     rows, rhs = [], []
-    full = np.zeros(n + 3)  # s_{-1}, s_0 … s_n, s_{n+1} as affine in the unknowns
 
     def unit(i: int) -> Array:
-        e = np.zeros(m + 1)  # last entry: constant
+        """s_i as an affine function of the unknowns (the last entry: the constant)."""
+        e = np.zeros(m + 1)
         if i <= 0:
             return e  # s = 0
         if i >= n:
@@ -775,7 +781,6 @@ def rest_profile(n: int) -> Array:
         e[i - 1] = 1.0
         return e
 
-    del full
     for t in range(0, n + 1):
         a = unit(min(t + 1, n)) - 2 * unit(t) + unit(max(t - 1, 0))
         rows.append(a[:-1])
