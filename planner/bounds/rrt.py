@@ -204,11 +204,11 @@ def rrt_phase(
 
     for end, q in (("start", phase.q0), ("goal", phase.q1)):
         if not checker.valid(phase, q):
-            hits = checker.state_hits(phase, q)
+            bad = checker.state_hits(phase, q)
             contacts = checker.contacts(phase)
             words = "; ".join(
                 f"{a} hits {b} ({d * 1e3:.1f} mm)"
-                for (a, b), d in hits.items()
+                for (a, b), d in bad.items()
                 if (a, b) not in contacts
             )
             return (
