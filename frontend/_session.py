@@ -22,6 +22,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+import httpx
 import numpy as np
 from numpy.typing import NDArray
 
@@ -602,9 +603,11 @@ class ReviewSession:
                 except ApiProblemError as exc:
                     log.warning("review of job %s: %s", plan.job_id, exc.detail)
                     return
-                except Exception as exc:
+                except httpx.TransportError as exc:
                     # A read timeout on a quiet stream, or the server restarting: read again.
                     log.debug("review of job %s: stream ended (%s)", plan.job_id, exc)
+                except Exception:
+                    log.exception("review of job %s: live update failed", plan.job_id)
                 if not plan.live.final:
                     self._closed.wait(RECONNECT_SECONDS)
             self._grow(index, api)

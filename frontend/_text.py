@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 from frontend._live import LiveStatus
 from planner.plan import PlanStep
 
@@ -104,7 +102,7 @@ def live_text(live: LiveStatus, label: str | None = None, candidates: int = 0) -
     return text
 
 
-def legend_text(mode: str, labels: Sequence[str] = ()) -> str:
+def legend_text(mode: str) -> str:
     """The colour legend of the current mode."""
     if mode == "psi":
         body = "green: low ψ (well supported) → red: high ψ · purple: needs support"
