@@ -21,21 +21,10 @@ import pytest
 HERE = Path(__file__).resolve().parent
 # The live-app helpers are shared with the review's tests.
 sys.path.insert(0, str(HERE.parent / "frontend"))
+sys.path.insert(0, str(HERE))
 
+from browser import CHROMIUM, CHROMIUM_ARGS  # noqa: E402
 from frontend_helpers import LiveApp, settings_for  # noqa: E402
-
-CHROMIUM = Path("/usr/bin/chromium")
-#: Flags that work for headless Chromium here (software WebGL for viser's scene).
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--disable-gpu",
-    "--enable-unsafe-swiftshader",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-]
 
 
 def pytest_configure(config: pytest.Config) -> None:
