@@ -7,7 +7,9 @@ elements). Writes ``bench/results/bounds.json``.
 The design is ``samples/pavilion-376.zip`` when it exists, else ``shared/designs/wall_52``.
 Elements are taken in build order by height (lowest first; ties by x, then y). For each, one
 subgoal with a single-element skeleton (pick, liftUp, handover, place): the elements before
-it are placed (obstacles), the agents start where the previous subgoal ended (warm start).
+it are placed (obstacles), the agents start where the previous solved subgoal ended (warm
+start), or from home when that configuration collides with elements placed since (elements
+whose own P_seq failed still count as placed, as the issue asks).
 P_pose runs first; P_seq is warm-started from P_pose's final configuration, as in the
 hierarchy (5). Every P_seq solution is then replayed independently in the collision world
 (coal, at every switch, limits included): the figures count a solution only if that replay
@@ -168,7 +170,18 @@ def main(argv: list[str] | None = None) -> int:
     t_run = time.perf_counter()
     for i, eid in enumerate(order):
         problem = make_problem(design, [eid], order[:i], workspace=problem.workspace, start=start)
-        rec: dict[str, Any] = {"index": i, "element": eid}
+        problem.scene.sync(problem.placed)
+        if not problem.scene.check(State(start), stop_at_first=True).valid:
+            # The last solved subgoal's end is now inside elements placed after it (their own
+            # P_seq failed, yet they count as placed): the robots start from home instead.
+            start = problem.fleet.home()
+            problem = make_problem(
+                design, [eid], order[:i], workspace=problem.workspace, start=start
+            )
+            rec_note = "start reset to home"
+        else:
+            rec_note = ""
+        rec: dict[str, Any] = {"index": i, "element": eid, "note": rec_note}
         pose = pose_bound(problem, config, Deadline.never())
         rec["pose"] = _record(pose, "pose" not in seen_shapes)
         seen_shapes.add("pose")

@@ -71,6 +71,10 @@ class NlpConfig:
     lift_clearance: float = 0.3
     """postLift (Table I): the lifted element's lowest point is this far above the stock floor."""
 
+    lift_radius: float = 0.5
+    """postLift: the lifted element's origin is at most this far (horizontally, m) from where
+    it was picked: it is lifted above the stock area, not carried off yet."""
+
     handover_clearance: float = 0.3
     """preHandover: every vertex of the element is this far (m) above where it ends at its
     target, so the placement is a descent from above."""
@@ -140,7 +144,9 @@ class RestartConfig:
     """Stochastic restarts of one bound (§IV-E, §V-D.4) under a time budget t_max."""
 
     t_max: float = 5.0
-    """Budget (s) for all attempts; a bound with no solution by then is infeasible."""
+    """Budget for all attempts, in seconds of this process's CPU (not wall-clock, so the
+    answer does not depend on what else runs on the machine); a bound with no solution by
+    then is infeasible."""
 
     max_attempts: int = 200
     """Upper bound on attempts even within t_max."""

@@ -68,7 +68,9 @@ def construction_bound(
     attempt = ConstructionAttempt(problem.workspace, task, config)
     targets = [problem.design.element(e).com_world[:2] for e in problem.skeleton.elements]
     rng = np.random.default_rng(restarts.seed)
-    budget_end = time.monotonic() + restarts.t_max
+    # t_max is a computational budget (§IV-E): seconds of this process's CPU, so a bound
+    # answers the same on a busy machine; the caller's deadline is wall-clock time.
+    budget_end = time.process_time() + restarts.t_max
     last: AttemptReport | None = None
     n = 0
     iterations = 0
@@ -77,12 +79,12 @@ def construction_bound(
             return _failed(
                 result, bound, problem, BoundStatus.TIMEOUT, "the deadline passed", n, last
             )
-        if time.monotonic() >= budget_end:
+        if time.process_time() >= budget_end:
             break
         sample = (
             None if n == 0 else targets[-1] + rng.uniform(-1, 1, 2) * restarts.sample_half_width
         )
-        stop: Callable[[], bool] = lambda: deadline.expired() or time.monotonic() >= budget_end  # noqa: E731
+        stop: Callable[[], bool] = lambda: deadline.expired() or time.process_time() >= budget_end  # noqa: E731
         report = attempt.run(sample, stop)
         n += 1
         iterations += report.iterations

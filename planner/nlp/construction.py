@@ -8,7 +8,8 @@ obstacles nearest to what moves there.
 Modes and predicates (Table II): ``pick`` — the crane's tool *touches* the element at the stock
 (on its surface, pushing along its approach axis, above the centre of mass so it hangs level)
 and holds it from then on (*stable*: the grasp is the relative pose at that instant, carried
-unchanged); ``liftUp`` — *postLift*, the element's lowest point above the stock floor;
+unchanged); ``liftUp`` — *postLift*, the element's lowest point above the stock floor, over
+the stock area;
 ``handover`` — the mobile robot's tool *touches* it while the crane holds it *preHandover*,
 above its target; the mobile robot holds it from then on; ``place`` — *fitPose*, the element's
 pose equals its target's. P_pose keeps only the final configuration: the mobile robot touching
@@ -561,6 +562,9 @@ def _switch_rows(
     verts_w = ft.to_world(pose, e["verts"])
     if wp.action == "liftUp":
         kb.constrain(f"postLift/{j}", verts_w[2, :] - e["stock_z"] - cfg.lift_clearance)
+        # ... and above the stock area it was picked from (Table I: X is above Y).
+        d = pose[1][:2] - e["stock"][1][:2]
+        kb.constrain(f"postLift_xy/{j}", ca.dot(d, d), -math.inf, cfg.lift_radius**2)
     elif wp.action == "handover":
         # Above its goal: every vertex at least the clearance above where it will end, so
         # the place is a descent from above (Table I preHandover).
