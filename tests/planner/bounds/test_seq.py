@@ -64,6 +64,8 @@ def replay(problem: BoundProblem, result: BoundResult) -> None:
     V = scene.hulls[eid].vertices
     lifted = V @ result.element_poses[eid][1][:3, :3].T + result.element_poses[eid][1][:3, 3]
     assert lifted[:, 2].min() >= stock[2] + CONFIG.nlp.lift_clearance - 1e-5
+    moved = result.element_poses[eid][1][:2, 3] - result.element_poses[eid][0][:2, 3]
+    assert np.linalg.norm(moved) <= CONFIG.nlp.lift_radius + 1e-5
     above = V @ result.element_poses[eid][2][:3, :3].T + result.element_poses[eid][2][:3, 3]
     at_target = V @ T_target[:3, :3].T + T_target[:3, 3]
     assert np.all(above[:, 2] >= at_target[:, 2] + CONFIG.nlp.handover_clearance - 1e-5)
