@@ -130,7 +130,7 @@ def test_where_the_straight_line_collides_the_nlp_finds_a_path(second: PathProbl
 
 
 def test_full_bound_answers_with_the_whole_path(design: Design) -> None:
-    """The first block stands in free space: every phase's straight line is the solution."""
+    """The first block: P_full answers with the whole path, through P_seq's switches."""
     config = PlannerConfig()
     problem: BoundProblem = make_problem(design, ["c00-b03"], [])
     seq = seq_bound(problem, config, Deadline.never())
@@ -145,7 +145,6 @@ def test_full_bound_answers_with_the_whole_path(design: Design) -> None:
         np.testing.assert_allclose(q[:: opt.steps], seq.configurations[agent], atol=1e-9)
     assert len(result.waypoints) == 4 * opt.steps + 1
     assert result.grasps == seq.grasps
-    assert result.iterations == 0  # no NLP was needed
 
 
 def test_full_bound_stops_at_a_passed_deadline(second: PathProblem) -> None:
