@@ -80,7 +80,6 @@ def test_each_subgoal_records_its_branch_times_and_restarts(
             assert [r.bound for r in sg.records][:2] == ["full", "rrt"]
         assert sg.seq_restarts == sg.problem.seq.restarts
         assert {p.method for p in sg.phases} <= {"line", "nlp", "smooth", "rrt"}
-    # The first block stands alone in free space: the straight lines are valid.
     # The first block's phases are mostly straight lines (one may need the NLP: postLift rises
     # above the stock area first).
     assert [p.method for p in subgoals[0].phases].count("line") >= 3
