@@ -42,6 +42,7 @@ sys.path.insert(0, str(ROOT))
 
 from planner import load_design  # noqa: E402
 from planner.bounds import Deadline, pose_bound, seq_bound  # noqa: E402
+from planner.bounds.full import FullConfig  # noqa: E402
 from planner.config import NlpConfig, PlannerConfig  # noqa: E402
 from planner.design import Design  # noqa: E402
 from planner.paths import PathsConfig, make_plan, plan_paths, to_plan_steps  # noqa: E402
@@ -149,6 +150,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--compile-dir", default="", help="compile P_seq's NLP to C there ('' = CasADi's VM)"
     )
+    parser.add_argument(
+        "--paths-compile-dir",
+        default="",
+        help="compile the phase NLPs of P_full to C there ('' = CasADi's VM; minutes per shape)",
+    )
     parser.add_argument("--verbose", action="store_true")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
@@ -160,7 +166,8 @@ def main(argv: list[str] | None = None) -> int:
     design = load_design(args.design)
     load_s = time.perf_counter() - t_load
     config = PlannerConfig(nlp=NlpConfig(compile_dir=args.compile_dir or None))
-    options = PathsConfig()
+    full = FullConfig(compile_dir=args.paths_compile_dir or None)
+    options = PathsConfig(full=full)
     order = growth_order(design)[: args.count]
     problem = make_problem(design, [order[0]], [])
     fleet = problem.fleet
@@ -310,7 +317,8 @@ def _write(
 ) -> None:
     doc = {
         "benchmark": "paths",
-        "command": f"python bench/paths.py --design {args.design} --count {args.count}",
+        "command": " ".join(["python", "bench/paths.py", *sys.argv[1:]]),
+        "paths_compiled": bool(args.paths_compile_dir),
         "design": {"name": design.name, "path": str(args.design), "elements": len(design.elements)},
         "order": "grows from the support nearest the stock along the contact graph, lowest first",
         "order_ids": order,
