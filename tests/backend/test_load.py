@@ -35,6 +35,19 @@ TINY = 5
 BOUND_SECONDS = 280
 
 
+async def _get(c: httpx.AsyncClient, url: str) -> httpx.Response:
+    """A GET retried when the server closed an idle keep-alive connection just as the client
+    reused it (a race every HTTP client meets under load; GET is safe to repeat)."""
+    for attempt in range(3):
+        try:
+            return await c.get(url)
+        except (httpx.ReadError, httpx.RemoteProtocolError):
+            if attempt == 2:
+                raise
+            await asyncio.sleep(0.2)
+    raise AssertionError("unreachable")
+
+
 def _small_designs() -> list[tuple[str, bytes]]:
     """Uploads alternate between tiny designs (planned below) and the small samples."""
     tiny = [
@@ -91,9 +104,9 @@ async def _run(url: str) -> dict[str, Any]:
             job = r.json()
             while job["status"] not in ("succeeded", "failed", "cancelled"):
                 await asyncio.sleep(0.2)
-                job = (await c.get(f"/api/jobs/{job['id']}")).json()
+                job = (await _get(c, f"/api/jobs/{job['id']}")).json()
             assert job["status"] == "succeeded", job
-            plan = (await c.get(f"/api/jobs/{job['id']}/plan")).json()
+            plan = (await _get(c, f"/api/jobs/{job['id']}/plan")).json()
             assert plan["status"] == "complete", plan["summary"]
             n = design["elements"]
             if n == 4:  # the tower
