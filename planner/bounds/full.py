@@ -405,12 +405,14 @@ class PathChecker:
         return all(p in contacts for p in hits)
 
     def check(
-        self, phase: Phase, t: Array, q: Mapping[str, Array], step: float
+        self, phase: Phase, t: Array, q: Mapping[str, Array], step: float, *, first: bool = False
     ) -> tuple[list[PathHit], int]:
         """Check a path of a phase exactly at states ``step`` apart (m of point motion).
 
         A tool may overlap what it touches at an end while it stays in contact with it next to
-        that end (see :mod:`planner.verify`). Returns the hits and the number of states checked.
+        that end (see :mod:`planner.verify`). Returns the hits and the number of states checked;
+        with ``first``, stops at the first state that certainly fails (a pair that is no contact
+        of the phase's ends, or a start contact after it let go).
         """
         names = list(q)
         lever = self._levers(phase)
@@ -441,13 +443,20 @@ class PathChecker:
             checked += 1
             if d < 0 or i in (0, m - 1):
                 hits[i] = self.state_hits(phase, states[i])
+                if first and hits[i]:
+                    contacts = self.contacts(phase)
+                    for p in hits[i]:
+                        end = contacts.get(p)
+                        held_on = end == "start" and all(p in hits[k] for k in range(i))
+                        if end != "end" and not held_on:
+                            return [PathHit(i, float(td[i]), hits[i])], checked
             j = int(np.searchsorted(moved, moved[i] + max(d, 0.0) / 2, side="right")) - 1
             i = max(i + 1, min(j, m - 1))
         contacts = self.contacts(phase)
-        for end, first, direction in (("start", 0, 1), ("end", len(td) - 1, -1)):
+        for end, origin, direction in (("start", 0, 1), ("end", len(td) - 1, -1)):
             for p in [p for p, e in contacts.items() if e == end]:
-                i = first
-                while 0 <= i < len(hits) and (p in hits[i] or i == first):
+                i = origin
+                while 0 <= i < len(hits) and (p in hits[i] or i == origin):
                     hits[i].pop(p, None)
                     i += direction
         out = [PathHit(i, float(td[i]), h) for i, h in enumerate(hits) if h]
@@ -1244,7 +1253,7 @@ def solve_phase(
     t_grid = np.linspace(0.0, 1.0, n + 1)
     if init is None:
         Q = straight_path(phase, n)
-        hits, states = checker.check(phase, t_grid, Q, opt.check_step)
+        hits, states = checker.check(phase, t_grid, Q, opt.check_step, first=True)
         if not hits:
             return PhasePath(
                 phase,
