@@ -140,9 +140,11 @@ class FullConfig:
     """Budget (s) of one call for all phases; a phase unsolved by then is infeasible."""
 
     compile_dir: str | None = None
-    """Compile the phase NLPs to machine code there (C, by the system's compiler; cached by
-    the hash of their code, see :meth:`planner.nlp.komo.KomoBuilder.build`); None runs them
-    in CasADi's virtual machine. Compiling takes minutes once per phase shape."""
+    """Compile the phase NLPs of ``steps`` waypoints to machine code there (C, by the
+    system's compiler; cached by the hash of their code, see :meth:`planner.nlp.komo.
+    KomoBuilder.build`); None runs them in CasADi's virtual machine. Compiling takes ten
+    minutes or more once per phase shape, so the rarely needed smoothing NLPs
+    (``smooth_steps``) always run in the virtual machine."""
 
     ipopt_options: tuple[tuple[str, Any], ...] = ()
     """Further IPOPT options (name, value), e.g. (("mu_strategy", "adaptive"),)."""
@@ -704,7 +706,7 @@ def build_phase_nlp(fleet: Fleet, shape: PhaseShape, opt: FullConfig) -> PhaseNl
             "print_level": 0,
             **dict(opt.ipopt_options),
         },
-        None if opt.compile_dir is None else Path(opt.compile_dir),
+        None if opt.compile_dir is None or n != opt.steps else Path(opt.compile_dir),
     )
     outs = [ca.vertcat(*[ca.vec(ca.vertcat(A, B)).T for A, B in ends[a]]) for a in names]
     outs.append(ca.vertcat(*[ca.horzcat(ca.vec(R).T, p.T) for R, p in poses]))

@@ -59,8 +59,9 @@ class RrtConfig:
     """OMPL checks motions at states this far apart; the found path is then checked exactly
     at ``check_step`` (and the smoothing solve keeps its clearance)."""
 
-    simplify_time: float = 1.0
-    """Budget (s) of OMPL's path simplifier (shortcuts and B-spline smoothing)."""
+    simplify_time: float = 0.3
+    """Budget (s) of OMPL's path simplifier (shortcuts): short, since the smoothing solve of
+    P_full does the smoothing (§IV-F); shortcuts only give it a straighter start."""
 
     check_step: float = 0.02
     """The exact check of the found path (see :class:`planner.bounds.full.PathChecker`)."""
