@@ -177,7 +177,8 @@ def test_a_running_job_grows_in_the_review(app: LiveApp) -> None:
     ws, session = _open(app, f"/viser/jobs/{job}/")
     try:
         plan = session.plans[0]
-        assert plan.timeline.n == 1 and session.k == 1
+        assert plan.timeline.n == 1
+        wait_for(lambda: session.k == 1, 20)  # the timeline follows the planner asynchronously
         assert "running" in _text(session, "live") and "current n_h = 1" in _text(session, "live")
         # The candidates: parts on the ground next to the placed one.
         assert "candidate parts" in _text(session, "live")
