@@ -610,6 +610,7 @@ def build_phase_nlp(fleet: Fleet, shape: PhaseShape, opt: FullConfig) -> PhaseNl
     held = sum(mode[i] for i in range(len(shape.moving)))
     names = list(robots)
     self_p = {a: self_pairs(robots[a], caps[a]) for a in robots}
+    rpairs: dict[int, tuple[Any, Any, Any, Any]] = {}
     for s in range(n):
         t0, t1 = s, s + 1
         # (a) robot capsules vs obstacles: the axis ends at the step's waypoints and half-way
@@ -643,6 +644,31 @@ def build_phase_nlp(fleet: Fleet, shape: PhaseShape, opt: FullConfig) -> PhaseNl
                 P = ca.horzcat(*[E_t[a][i_t][side] for a in names]) @ sel
                 pts.append(ft.to_local(pose_t, P))
         _halfspaces(kb, f"ecaps/{s}", pts, SC)
+        # (e) crane vs mobile robot: sampled points of one capsule against the other's axis,
+        # at the waypoint and half-way through the step (the pairs of the nearest waypoint)
+        key_t = t1 if t1 < n else n - 1
+        if key_t not in rpairs:
+            mc, mm = len(caps[crane.name]), len(caps[mobile.name])
+            rpairs[key_t] = (
+                kb.parameter(f"rpairs/{key_t}/sel_crane", (mc, SR)),
+                kb.parameter(f"rpairs/{key_t}/sel_mobile", (mm, SR)),
+                kb.parameter(f"rpairs/{key_t}/need", (SR, 1)),
+                kb.parameter(f"rpairs/{key_t}/flip", (SR, 1)),
+            )
+        sel_c, sel_m, need_r, flip = rpairs[key_t]
+        rows = []
+        for E in [mid_ends] + ([ends] if t1 < n else []):
+            i_t = s if E is mid_ends else t1
+            Ac, Bc = E[crane.name][i_t][0] @ sel_c, E[crane.name][i_t][1] @ sel_c
+            Am, Bm = E[mobile.name][i_t][0] @ sel_m, E[mobile.name][i_t][1] @ sel_m
+            for j in range(SR):
+                a1, b1, a2, b2 = Ac[:, j], Bc[:, j], Am[:, j], Bm[:, j]
+                for u in (0.0, 0.5, 1.0):
+                    p1, p2 = a1 + u * (b1 - a1), a2 + u * (b2 - a2)
+                    d1 = ft.point_segment_distance_sq(p1, a2, b2)
+                    d2 = ft.point_segment_distance_sq(p2, a1, b1)
+                    rows.append((1 - flip[j]) * d1 + flip[j] * d2 - need_r[j])
+        kb.constrain(f"robots/{s}", ca.vertcat(*rows))
         if t1 == n:
             continue  # the end is fixed: what follows constrains variable waypoints only
         # (d) the ground
@@ -654,23 +680,6 @@ def build_phase_nlp(fleet: Fleet, shape: PhaseShape, opt: FullConfig) -> PhaseNl
                     rows += [A[2, i] - c.radius - ground, B[2, i] - c.radius - ground]
         rows.append((held * (ft.to_world(poses[t1], e_verts)[2, :] - ground)).T)
         kb.constrain(f"ground/{t1}", ca.vertcat(*rows))
-        # (e) crane vs mobile robot: sampled points of one capsule against the other's axis
-        mc, mm = len(caps[crane.name]), len(caps[mobile.name])
-        sel_c = kb.parameter(f"rpairs/{t1}/sel_crane", (mc, SR))
-        sel_m = kb.parameter(f"rpairs/{t1}/sel_mobile", (mm, SR))
-        need_r = kb.parameter(f"rpairs/{t1}/need", (SR, 1))
-        flip = kb.parameter(f"rpairs/{t1}/flip", (SR, 1))
-        Ac, Bc = ends[crane.name][t1][0] @ sel_c, ends[crane.name][t1][1] @ sel_c
-        Am, Bm = ends[mobile.name][t1][0] @ sel_m, ends[mobile.name][t1][1] @ sel_m
-        rows = []
-        for j in range(SR):
-            a1, b1, a2, b2 = Ac[:, j], Bc[:, j], Am[:, j], Bm[:, j]
-            for u in (0.0, 0.5, 1.0):
-                p1, p2 = a1 + u * (b1 - a1), a2 + u * (b2 - a2)
-                d1 = ft.point_segment_distance_sq(p1, a2, b2)
-                d2 = ft.point_segment_distance_sq(p2, a1, b1)
-                rows.append((1 - flip[j]) * d1 + flip[j] * d2 - need_r[j])
-        kb.constrain(f"robots/{t1}", ca.vertcat(*rows))
         # (f) self-collision of the moving agents
         for a in shape.moving:
             A, B = ends[a][t1]
@@ -988,6 +997,17 @@ class _PhaseSolver:
                 self._robot_pairs(s + 1, caps_geo, forced.get((s + 1, "robots"), set()), values)
         return self.p_layout.pack(values), fixed
 
+    def _plane_of(self, s: int, found: Sequence[tuple[float, Array]]) -> tuple[float, Array]:
+        """The distance of a pair over step s and the normal of its plane: from a fixed end of
+        the step if it has one — its points cannot move, so the plane must suit them, and a
+        guess that runs through the obstacle has a meaningless penetration normal — else from
+        the nearer waypoint."""
+        d = min(f[0] for f in found)
+        fixed = self._fixed_in(s)
+        if fixed:
+            return d, found[fixed[0] - s][1]
+        return d, min(found, key=lambda f: f[0])[1]
+
     def _fixed_in(self, s: int) -> list[int]:
         """The fixed waypoints (0, n_t) among step s's two."""
         return [t for t in (s, s + 1) if t in (0, self.shape.steps)]
@@ -1033,7 +1053,7 @@ class _PhaseSolver:
                 ob = self.pool[oi]
                 key = (c.shape, ob.name)
                 found = [dist.capsule_obstacle(geo[t, ci], c.radius, ob.name) for t in (s, s + 1)]
-                d, normal = min(found, key=lambda f: f[0])
+                d, normal = self._plane_of(s, found)
                 if key not in forced and d > opt.prefilter:
                     continue
                 d_end = min(
@@ -1075,7 +1095,7 @@ class _PhaseSolver:
                 continue
             key = (c.shape, "")
             found = [dist.capsule_element(local[t], c.radius, phase.element) for t in (s, s + 1)]
-            d, normal = min(found, key=lambda f: f[0])
+            d, normal = self._plane_of(s, found)
             if key not in forced and d > opt.prefilter:
                 continue
             d_end = min(
@@ -1131,7 +1151,7 @@ class _PhaseSolver:
             for oi in near:
                 ob = self.pool[oi]
                 found = [dist.element_obstacle(eid, poses[t], ob.name) for t in (s, s + 1)]
-                d, normal = min(found, key=lambda f: f[0])
+                d, normal = self._plane_of(s, found)
                 key = ("", ob.name)
                 if key not in forced and d > opt.prefilter:
                     continue
