@@ -261,6 +261,7 @@ def main(argv: list[str] | None = None) -> int:
             parameters={"design": str(args.design), "bench": "paths"},
         )
         plan_path.write_text(plan.to_json())
+    plot(records, args.out.with_suffix(".png"))
     s = summary(records)
     log.info(
         "done: %s",
