@@ -177,7 +177,9 @@ def test_live_review_grows_and_two_reviewers_compare_side_by_side(
     server: LiveApp, arch: int, arch_statics: int, browser: Any, page: Any, shots: Path
 ) -> None:
     wall = _upload(server, SAMPLES / "wall-40.zip")
-    job = _start(server, wall)
+    # With paths, each subgoal takes seconds on any machine (without, a fast one plans the wall
+    # before the page has connected); the time limit ends the run whatever the machine.
+    job = _start(server, wall, paths=True, time_limit_s=45)
     page.goto(f"{server.url}/viser/jobs/{job}/")
     page.get_by_text(re.compile(r"40 elements · \d+ steps")).wait_for()
     counts: set[int] = set()
