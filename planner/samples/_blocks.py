@@ -1,15 +1,19 @@
-"""Shared geometry of the masonry samples: hexahedral blocks and running-bond layouts."""
+"""Shared geometry of the masonry samples: hexahedral blocks, ring blocks and running bond."""
 
 from __future__ import annotations
 
 import itertools
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import TypeVar
 
 import numpy as np
 import trimesh
 from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
+
+J = TypeVar("J")
+L = TypeVar("L")
 
 #: Triangles of a hexahedron whose corners 0–3 are one face and 4 + i is across from i;
 #: orientation is fixed afterwards by the sign of the volume.
@@ -44,6 +48,27 @@ def box(lo: Sequence[float], hi: Sequence[float]) -> trimesh.Trimesh:
     y = (lo[1], lo[1], hi[1], hi[1])
     corners = [[x[i], y[i], z] for z in (lo[2], hi[2]) for i in range(4)]
     return hexahedron(np.array(corners))
+
+
+def ring_block(
+    point: Callable[[float, J, L], Sequence[float]],
+    radii: tuple[float, float],
+    joints: tuple[J, J],
+    levels: tuple[L, L],
+) -> trimesh.Trimesh:
+    """A voussoir of a ring or course: between two radii and two radial joints, swept
+    from one level to the next.
+
+    Args:
+        point: ``point(r, joint, level)``, the corner at radius ``r`` on ``joint`` at ``level``.
+        radii: intrados and extrados radius.
+        joints: the two radial joints (an angle, or whatever ``point`` takes).
+        levels: the two levels the block lies between (a bed elevation, a position on the
+            axis, ...); the first one holds corners 0–3.
+    """
+    (r_in, r_out), (j0, j1) = radii, joints
+    quad = ((r_in, j0), (r_out, j0), (r_out, j1), (r_in, j1))
+    return hexahedron(np.array([point(r, j, level) for level in levels for r, j in quad]))
 
 
 def running_bond(blocks: int, course: int, length: float) -> list[tuple[float, float]]:

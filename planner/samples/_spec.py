@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from dataclasses import asdict
 from typing import Any
 
 import numpy as np
@@ -95,3 +96,34 @@ def make_design(
         },
     }
     return GeneratedDesign(name=name, spec=spec, meshes=dict(meshes))
+
+
+def dry_masonry(
+    generator: str,
+    params: Any,
+    meshes: Mapping[str, trimesh.Trimesh],
+    supports: Sequence[str],
+    figures: Mapping[str, Any],
+    material: str = "stone",
+) -> GeneratedDesign:
+    """A dry-jointed masonry design without randomness, named ``<generator>-<elements>``.
+
+    Args:
+        generator: registry name of the generator.
+        params: the generator's parameter dataclass, recorded in the metadata.
+        meshes: element id → world mesh, in element order.
+        supports: ids of the elements standing on the ground.
+        figures: measured figures of the design; the number of elements comes first.
+        material: material of every element.
+    """
+    return make_design(
+        name=f"{generator}-{len(meshes)}",
+        generator=generator,
+        parameters=asdict(params),
+        seed=None,
+        material=material,
+        joint_model="dry",
+        meshes=meshes,
+        supports=supports,
+        figures={"elements": len(meshes), **figures},
+    )

@@ -7,12 +7,12 @@ Dry joints: compression and friction only.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
-from planner.samples._blocks import box, extents, hexahedron
-from planner.samples._spec import make_design
+from planner.samples._blocks import box, extents, ring_block
+from planner.samples._spec import dry_masonry
 from planner.samples._types import GeneratedDesign, param, require
 
 
@@ -52,41 +52,29 @@ def build_arch(p: ArchParams) -> GeneratedDesign:
     angles = np.linspace(0.0, np.pi, p.voussoirs + 1)
     angles[-1] = np.pi
     digits = len(str(p.voussoirs - 1))
+
+    def point(r: float, theta: float, y: float) -> list[float]:
+        c, s = (
+            (1.0, 0.0)
+            if theta == 0
+            else (-1.0, 0.0)
+            if theta == np.pi
+            else (np.cos(theta), np.sin(theta))
+        )
+        return [r * c, y, z0 + r * s]
+
     for i in range(p.voussoirs):
-        corners = []
-        for y in (-w, w):
-            for theta, r in (
-                (angles[i], r_in),
-                (angles[i], r_out),
-                (angles[i + 1], r_out),
-                (angles[i + 1], r_in),
-            ):
-                c, s = (
-                    (1.0, 0.0)
-                    if theta == 0
-                    else (-1.0, 0.0)
-                    if theta == np.pi
-                    else (np.cos(theta), np.sin(theta))
-                )
-                corners.append([r * c, y, z0 + r * s])
-        meshes[f"v-{i:0{digits}d}"] = hexahedron(np.array(corners))
+        meshes[f"v-{i:0{digits}d}"] = ring_block(
+            point, (r_in, r_out), (angles[i], angles[i + 1]), (-w, w)
+        )
     lo, hi = extents(list(meshes.values()))
     figures = {
-        "elements": len(meshes),
         "voussoirs": p.voussoirs,
         "clear_span_m": p.span,
         "length_m": float(hi[0] - lo[0]),
         "height_m": float(hi[2]),
         "rise_m": p.span / 2,
     }
-    return make_design(
-        name=f"arch-{len(meshes)}",
-        generator="arch",
-        parameters=asdict(p),
-        seed=None,
-        material="stone",
-        joint_model="dry",
-        meshes=dict(sorted(meshes.items())),
-        supports=["springer-l", "springer-r"],
-        figures=figures,
+    return dry_masonry(
+        "arch", p, dict(sorted(meshes.items())), ["springer-l", "springer-r"], figures
     )

@@ -9,12 +9,12 @@ neighbouring rings different planes). The first ring's bed lies in z = 0, on the
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
-from planner.samples._blocks import extents, hexahedron
-from planner.samples._spec import make_design
+from planner.samples._blocks import extents, ring_block
+from planner.samples._spec import dry_masonry
 from planner.samples._types import GeneratedDesign, param, require
 
 
@@ -41,7 +41,7 @@ class DomeParams:
         )
 
 
-def _point(r: float, elevation: float, azimuth: float) -> list[float]:
+def _point(r: float, azimuth: float, elevation: float) -> list[float]:
     ce = 1.0 if elevation == 0 else float(np.cos(elevation))
     se = 0.0 if elevation == 0 else float(np.sin(elevation))
     return [r * ce * float(np.cos(azimuth)), r * ce * float(np.sin(azimuth)), r * se]
@@ -56,39 +56,20 @@ def build_dome(p: DomeParams) -> GeneratedDesign:
     meshes, supports = {}, []
     for i in range(p.rings):
         for j in range(p.blocks_per_ring):
-            e0, e1, a0, a1 = elevations[i], elevations[i + 1], azimuths[j], azimuths[j + 1]
-            bottom = [
-                _point(r_in, e0, a0),
-                _point(r_out, e0, a0),
-                _point(r_out, e0, a1),
-                _point(r_in, e0, a1),
-            ]
-            top = [
-                _point(r_in, e1, a0),
-                _point(r_out, e1, a0),
-                _point(r_out, e1, a1),
-                _point(r_in, e1, a1),
-            ]
             key = f"r{i:02d}-b{j:02d}"
-            meshes[key] = hexahedron(np.array(bottom + top))
+            meshes[key] = ring_block(
+                _point,
+                (r_in, r_out),
+                (azimuths[j], azimuths[j + 1]),
+                (elevations[i], elevations[i + 1]),
+            )
             if i == 0:
                 supports.append(key)
     lo, hi = extents(list(meshes.values()))
     figures = {
-        "elements": len(meshes),
         "rings": p.rings,
         "diameter_m": float(hi[0] - lo[0]),
         "height_m": float(hi[2]),
         "oculus_diameter_m": 2 * r_in * float(np.cos(np.radians(p.oculus))),
     }
-    return make_design(
-        name=f"dome-{len(meshes)}",
-        generator="dome",
-        parameters=asdict(p),
-        seed=None,
-        material="stone",
-        joint_model="dry",
-        meshes=meshes,
-        supports=supports,
-        figures=figures,
-    )
+    return dry_masonry("dome", p, meshes, supports, figures)

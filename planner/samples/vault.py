@@ -9,12 +9,12 @@ ground with horizontal beds.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
-from planner.samples._blocks import extents, hexahedron, running_bond
-from planner.samples._spec import make_design
+from planner.samples._blocks import extents, ring_block, running_bond
+from planner.samples._spec import dry_masonry
 from planner.samples._types import GeneratedDesign, param, require
 
 
@@ -48,37 +48,22 @@ def build_vault(p: VaultParams) -> GeneratedDesign:
     trig = [(float(np.cos(a)), float(np.sin(a))) for a in angles]
     trig[0], trig[-1] = (1.0, 0.0), (-1.0, 0.0)
     half_length = p.blocks * p.block_length / 2
+
+    def point(r: float, cs: tuple[float, float], y: float) -> list[float]:
+        return [r * cs[0], y - half_length, r * cs[1]]
+
     meshes, supports = {}, []
     for k in range(p.courses):
-        (c0, s0), (c1, s1) = trig[k], trig[k + 1]
-        ring = [
-            (r_in * c0, r_in * s0),
-            (r_out * c0, r_out * s0),
-            (r_out * c1, r_out * s1),
-            (r_in * c1, r_in * s1),
-        ]
-        for i, (y0, y1) in enumerate(running_bond(p.blocks, k, p.block_length)):
-            corners = [[x, y - half_length, z] for y in (y0, y1) for x, z in ring]
+        for i, along in enumerate(running_bond(p.blocks, k, p.block_length)):
             key = f"k{k:02d}-b{i:02d}"
-            meshes[key] = hexahedron(np.array(corners))
+            meshes[key] = ring_block(point, (r_in, r_out), (trig[k], trig[k + 1]), along)
             if k in (0, p.courses - 1):
                 supports.append(key)
     lo, hi = extents(list(meshes.values()))
     figures = {
-        "elements": len(meshes),
         "courses": p.courses,
         "clear_span_m": p.span,
         "length_m": float(hi[1] - lo[1]),
         "height_m": float(hi[2]),
     }
-    return make_design(
-        name=f"vault-{len(meshes)}",
-        generator="vault",
-        parameters=asdict(p),
-        seed=None,
-        material="stone",
-        joint_model="dry",
-        meshes=meshes,
-        supports=supports,
-        figures=figures,
-    )
+    return dry_masonry("vault", p, meshes, supports, figures)

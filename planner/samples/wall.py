@@ -7,10 +7,10 @@ ground.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 from planner.samples._blocks import box, extents, running_bond
-from planner.samples._spec import make_design
+from planner.samples._spec import dry_masonry
 from planner.samples._types import GeneratedDesign, param, require
 
 
@@ -54,20 +54,9 @@ def build_wall(p: WallParams) -> GeneratedDesign:
                 supports.append(key)
     lo, hi = extents(list(meshes.values()))
     figures = {
-        "elements": len(meshes),
         "courses": p.courses,
         "length_m": float(hi[0] - lo[0]),
         "height_m": float(hi[2]),
         "half_blocks": 2 * (p.courses // 2),
     }
-    return make_design(
-        name=f"wall-{len(meshes)}",
-        generator="wall",
-        parameters=asdict(p),
-        seed=None,
-        material=p.material,
-        joint_model="dry",
-        meshes=meshes,
-        supports=supports,
-        figures=figures,
-    )
+    return dry_masonry("wall", p, meshes, supports, figures, material=p.material)
