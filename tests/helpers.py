@@ -1,11 +1,19 @@
-"""Helpers shared by the tests: paths of the real designs, meshes, bundles."""
+"""Helpers shared by the tests: paths of the real designs, meshes, bundles, a live server."""
 
 from __future__ import annotations
 
+import io
+import json
+import socket
+import stat
+import threading
+import time
 import zipfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any, Self
 
+import httpx
 import trimesh
 
 REPO = Path(__file__).resolve().parents[1]
@@ -33,3 +41,94 @@ def zip_folder(folder: Path, out: Path) -> Path:
             if p.is_file():
                 zf.write(p, p.relative_to(folder).as_posix())
     return out
+
+
+def zip_bytes(entries: dict[str, bytes], links: dict[str, str] | None = None) -> bytes:
+    """A ZIP of these entries (and symlink entries)."""
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
+        for name, data in entries.items():
+            zf.writestr(name, data)
+        for name, target in (links or {}).items():
+            info = zipfile.ZipInfo(name)
+            info.external_attr = (stat.S_IFLNK | 0o777) << 16
+            zf.writestr(info, target)
+    return buf.getvalue()
+
+
+def bundle(
+    meshes: dict[str, Any],
+    elements: list[dict[str, Any]] | None = None,
+    raw: dict[str, bytes] | None = None,
+    **fields: Any,
+) -> bytes:
+    """A ``montage.design/1`` ZIP: ``meshes`` (id -> trimesh) in world coordinates.
+
+    ``elements`` replaces the generated element entries, ``raw`` adds files, ``fields`` are
+    further fields of ``design.json`` (its ``name`` is ``test`` unless given).
+    """
+    files = {f"meshes/{eid}.obj": obj_bytes(mesh) for eid, mesh in meshes.items()}
+    files.update(raw or {})
+    entries = elements or [{"id": eid, "mesh": f"meshes/{eid}.obj"} for eid in meshes]
+    doc = {
+        "format": "montage.design/1",
+        "name": fields.pop("name", "test"),
+        "elements": entries,
+        **fields,
+    }
+    files["design.json"] = json.dumps(doc).encode()
+    return zip_bytes(files)
+
+
+def wait_for(predicate: Callable[[], Any], timeout: float = 30, interval: float = 0.05) -> Any:
+    """Poll ``predicate()`` until it is truthy; returns its value."""
+    deadline = time.monotonic() + timeout
+    while True:
+        value = predicate()
+        if value:
+            return value
+        if time.monotonic() > deadline:
+            raise TimeoutError("condition not met")
+        time.sleep(interval)
+
+
+class LiveUvicorn:
+    """An ASGI app on a real uvicorn in a thread of the test process, on a free loopback
+    port; ``config`` adds options of ``uvicorn.Config``."""
+
+    def __init__(self, app: Any, join_seconds: float = 15, **config: Any) -> None:
+        import uvicorn
+
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.port = self.sock.getsockname()[1]
+        self.url = f"http://127.0.0.1:{self.port}"
+        self.app = app
+        self.join_seconds = join_seconds
+        self.server = uvicorn.Server(
+            uvicorn.Config(
+                app, log_level="warning", lifespan="on", timeout_graceful_shutdown=2, **config
+            )
+        )
+        self.thread = threading.Thread(
+            target=self.server.run, kwargs={"sockets": [self.sock]}, daemon=True
+        )
+
+    def __enter__(self) -> Self:
+        self.thread.start()
+        deadline = time.monotonic() + 30
+        while not self.server.started:
+            if time.monotonic() > deadline or not self.thread.is_alive():
+                raise RuntimeError("uvicorn did not start")
+            time.sleep(0.02)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.server.should_exit = True
+        self.thread.join(self.join_seconds)
+        self.sock.close()
+
+    def client(self, token: str | None = None, timeout: float = 60) -> httpx.Client:
+        """An httpx client of this server (with a bearer token when given)."""
+        headers = {"Authorization": f"Bearer {token}"} if token else {}
+        return httpx.Client(base_url=self.url, headers=headers, timeout=timeout)

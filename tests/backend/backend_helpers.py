@@ -2,24 +2,20 @@
 
 from __future__ import annotations
 
-import io
 import json
 import os
 import signal
 import socket
-import stat
 import subprocess
 import sys
-import threading
 import time
-import zipfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import httpx
-import uvicorn
-from helpers import REPO, SHARED_DESIGNS, box, obj_bytes
+from helpers import REPO, SHARED_DESIGNS, LiveUvicorn, box, bundle, zip_bytes
+from helpers import wait_for as wait_for
 
 from backend.api import create_app
 from backend.api.state import ServiceState
@@ -66,47 +62,18 @@ def child_env(**extra: str) -> dict[str, str]:
     return env
 
 
-class LiveServer:
+class LiveServer(LiveUvicorn):
     """The app on a real uvicorn in a thread of the test process, on a free loopback port."""
 
     def __init__(self, settings: Settings) -> None:
         self.settings = settings
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-        self.sock.bind(("127.0.0.1", 0))
-        self.port = self.sock.getsockname()[1]
-        self.url = f"http://127.0.0.1:{self.port}"
-        self.app = create_app(settings)
-        config = uvicorn.Config(
-            self.app, log_level="warning", lifespan="on", timeout_graceful_shutdown=2
-        )
-        self.server = uvicorn.Server(config)
-        self.thread = threading.Thread(target=self.server.run, kwargs={"sockets": [self.sock]})
-        self.thread.daemon = True
+        super().__init__(create_app(settings))
 
     @property
     def state(self) -> ServiceState:
         """The running service's parts."""
         state: ServiceState = self.app.state.montage
         return state
-
-    def __enter__(self) -> LiveServer:
-        self.thread.start()
-        deadline = time.monotonic() + 30
-        while not self.server.started:
-            if time.monotonic() > deadline or not self.thread.is_alive():
-                raise RuntimeError("uvicorn did not start")
-            time.sleep(0.02)
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.server.should_exit = True
-        self.thread.join(15)
-        self.sock.close()
-
-    def client(self, token: str | None = None, timeout: float = 60) -> httpx.Client:
-        """An httpx client of this server (with a bearer token when given)."""
-        headers = {"Authorization": f"Bearer {token}"} if token else {}
-        return httpx.Client(base_url=self.url, headers=headers, timeout=timeout)
 
 
 def free_port() -> int:
@@ -181,19 +148,6 @@ def child_pids(job_id: int) -> list[int]:
 # --- bundles -------------------------------------------------------------------------------
 
 
-def zip_bytes(entries: dict[str, bytes], links: dict[str, str] | None = None) -> bytes:
-    """A ZIP of these entries (and symlink entries)."""
-    buf = io.BytesIO()
-    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
-        for name, data in entries.items():
-            zf.writestr(name, data)
-        for name, target in (links or {}).items():
-            info = zipfile.ZipInfo(name)
-            info.external_attr = (stat.S_IFLNK | 0o777) << 16
-            zf.writestr(info, target)
-    return buf.getvalue()
-
-
 def zip_dir(folder: Path) -> bytes:
     """A folder zipped, paths relative to it."""
     return zip_bytes(
@@ -203,26 +157,6 @@ def zip_dir(folder: Path) -> bytes:
             if p.is_file()
         }
     )
-
-
-def bundle(
-    meshes: dict[str, Any],
-    elements: list[dict[str, Any]] | None = None,
-    raw: dict[str, bytes] | None = None,
-    **fields: Any,
-) -> bytes:
-    """A ``montage.design/1`` ZIP: ``meshes`` (id -> trimesh) in world coordinates."""
-    files = {f"meshes/{eid}.obj": obj_bytes(mesh) for eid, mesh in meshes.items()}
-    files.update(raw or {})
-    entries = elements or [{"id": eid, "mesh": f"meshes/{eid}.obj"} for eid in meshes]
-    doc = {
-        "format": "montage.design/1",
-        "name": fields.pop("name", "test"),
-        "elements": entries,
-        **fields,
-    }
-    files["design.json"] = json.dumps(doc).encode()
-    return zip_bytes(files)
 
 
 def wall_meshes(columns: int = 3, rows: int = 2, names: list[str] | None = None) -> dict[str, Any]:
@@ -380,18 +314,6 @@ def wait_job(
         if time.monotonic() > deadline:
             raise TimeoutError(f"job {job_id} still {job['status']}: {job}")
         time.sleep(0.1)
-
-
-def wait_for(predicate: Any, timeout: float = 30, interval: float = 0.05) -> Any:
-    """Poll ``predicate()`` until it is truthy; returns its value."""
-    deadline = time.monotonic() + timeout
-    while True:
-        value = predicate()
-        if value:
-            return value
-        if time.monotonic() > deadline:
-            raise TimeoutError("condition not met")
-        time.sleep(interval)
 
 
 def iter_lines(text: str) -> Iterator[str]:

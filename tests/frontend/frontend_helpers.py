@@ -2,22 +2,14 @@
 
 from __future__ import annotations
 
-import io
-import json
-import socket
-import threading
-import time
-import zipfile
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import httpx
 import numpy as np
-import uvicorn
-from helpers import obj_bytes
+from helpers import LiveUvicorn, bundle, wait_for
 
-from planner.plan import ActionRecord, BoundTiming, Holding, PlanStep, Trajectory
+from planner.plan import Action, ActionRecord, BoundTiming, Holding, PlanStep, Trajectory
 
 
 def make_step(
@@ -65,11 +57,15 @@ def make_step(
         if holds
         else []
     )
+    sequence: list[tuple[Action, str]] = [
+        ("pick", "crane"),
+        ("liftUp", "crane"),
+        ("handover", "mobile"),
+        ("place", "mobile"),
+    ]
     actions = [
         ActionRecord(action=name, agent=agent, element=element, t_start=2.0 * i, t_end=2.0 * i + 2)
-        for i, (name, agent) in enumerate(
-            [("pick", "crane"), ("liftUp", "crane"), ("handover", "mobile"), ("place", "mobile")]
-        )
+        for i, (name, agent) in enumerate(sequence)
     ]
     return PlanStep(
         order=order,
@@ -126,47 +122,14 @@ def settings_for(tmp_path: Path, **over: Any) -> Any:
     return Settings(**values)
 
 
-class LiveApp:
+class LiveApp(LiveUvicorn):
     """The whole app (API, workers, pages, review) on a real uvicorn in a thread, on a free
-    loopback port (the pattern of the backend tests' LiveServer)."""
+    loopback port (the server of the backend tests' LiveServer, with websockets)."""
 
     def __init__(self, settings: Any) -> None:
         from backend.api import create_app
 
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-        self.sock.bind(("127.0.0.1", 0))
-        self.port = self.sock.getsockname()[1]
-        self.url = f"http://127.0.0.1:{self.port}"
-        self.app = create_app(settings)
-        config = uvicorn.Config(
-            self.app,
-            log_level="warning",
-            lifespan="on",
-            ws="websockets-sansio",
-            timeout_graceful_shutdown=2,
-        )
-        self.server = uvicorn.Server(config)
-        self.thread = threading.Thread(
-            target=self.server.run, kwargs={"sockets": [self.sock]}, daemon=True
-        )
-
-    def __enter__(self) -> LiveApp:
-        self.thread.start()
-        deadline = time.monotonic() + 30
-        while not self.server.started:
-            if time.monotonic() > deadline or not self.thread.is_alive():
-                raise RuntimeError("uvicorn did not start")
-            time.sleep(0.02)
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.server.should_exit = True
-        self.thread.join(20)
-        self.sock.close()
-
-    def client(self, timeout: float = 60) -> httpx.Client:
-        """An httpx client of this server."""
-        return httpx.Client(base_url=self.url, timeout=timeout)
+        super().__init__(create_app(settings), join_seconds=20, ws="websockets-sansio")
 
 
 def zip_bundle(
@@ -174,31 +137,8 @@ def zip_bundle(
 ) -> bytes:
     """A ``montage.design/1`` ZIP of meshes (id → trimesh) in world coordinates; ``paths``
     points elements at other mesh files than their own (to break a bundle)."""
-    buf = io.BytesIO()
-    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
-        for eid, mesh in meshes.items():
-            zf.writestr(f"meshes/{eid}.obj", obj_bytes(mesh))
-        doc = {
-            "format": "montage.design/1",
-            "name": name,
-            "elements": [
-                {"id": eid, "mesh": (paths or {}).get(eid, f"meshes/{eid}.obj")} for eid in meshes
-            ],
-        }
-        zf.writestr("design.json", json.dumps(doc))
-    return buf.getvalue()
-
-
-def wait_for(predicate: Callable[[], Any], timeout: float = 30, interval: float = 0.05) -> Any:
-    """Poll ``predicate()`` until it is truthy; returns its value."""
-    deadline = time.monotonic() + timeout
-    while True:
-        value = predicate()
-        if value:
-            return value
-        if time.monotonic() > deadline:
-            raise TimeoutError("condition not met")
-        time.sleep(interval)
+    elements = [{"id": eid, "mesh": (paths or {}).get(eid, f"meshes/{eid}.obj")} for eid in meshes]
+    return bundle(meshes, elements, name=name)
 
 
 def wait_job(client: httpx.Client, job_id: int, timeout: float = 120) -> dict[str, Any]:

@@ -2,15 +2,12 @@
 
 from __future__ import annotations
 
-import io
 import json
-import stat
-import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import box, obj_bytes, zip_folder
+from helpers import box, obj_bytes, zip_bytes, zip_folder
 
 from planner import load_design
 from planner.errors import (
@@ -21,18 +18,6 @@ from planner.errors import (
     UnsafeArchiveError,
     UnsupportedFormatError,
 )
-
-
-def _zip(entries: dict[str, bytes], links: dict[str, str] | None = None) -> bytes:
-    buf = io.BytesIO()
-    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
-        for name, data in entries.items():
-            zf.writestr(name, data)
-        for name, target in (links or {}).items():
-            info = zipfile.ZipInfo(name)
-            info.external_attr = (stat.S_IFLNK | 0o777) << 16
-            zf.writestr(info, target)
-    return buf.getvalue()
 
 
 def _design_json(**over: object) -> bytes:
@@ -53,28 +38,28 @@ def test_missing_file(tmp_path: Path) -> None:
 
 
 def test_zip_with_parent_path() -> None:
-    data = _zip({"design.json": _design_json(), "../evil.obj": b"v 0 0 0"})
+    data = zip_bytes({"design.json": _design_json(), "../evil.obj": b"v 0 0 0"})
     with pytest.raises(UnsafeArchiveError) as err:
         load_design(data, filename="x.zip")
     assert err.value.code == "zip-unsafe-path" and err.value.field == "../evil.obj"
 
 
 def test_zip_with_absolute_path() -> None:
-    data = _zip({"design.json": _design_json(), "/etc/passwd": b"x"})
+    data = zip_bytes({"design.json": _design_json(), "/etc/passwd": b"x"})
     with pytest.raises(UnsafeArchiveError) as err:
         load_design(data, filename="x.zip")
     assert err.value.code == "zip-unsafe-path"
 
 
 def test_zip_with_symlink() -> None:
-    data = _zip({"design.json": _design_json()}, links={"meshes/a.obj": "/etc/passwd"})
+    data = zip_bytes({"design.json": _design_json()}, links={"meshes/a.obj": "/etc/passwd"})
     with pytest.raises(UnsafeArchiveError) as err:
         load_design(data, filename="x.zip")
     assert err.value.code == "zip-link" and err.value.field == "meshes/a.obj"
 
 
 def test_zip_bomb_is_capped_while_reading() -> None:
-    data = _zip({"design.json": _design_json(), "meshes/a.obj": b"\0" * (8 * 2**20)})
+    data = zip_bytes({"design.json": _design_json(), "meshes/a.obj": b"\0" * (8 * 2**20)})
     assert len(data) < 64 * 1024  # it compresses to almost nothing
     with pytest.raises(UnsafeArchiveError) as err:
         load_design(data, filename="x.zip", max_unpacked_bytes=2**20)
@@ -82,14 +67,14 @@ def test_zip_bomb_is_capped_while_reading() -> None:
 
 
 def test_zip_with_too_many_files() -> None:
-    data = _zip({f"f{i}.txt": b"" for i in range(30)})
+    data = zip_bytes({f"f{i}.txt": b"" for i in range(30)})
     with pytest.raises(UnsafeArchiveError) as err:
         load_design(data, filename="x.zip", max_files=20)
     assert err.value.code == "zip-too-many-files"
 
 
 def test_damaged_zip() -> None:
-    data = _zip({"design.json": _design_json()})
+    data = zip_bytes({"design.json": _design_json()})
     with pytest.raises(UnsafeArchiveError) as err:
         load_design(data[: len(data) // 2], filename="x.zip")
     assert err.value.code == "zip-damaged"
@@ -97,7 +82,7 @@ def test_damaged_zip() -> None:
 
 def test_bundle_without_design_json() -> None:
     with pytest.raises(UnsupportedFormatError) as err:
-        load_design(_zip({"readme.txt": b"hi"}), filename="x.zip")
+        load_design(zip_bytes({"readme.txt": b"hi"}), filename="x.zip")
     assert err.value.field == "design.json"
 
 
