@@ -14,8 +14,9 @@ import hashlib
 import threading
 from collections import OrderedDict
 from collections.abc import Callable
+from typing import Annotated
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Depends
 from fastapi.responses import HTMLResponse, Response
 
 import planner
@@ -60,16 +61,16 @@ class _Renders:
 _renders = _Renders(CACHE_ENTRIES)
 
 
-def _render(
-    kind: str,
-    job_id: int,
-    account: int,
+def _renderer(
+    job_id: IdPath,
+    account: AccountDep,
     state: StateDep,
     jobs: JobsDep,
     designs: DesignsDep,
     plans: PlansDep,
-) -> bytes:
-    """The download ``kind`` (html, pdf, gltf) of the job's plan as it stands."""
+) -> Callable[[str], bytes]:
+    """The dependency of the download routes: ``render(kind)`` gives the download ``kind``
+    (html, pdf, gltf) of the job's plan as it stands, rendered once for each plan state."""
     document = plans.document(account, job_id)
     job = jobs.get(account, job_id)
     options = designs.get(account, job.design_id).options
@@ -106,7 +107,19 @@ def _render(
         return gltf_bytes(*inputs(), binary=False)
 
     makers = {"html": html, "pdf": pdf, "gltf": gltf}
-    return _renders.get((state_key, kind), makers[kind])
+    return lambda kind: _renders.get((state_key, kind), makers[kind])
+
+
+RenderDep = Annotated[Callable[[str], bytes], Depends(_renderer)]
+
+
+def _attachment(body: bytes, media_type: str, filename: str) -> Response:
+    """A download saved as ``filename``."""
+    return Response(
+        body,
+        media_type=media_type,
+        headers={"Content-Disposition": f'attachment; filename="{filename}"'},
+    )
 
 
 @router.get(
@@ -117,18 +130,10 @@ def _render(
         **problem_responses(401, 404, 409, 422),
     },
 )
-def get_report_html(
-    job_id: IdPath,
-    account: AccountDep,
-    state: StateDep,
-    jobs: JobsDep,
-    designs: DesignsDep,
-    plans: PlansDep,
-) -> HTMLResponse:
+def get_report_html(render: RenderDep) -> HTMLResponse:
     """The plan's report as a self-contained HTML page: summary, pictures of the structure
     at four stages, the run's charts, the sequence and the diagnoses."""
-    body = _render("html", job_id, account, state, jobs, designs, plans)
-    return HTMLResponse(body, media_type="text/html; charset=utf-8")
+    return HTMLResponse(render("html"), media_type="text/html; charset=utf-8")
 
 
 @router.get(
@@ -139,21 +144,9 @@ def get_report_html(
         **problem_responses(401, 404, 409, 422, 503),
     },
 )
-def get_report_pdf(
-    job_id: IdPath,
-    account: AccountDep,
-    state: StateDep,
-    jobs: JobsDep,
-    designs: DesignsDep,
-    plans: PlansDep,
-) -> Response:
+def get_report_pdf(job_id: IdPath, render: RenderDep) -> Response:
     """The plan's report as PDF (A4)."""
-    body = _render("pdf", job_id, account, state, jobs, designs, plans)
-    return Response(
-        body,
-        media_type="application/pdf",
-        headers={"Content-Disposition": f'attachment; filename="plan-{job_id}-report.pdf"'},
-    )
+    return _attachment(render("pdf"), "application/pdf", f"plan-{job_id}-report.pdf")
 
 
 @router.get(
@@ -167,20 +160,8 @@ def get_report_pdf(
         **problem_responses(401, 404, 409, 422),
     },
 )
-def get_plan_gltf(
-    job_id: IdPath,
-    account: AccountDep,
-    state: StateDep,
-    jobs: JobsDep,
-    designs: DesignsDep,
-    plans: PlansDep,
-) -> Response:
+def get_plan_gltf(job_id: IdPath, render: RenderDep) -> Response:
     """The whole construction as an animated glTF: every element and robot shape a node, one
     animation as long as the plan, parts moving from the stock area through the crane and the
     mobile robot to their targets."""
-    body = _render("gltf", job_id, account, state, jobs, designs, plans)
-    return Response(
-        body,
-        media_type="model/gltf+json",
-        headers={"Content-Disposition": f'attachment; filename="plan-{job_id}.gltf"'},
-    )
+    return _attachment(render("gltf"), "model/gltf+json", f"plan-{job_id}.gltf")
