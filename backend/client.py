@@ -20,6 +20,8 @@ from typing import Any
 
 import httpx
 
+from frontend._sse import iter_sse
+
 log = logging.getLogger(__name__)
 
 #: Seconds to wait before reconnecting a dropped event stream.
@@ -45,29 +47,6 @@ def bundle_bytes(path: Path) -> tuple[str, bytes]:
             if p.is_file():
                 zf.write(p, p.relative_to(path).as_posix())
     return path.name + ".zip", buf.getvalue()
-
-
-def iter_sse(lines: Iterator[str]) -> Iterator[tuple[str | None, str, str]]:
-    """Parse a ``text/event-stream`` into (id, event, data) triples."""
-    ident: str | None = None
-    event = "message"
-    data: list[str] = []
-    for line in lines:
-        if not line:
-            if data:
-                yield ident, event, "\n".join(data)
-            event, data = "message", []
-            continue
-        if line.startswith(":"):
-            continue
-        name, _, value = line.partition(":")
-        value = value[1:] if value.startswith(" ") else value
-        if name == "id":
-            ident = value
-        elif name == "event":
-            event = value
-        elif name == "data":
-            data.append(value)
 
 
 class MontageClient:
@@ -139,8 +118,7 @@ class MontageClient:
                         r.read()
                         self._json(r)
                     for ident, event, data in iter_sse(r.iter_lines()):
-                        if ident is not None:
-                            last = int(ident)
+                        last = ident or last
                         yield last, event, json.loads(data)
                         if event == "job_finished":
                             return

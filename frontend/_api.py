@@ -14,6 +14,7 @@ from typing import Any
 
 import httpx
 
+from frontend._sse import iter_sse
 from planner.plan import PlanStep
 
 log = logging.getLogger(__name__)
@@ -30,30 +31,6 @@ class ApiProblemError(Exception):
         self.status = status
         self.detail = detail
         self.code = code
-
-
-def iter_sse(lines: Iterator[str]) -> Iterator[tuple[int, str, str]]:
-    """(id, event, data) of each server-sent event in a stream of lines."""
-    ident, event = 0, "message"
-    data: list[str] = []
-    for line in lines:
-        if not line:
-            if data:
-                yield ident, event, "\n".join(data)
-            event, data = "message", []
-            continue
-        if line.startswith(":"):
-            continue
-        name, _, value = line.partition(":")
-        value = value[1:] if value.startswith(" ") else value
-        if name == "id" and value.isdigit():
-            ident = int(value)
-        elif name == "event":
-            event = value
-        elif name == "data":
-            data.append(value)
-    if data:
-        yield ident, event, "\n".join(data)
 
 
 class MontageApi:
