@@ -20,7 +20,13 @@ from helpers import wait_for as wait_for
 from backend.api import create_app
 from backend.api.state import ServiceState
 from backend.client import iter_sse
+from backend.schemas.designs import DesignOptions
+from backend.schemas.jobs import JobCreate
+from backend.services.accounts import AccountService
+from backend.services.designs import DesignService
+from backend.services.jobs import JobService
 from backend.settings import Settings
+from backend.store import Store
 from planner.plan import PlanStep
 
 HERE = Path(__file__).resolve().parent
@@ -228,6 +234,50 @@ def check_real_steps(
         assert all(len(tr["t"]) == len(tr["q"]) >= 2 for tr in st["trajectories"])
         assert {a["action"] for a in st["actions"]} >= {"pick", "place"}
         assert [a["agent"] for a in st["actions"]].count("mobile") >= 1
+
+
+def queued_jobs(
+    store: Store, settings: Settings, jobs: int = 1
+) -> tuple[int, JobService, list[int]]:
+    """Account ``alice``, a small wall of hers and ``jobs`` queued jobs of it: (account, the
+    job service, the job ids)."""
+    account = AccountService(store).ensure("alice")
+    design = DesignService(store, settings).upload(
+        account, wall_zip(2, 1), "w.zip", DesignOptions()
+    )
+    service = JobService(store, settings, notify=lambda: None)
+    ids = [service.create(account, JobCreate(design_id=design.id)).id for _ in range(jobs)]
+    return account, service, ids
+
+
+#: A process that claims jobs of the database ``argv[1]`` as worker ``argv[2]`` until none is
+#: left, printing each job id.
+_CLAIMER = (
+    "import sys\n"
+    "from backend.store import Store\n"
+    "from backend.settings import Settings\n"
+    "from backend.services.queue import JobQueue\n"
+    "q = JobQueue(Store(sys.argv[1]), Settings(lease_seconds=60))\n"
+    "while (c := q.claim_next(sys.argv[2])) is not None:\n"
+    "    print(c.job_id, flush=True)\n"
+)
+
+
+def claim_in_processes(database_url: str, processes: int = 4, timeout: float = 60) -> list[int]:
+    """The ids of the jobs that ``processes`` worker processes claim at once, all of them
+    until the queue is empty (each process exits cleanly)."""
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", _CLAIMER, database_url, f"p{i}"],
+            stdout=subprocess.PIPE,
+            text=True,
+            cwd=REPO,
+        )
+        for i in range(processes)
+    ]
+    claimed = [int(line) for p in procs for line in p.communicate(timeout=timeout)[0].split()]
+    assert all(p.returncode == 0 for p in procs)
+    return claimed
 
 
 def step(order: int, subgoal: int, element: str) -> PlanStep:

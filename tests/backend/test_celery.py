@@ -32,7 +32,6 @@ from backend_helpers import (
     upload,
     wait_for,
     wait_job,
-    wall_zip,
 )
 
 REDIS = os.environ.get("MONTAGE_TEST_REDIS_URL")
@@ -158,13 +157,8 @@ def test_a_sigkilled_child_under_celery_resumes(
 
 
 def test_four_processes_claim_each_job_once_on_postgresql(pg_url: str, tmp_path: Path) -> None:
-    from backend_helpers import make_settings
+    from backend_helpers import claim_in_processes, make_settings, queued_jobs
 
-    from backend.schemas.designs import DesignOptions
-    from backend.schemas.jobs import JobCreate
-    from backend.services.accounts import AccountService
-    from backend.services.designs import DesignService
-    from backend.services.jobs import JobService
     from backend.store import Store
     from backend.store.migrate import check
 
@@ -173,31 +167,8 @@ def test_four_processes_claim_each_job_once_on_postgresql(pg_url: str, tmp_path:
         store.migrate()
         check(store)  # the migrations match the models on PostgreSQL too
         settings = make_settings(tmp_path, database_url=pg_url, max_active_jobs=10_000)
-        account = AccountService(store).ensure("alice")
-        design = DesignService(store, settings).upload(
-            account, wall_zip(2, 1), "w.zip", DesignOptions()
-        )
-        service = JobService(store, settings, notify=lambda: None)
-        ids = [service.create(account, JobCreate(design_id=design.id)).id for _ in range(300)]
+        _, _, ids = queued_jobs(store, settings, jobs=300)
     finally:
         store.dispose()
-    code = (
-        "import sys\n"
-        "from backend.store import Store\n"
-        "from backend.settings import Settings\n"
-        "from backend.services.queue import JobQueue\n"
-        "q = JobQueue(Store(sys.argv[1]), Settings(lease_seconds=60))\n"
-        "while (c := q.claim_next(sys.argv[2])) is not None:\n"
-        "    print(c.job_id, flush=True)\n"
-    )
-    procs = [
-        subprocess.Popen(
-            [sys.executable, "-c", code, pg_url, f"p{i}"],
-            stdout=subprocess.PIPE,
-            text=True,
-            cwd=REPO,
-        )
-        for i in range(4)
-    ]
-    claimed = [int(line) for p in procs for line in p.communicate(timeout=120)[0].split()]
+    claimed = claim_in_processes(pg_url, timeout=120)
     assert sorted(claimed) == sorted(ids)

@@ -8,55 +8,26 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import pytest
-from backend_helpers import make_settings, step, wall_zip
+from backend_helpers import claim_in_processes, make_settings, queued_jobs, step
 
 from backend.errors import ConflictError, NotFoundError, TooManyJobsError
 from backend.jobs.executor import owner_gone, worker_name
 from backend.jobs.supervisor import resume_plan
-from backend.schemas.designs import DesignOptions
 from backend.schemas.jobs import JobCreate
 from backend.services.accounts import AccountService
-from backend.services.designs import DesignService
-from backend.services.jobs import JobService
 from backend.services.plans import PlanService
 from backend.services.queue import JobQueue
 from backend.services.runstate import replay
-from backend.settings import Settings
 from backend.store import Store
-
-
-def _setup(store: Store, settings: Settings, jobs: int = 1) -> tuple[int, JobService, list[int]]:
-    account = AccountService(store).ensure("alice")
-    design = DesignService(store, settings).upload(
-        account, wall_zip(2, 1), "w.zip", DesignOptions()
-    )
-    service = JobService(store, settings, notify=lambda: None)
-    ids = [service.create(account, JobCreate(design_id=design.id)).id for _ in range(jobs)]
-    return account, service, ids
 
 
 def test_four_processes_claim_each_job_exactly_once(store: Store, tmp_path: Path) -> None:
     settings = make_settings(tmp_path, max_active_jobs=10_000)
-    _, _, ids = _setup(store, settings, jobs=120)
-    code = (
-        "import sys\n"
-        "from backend.store import Store\n"
-        "from backend.settings import Settings\n"
-        "from backend.services.queue import JobQueue\n"
-        "q = JobQueue(Store(sys.argv[1]), Settings(lease_seconds=60))\n"
-        "while (c := q.claim_next(sys.argv[2])) is not None:\n"
-        "    print(c.job_id, flush=True)\n"
-    )
-    procs = [
-        subprocess.Popen(
-            [sys.executable, "-c", code, store.url, f"p{i}"], stdout=subprocess.PIPE, text=True
-        )
-        for i in range(4)
-    ]
-    claimed = [int(line) for p in procs for line in p.communicate(timeout=60)[0].split()]
-    assert all(p.returncode == 0 for p in procs)
+    _, _, ids = queued_jobs(store, settings, jobs=120)
+    claimed = claim_in_processes(store.url)
     assert sorted(claimed) == sorted(ids)  # every job once, none twice
 
 
@@ -65,7 +36,7 @@ def test_an_expired_lease_is_reaped_and_the_old_owner_is_fenced_off(
 ) -> None:
     settings = make_settings(tmp_path, lease_seconds=0.3, heartbeat_seconds=0.1)
     q = JobQueue(store, settings)
-    _, service, (job_id,) = _setup(store, settings)
+    _, service, (job_id,) = queued_jobs(store, settings)
     first = q.claim_next("worker-a")
     assert first is not None and first.attempt == 1
     assert q.claim_next("worker-b") is None  # nothing else queued
@@ -91,7 +62,7 @@ def test_steps_are_stored_once_however_often_they_are_reported(
 ) -> None:
     settings = make_settings(tmp_path)
     q = JobQueue(store, settings)
-    _setup(store, settings)
+    queued_jobs(store, settings)
     claim = q.claim_next("w")
     assert claim is not None
     steps = [step(0, 0, "r0c0"), step(1, 0, "r0c1")]
@@ -104,7 +75,7 @@ def test_steps_are_stored_once_however_often_they_are_reported(
 def test_a_job_that_keeps_crashing_fails_after_max_attempts(store: Store, tmp_path: Path) -> None:
     settings = make_settings(tmp_path, max_attempts=3)
     q = JobQueue(store, settings)
-    account, service, (job_id,) = _setup(store, settings)
+    account, service, (job_id,) = queued_jobs(store, settings)
     outcomes = []
     for _ in range(3):
         claim = q.claim_next("w")
@@ -115,7 +86,7 @@ def test_a_job_that_keeps_crashing_fails_after_max_attempts(store: Store, tmp_pa
     assert job.status == "failed" and job.error is not None
     assert job.error["code"] == "attempts-exhausted" and "SIGKILL" in job.error["detail"]
     # A clean shutdown gives the job back without using up an attempt.
-    _, _, (other,) = _setup(store, settings)
+    _, _, (other,) = queued_jobs(store, settings)
     claim = q.claim_next("w")
     assert claim is not None and claim.job_id == other
     assert q.release(claim, "the worker stopped", count_attempt=False) == "queued"
@@ -127,7 +98,7 @@ def test_cancel_a_queued_job_at_once_and_a_running_one_through_its_lease(
 ) -> None:
     settings = make_settings(tmp_path)
     q = JobQueue(store, settings)
-    account, service, (a, b) = _setup(store, settings, jobs=2)
+    account, service, (a, b) = queued_jobs(store, settings, jobs=2)
     claim = q.claim_next("w")
     assert claim is not None and claim.job_id == a
     assert service.cancel(account, b).status == "cancelled"
@@ -138,7 +109,7 @@ def test_cancel_a_queued_job_at_once_and_a_running_one_through_its_lease(
     q.finish(claim, "cancelled")
     done = service.get(account, a)
     assert done.status == "cancelled"
-    _, _, (c,) = _setup(store, settings)
+    _, _, (c,) = queued_jobs(store, settings)
     claim = q.claim_next("w")
     assert claim is not None
     q.finish(claim, "succeeded")
@@ -148,7 +119,7 @@ def test_cancel_a_queued_job_at_once_and_a_running_one_through_its_lease(
 
 def test_the_active_job_limit_and_ownership(store: Store, tmp_path: Path) -> None:
     settings = make_settings(tmp_path, max_active_jobs=2)
-    account, service, (a, _b) = _setup(store, settings, jobs=2)
+    account, service, (a, _b) = queued_jobs(store, settings, jobs=2)
     design_id = service.get(account, a).design_id
     with pytest.raises(TooManyJobsError):
         service.create(account, JobCreate(design_id=design_id))
@@ -164,7 +135,7 @@ def test_the_active_job_limit_and_ownership(store: Store, tmp_path: Path) -> Non
 def test_event_numbers_count_per_job_without_gaps(store: Store, tmp_path: Path) -> None:
     settings = make_settings(tmp_path)
     q = JobQueue(store, settings)
-    account, service, (a,) = _setup(store, settings)
+    account, service, (a,) = queued_jobs(store, settings)
     claim = q.claim_next("w")
     assert claim is not None
     for i in range(5):
@@ -184,7 +155,7 @@ def test_a_dead_local_worker_is_reaped_before_its_lease_expires(
 ) -> None:
     settings = make_settings(tmp_path, lease_seconds=600, heartbeat_seconds=0.05)
     q = JobQueue(store, settings)
-    _, _, (job_id,) = _setup(store, settings)
+    _, _, (job_id,) = queued_jobs(store, settings)
     dead = subprocess.run(
         [sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True
     )
@@ -209,7 +180,7 @@ def test_a_resumed_run_gets_the_horizon_set_asides_and_retries_of_the_killed_one
     from the steps; they are replayed from the events stored with the steps."""
     settings = make_settings(tmp_path)
     q = JobQueue(store, settings)
-    account, _, (job_id,) = _setup(store, settings)
+    account, _, (job_id,) = queued_jobs(store, settings)
     claim = q.claim_next("w")
     assert claim is not None
     aside = {"element": "r0c1", "bound": "seq", "reason": "P_seq: no solution within t_max"}
@@ -245,7 +216,7 @@ def test_a_retry_brings_back_what_rested_on_the_retried_element() -> None:
         {"element": "b", "bound": "stab", "reason": "it rests only on a"},
         {"element": "c", "bound": "seq", "reason": "no solution"},
     ]
-    events = [
+    events: list[dict[str, Any]] = [
         {"type": "set_aside", "failures": failures},
         {"type": "retry", "elements": ["a"]},
     ]
