@@ -7,13 +7,14 @@ import sys
 from collections.abc import Iterator
 from pathlib import Path
 
+import httpx
 import pytest
 
 HERE = Path(__file__).resolve().parent
 # backend_helpers and the failure-injection engine are imported by name, here and in children.
 sys.path.insert(0, str(HERE))
 
-from backend_helpers import REPO  # noqa: E402
+from backend_helpers import REPO, LiveServer  # noqa: E402
 
 from backend.store import Store  # noqa: E402
 
@@ -37,6 +38,15 @@ def _children_import_this_checkout() -> Iterator[None]:
         os.environ.pop("PYTHONPATH", None)
     else:
         os.environ["PYTHONPATH"] = old
+
+
+@pytest.fixture
+def client(server: LiveServer, request: pytest.FixtureRequest) -> Iterator[httpx.Client]:
+    """A client of a fresh account (the test's own data on the module's ``server``, which
+    runs with ``auth="token"``)."""
+    token = server.state.accounts.create_token(f"user-{request.node.name}")
+    with server.client(token) as c:
+        yield c
 
 
 @pytest.fixture

@@ -44,14 +44,6 @@ def tight(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
         yield srv
 
 
-@pytest.fixture
-def client(server: LiveServer, request: pytest.FixtureRequest) -> Iterator[httpx.Client]:
-    """A client of a fresh account (the test's own data on the module's server)."""
-    token = server.state.accounts.create_token(f"user-{request.node.name}")
-    with server.client(token) as c:
-        yield c
-
-
 def _problem(r: httpx.Response, status: int, code: str) -> dict[str, object]:
     assert r.status_code == status, r.text
     assert r.headers["content-type"].startswith("application/problem+json")

@@ -51,13 +51,6 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
         yield srv
 
 
-@pytest.fixture
-def client(server: LiveServer, request: pytest.FixtureRequest) -> Iterator[httpx.Client]:
-    token = server.state.accounts.create_token(f"user-{request.node.name}")
-    with server.client(token) as c:
-        yield c
-
-
 def _design(
     client: httpx.Client, data: bytes, filename: str = "w.zip", **form: str
 ) -> dict[str, Any]:
