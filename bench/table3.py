@@ -1,12 +1,15 @@
 """The paper's Table III on the pavilion: ψ ∈ {neighbors, statics} × n_max ∈ {1, 2, 3}.
 
     python bench/table3.py [--design samples/pavilion-376.zip] [--runs neighbors:1,statics:1]
-                           [--no-paths] [--time-limit SECONDS]
+                           [--no-paths] [--time-limit SECONDS] [--from-plans PLAN.json …]
 
 writes ``bench/results/table3.json`` and ``bench/results/table3.md``: restarts %, RRT %, time per
 bound (logic & P_stab, P_pose, P_seq, P_RRT & P_full) and total, beside the paper's figures
 (hours on one Xeon core; ours on this machine). Each finished run is written at once, so a
-grid stopped halfway keeps what it measured.
+grid stopped halfway keeps what it measured. ``--from-plans`` adds rows for plans that
+``montage plan`` made (the same engine entry, ``planner.run.plan_design``), read from their
+summaries, so that a long run with paths made in the background enters the table beside the
+grid; those rows are marked ``"source": "plan"``.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import RESULTS, machine, run, write
 
 from planner import load_design
+from planner.plan import Plan
 
 #: Table III of the paper: (ψ, n_max) → restarts %, RRT %, hours per bound, total hours.
 PAPER = {
@@ -35,8 +39,8 @@ GRID = [(psi, n) for psi in ("neighbors", "statics") for n in (1, 2, 3)]
 
 def _markdown(rows: list[dict]) -> str:
     head = (
-        "| ψ | n_max | placed | restarts % | RRT % | logic & P_stab | P_pose | P_seq | "
-        "P_RRT & P_full | total | paper total |\n|---|---|---|---|---|---|---|---|---|---|---|\n"
+        "| ψ | n_max | paths | placed | restarts % | RRT % | logic & P_stab | P_pose | P_seq | "
+        "P_RRT & P_full | total | paper total |\n" + "|---" * 12 + "|\n"
     )
     lines = []
     for r in rows:
@@ -45,6 +49,7 @@ def _markdown(rows: list[dict]) -> str:
         cells = [
             psi,
             str(n_max),
+            "yes" if r["params"].get("paths", True) else "no",
             f"{r['placed']}/{r['elements']}",
             f"{r['restarts_percent']:.1f}",
             f"{r['rrt_percent']:.1f}",
@@ -59,6 +64,29 @@ def _markdown(rows: list[dict]) -> str:
     return head + "\n".join(lines) + "\n"
 
 
+def _row_from_plan(path: Path) -> dict:
+    """A Table III row from a finished plan's summary."""
+    plan = Plan.from_json(path.read_bytes())
+    s = plan.summary
+    return {
+        "source": "plan",
+        "plan": str(path),
+        "params": plan.parameters,
+        "status": plan.status,
+        "elements": s.parts_total,
+        "placed": s.parts_placed,
+        "wall_seconds": s.planning_seconds,
+        "restarts_percent": s.restarts_percent,
+        "rrt_percent": s.rrt_percent,
+        "bound_seconds": s.bound_seconds,
+        "subgoals": s.subgoals,
+        "horizon": s.horizon,
+        "needs_support": len(s.needs_support),
+        "failures": [f.model_dump() for f in s.failures],
+        "construction_hours": s.construction_seconds / 3600,
+    }
+
+
 def main() -> int:
     """Run the grid (or a part of it) and write the results."""
     ap = argparse.ArgumentParser(description=__doc__)
@@ -66,34 +94,44 @@ def main() -> int:
     ap.add_argument("--runs", help="e.g. neighbors:1,statics:1 (default: the whole grid)")
     ap.add_argument("--no-paths", action="store_true")
     ap.add_argument("--time-limit", type=float, default=None)
+    ap.add_argument("--from-plans", nargs="*", type=Path, default=[])
     args = ap.parse_args()
     grid = GRID
     if args.runs:
         grid = [(p, int(n)) for p, n in (item.split(":") for item in args.runs.split(","))]
+    if args.runs == "":
+        grid = []
     design = load_design(args.design)
-    rows: list[dict] = []
+    rows: list[dict] = [_row_from_plan(p) for p in args.from_plans]
+    if not grid:
+        _write(args, rows)
     for psi, n_max in grid:
         params = {"stability": psi, "n_max": n_max, "paths": not args.no_paths}
         if args.time_limit:
             params["time_limit_s"] = args.time_limit
         _plan, figures = run(design, params)
+        figures["source"] = "table3"
         rows.append(figures)
-        doc = {
-            "benchmark": "Table III on the pavilion",
-            "command": "python bench/table3.py " + " ".join(sys.argv[1:]),
-            "design": args.design,
-            "machine": machine(),
-            "paper": {f"{k[0]}:{k[1]}": v for k, v in PAPER.items()},
-            "runs": rows,
-        }
-        write("table3", doc)
-        (RESULTS / "table3.md").write_text(_markdown(rows))
+        _write(args, rows)
         print(
             f"{psi} n_max={n_max}: {figures['placed']}/{figures['elements']} in "
             f"{figures['wall_seconds'] / 60:.1f} min",
             flush=True,
         )
     return 0
+
+
+def _write(args: argparse.Namespace, rows: list[dict]) -> None:
+    doc = {
+        "benchmark": "Table III on the pavilion",
+        "command": "python bench/table3.py " + " ".join(sys.argv[1:]),
+        "design": args.design,
+        "machine": machine(),
+        "paper": {f"{k[0]}:{k[1]}": v for k, v in PAPER.items()},
+        "runs": rows,
+    }
+    write("table3", doc)
+    (RESULTS / "table3.md").write_text(_markdown(rows))
 
 
 if __name__ == "__main__":

@@ -34,6 +34,7 @@ from planner.problem import make_problem
 from planner.search import PathPlanner, SearchConfig, SearchContext, SubgoalResult, solve_subgoal
 from planner.stability import StaticsModel
 from planner.steps import steps_of
+from planner.verify import fleet_to_dict
 
 log = logging.getLogger(__name__)
 
@@ -215,7 +216,7 @@ def plan_design(
         status,
         previous_seconds + time.perf_counter() - t_start,
         parameters,
-        robots,
+        robots if robots is not None else fleet_to_dict(workspace.fleet),
         total,
     )
     emit({"type": "finished", "status": status, "parts_placed": len(run.placed)})

@@ -59,10 +59,14 @@ def steps_of(
     seq = result.seq
     assert seq is not None and seq.configurations is not None
     configurations = {k: np.asarray(v) for k, v in seq.configurations.items()}
-    durations = phase_durations(configurations)
-    times = np.concatenate([[0.0], np.cumsum(durations)])
     agents: dict[str, str] = {str(r.role): r.name for r in fleet.robots}
     step_paths = getattr(result.paths, "step_trajectories", None)
+    switch_times = getattr(result.paths, "switch_times", None)
+    if callable(step_paths) and callable(switch_times):
+        # The paths have their own time law: actions and holds follow their switches.
+        times = np.asarray(switch_times(), dtype=float)
+    else:
+        times = np.concatenate([[0.0], np.cumsum(phase_durations(configurations))])
     rrt_steps = set(getattr(result.paths, "rrt_steps", ()))
     steps = []
     for i, element in enumerate(result.order):
@@ -90,7 +94,9 @@ def steps_of(
                 for agent, q in configurations.items()
             ]
         holding = []
-        for agent_role, a, b in (("crane", 0, 2), ("mobile", 2, 3)):
+        # The crane holds from the pick switch to the handover switch, the mobile robot from
+        # the handover switch to the place switch (switch j ends phase j of the step).
+        for agent_role, a, b in (("crane", 1, 3), ("mobile", 3, 4)):
             name = agents.get(agent_role, agent_role)
             T = seq.grasps.get(element, {}).get(name)
             if T is None:
@@ -99,8 +105,8 @@ def steps_of(
             holding.append(
                 Holding(
                     agent=name,
-                    t_start=float(times[k0 + a + (1 if agent_role == "crane" else 0)] - t0),
-                    t_end=float(times[k0 + b + 1] - t0),
+                    t_start=float(times[k0 + a] - t0),
+                    t_end=float(times[k0 + b] - t0),
                     grasp_position=[float(v) for v in T[:3, 3]],
                     grasp_quaternion_wxyz=[float(v) for v in matrix_to_quat(T[:3, :3])],
                 )

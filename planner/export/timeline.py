@@ -97,9 +97,13 @@ def densify(knots: Array, max_dt: float = MAX_SAMPLE_DT) -> Array:
 
 
 def _dedupe(t: Array) -> Array:
-    t = np.sort(t)
-    keep = np.concatenate([[True], np.diff(t) > TIME_EPS]) if len(t) else np.zeros(0, bool)
-    return t[keep]
+    """Sorted ``t`` without samples within TIME_EPS of the last one kept (so every dropped
+    sample has a kept one within TIME_EPS, however many fall close together)."""
+    kept: list[float] = []
+    for v in np.sort(t):
+        if not kept or v - kept[-1] > TIME_EPS:
+            kept.append(float(v))
+    return np.asarray(kept, dtype=float)
 
 
 def q_at(trajectory: Trajectory, t: float) -> Array:

@@ -147,3 +147,26 @@ def test_checkpoint_file_resumes_like_the_plan(tower: Design, tmp_path: Path) ->
         return step.model_dump(exclude={"timings"})  # type: ignore[attr-defined]
 
     assert [same(s) for s in resumed.steps[2:]] == [same(s) for s in full.steps[2:]]
+
+
+def test_a_plan_with_paths_embeds_its_robots_and_replays_without_violations(
+    tower: Design,
+) -> None:
+    """The product's path (planner.run): paths on, the plan's JSON alone is enough to replay
+    it, and the holds follow the paths' own switch times (the mobile robot takes the element
+    at the handover switch, not before)."""
+    from planner.run import plan_design as run_plan
+    from planner.verify import verify_plan
+
+    plan = Plan.from_json(run_plan(tower, {"paths": True, "t_subgoal": 60}).to_json())
+    assert plan.status == "complete", plan.summary.failures
+    assert plan.robots, "the plan embeds the fleet it was planned with"
+    for step in plan.steps:
+        crane, mobile = step.holding
+        handover = next(a for a in step.actions if a.action == "handover")
+        assert crane.t_end == pytest.approx(handover.t_end)
+        assert mobile.t_start == pytest.approx(handover.t_end)
+        assert mobile.t_end == pytest.approx(step.duration)
+        assert max(t.t[-1] for t in step.trajectories) == pytest.approx(step.duration)
+    report = verify_plan(plan, tower)
+    assert report.ok, report.violations[:3]

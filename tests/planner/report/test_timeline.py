@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 
 from planner.design import Design
 from planner.export.timeline import (
+    TIME_EPS,
     _windows,
     densify,
     element_tracks,
@@ -26,9 +27,11 @@ from planner.plan import Plan
 )
 def test_densify_keeps_the_knots_and_bounds_the_gaps(knots: list[float], max_dt: float) -> None:
     t = densify(np.array(knots), max_dt)
-    assert np.all(np.diff(t) > 0)
-    assert np.all(np.diff(t) <= max_dt * (1 + 1e-6) + 1e-9)
-    assert all(np.min(np.abs(t - k)) < 1e-6 for k in knots)
+    assert np.all(np.diff(t) > TIME_EPS)
+    # Samples within TIME_EPS are one: a gap may exceed max_dt by that much, and every knot
+    # has a sample within it.
+    assert np.all(np.diff(t) <= max_dt + TIME_EPS + 1e-9)
+    assert all(np.min(np.abs(t - k)) <= TIME_EPS + 1e-9 for k in knots)
 
 
 def test_elements_ride_from_the_stock_to_their_targets(tower_plan: Plan, tower: Design) -> None:

@@ -1,0 +1,140 @@
+"""Whole plans of the pavilion, checked: what `montage plan` made, replayed and judged.
+
+    montage plan samples/pavilion-376.zip --stability neighbors --n-max 1 -o runs/n1.json
+    montage plan samples/pavilion-376.zip --stability statics --n-max 1 -o runs/s1.json
+    python bench/pavilion.py runs/n1.json runs/s1.json [--design samples/pavilion-376.zip]
+
+writes ``bench/results/pavilion.json``: for every plan the parts placed, its planning time and
+time per bound (from the plan's summary), the replay's violations (planner.verify),
+whether every partial structure stands by ψ_statics, and the elements that needed support; for
+every pair of plans how much their orders differ (Kendall's τ between the orders, and the share
+of steps that place a different element).
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _common import machine, write
+
+from planner import load_design
+from planner.plan import Plan
+from planner.stability import StaticsModel
+from planner.verify import verify_plan
+
+
+def _kendall_tau(a: list[str], b: list[str]) -> float | None:
+    """Kendall's τ between two orders of the same elements (1: same order, -1: reversed)."""
+    common = [e for e in a if e in set(b)]
+    if len(common) < 2:
+        return None
+    rank = {e: i for i, e in enumerate(b)}
+    r = [rank[e] for e in common]
+    concordant = discordant = 0
+    for i, j in itertools.combinations(range(len(r)), 2):
+        if r[i] < r[j]:
+            concordant += 1
+        else:
+            discordant += 1
+    return (concordant - discordant) / (concordant + discordant)
+
+
+def _judge(path: Path, design: Any, model: StaticsModel) -> dict[str, Any]:
+    plan = Plan.from_json(path.read_bytes())
+    s = plan.summary
+    order = [step.element for step in plan.steps]
+    t0 = time.perf_counter()
+    unstable = [
+        order[k - 1] for k in range(1, len(order) + 1) if not model.evaluate(order[:k]).stable
+    ]
+    statics_s = time.perf_counter() - t0
+    has_paths = any(step.trajectories for step in plan.steps)
+    t0 = time.perf_counter()
+    report = verify_plan(plan, design)
+    verify_s = time.perf_counter() - t0
+    violations = list(report.violations)
+    return {
+        "plan": str(path),
+        "params": plan.parameters,
+        "status": plan.status,
+        "elements": s.parts_total,
+        "placed": s.parts_placed,
+        "planning_minutes": s.planning_seconds / 60,
+        "bound_minutes": {k: v / 60 for k, v in s.bound_seconds.items()},
+        "subgoals": s.subgoals,
+        "restarts_percent": s.restarts_percent,
+        "rrt_percent": s.rrt_percent,
+        "retries": s.retries,
+        "failures": [f.model_dump() for f in s.failures],
+        "needs_support": list(s.needs_support),
+        "construction_hours": s.construction_seconds / 3600,
+        "paths": has_paths,
+        "verify": {
+            "violations": len(violations),
+            "first": [
+                f"{v.kind} at step {v.step} ({v.element}): {v.detail}" for v in violations[:10]
+            ],
+            "seconds": verify_s,
+        },
+        "partial_states_unstable_by_statics": unstable,
+        "statics_check_seconds": statics_s,
+        "order": order,
+    }
+
+
+def main() -> int:
+    """Judge the plans and write the results."""
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("plans", nargs="+", type=Path)
+    ap.add_argument("--design", default="samples/pavilion-376.zip")
+    ap.add_argument("--name", default="pavilion", help="results file: bench/results/NAME.json")
+    args = ap.parse_args()
+    design = load_design(args.design)
+    model = StaticsModel.build(design)
+    rows = []
+    for path in args.plans:
+        row = _judge(path, design, model)
+        rows.append(row)
+        print(
+            f"{path}: {row['placed']}/{row['elements']} placed in "
+            f"{row['planning_minutes']:.1f} min, {row['verify']['violations']} violations, "
+            f"{len(row['partial_states_unstable_by_statics'])} unstable partial states",
+            flush=True,
+        )
+    pairs = []
+    for a, b in itertools.combinations(rows, 2):
+        n = min(len(a["order"]), len(b["order"]))
+        pairs.append(
+            {
+                "a": a["plan"],
+                "b": b["plan"],
+                "kendall_tau": _kendall_tau(a["order"], b["order"]),
+                "steps_with_a_different_element": sum(
+                    x != y for x, y in zip(a["order"][:n], b["order"][:n], strict=True)
+                )
+                / max(n, 1),
+            }
+        )
+    write(
+        args.name,
+        {
+            "benchmark": "whole pavilion plans, replayed and checked",
+            "command": "python bench/pavilion.py " + " ".join(sys.argv[1:]),
+            "design": args.design,
+            "machine": machine(),
+            "plans": rows,
+            "order_differences": pairs,
+        },
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
