@@ -138,6 +138,10 @@ class NlpConfig:
     ipopt_constr_viol_tol: float = 1e-6
     """IPOPT's constraint-violation tolerance (m, rad): what the exact checks build on."""
 
+    ipopt_options: tuple[tuple[str, str | float | int], ...] = ()
+    """Further IPOPT options as (name, value) pairs, applied last (over the ones above):
+    what ``bench/seq_options.py`` compares side by side."""
+
 
 @dataclass(frozen=True)
 class RestartConfig:

@@ -506,6 +506,7 @@ def build_construction_nlp(fleet: Fleet, shape: NlpShape, cfg: NlpConfig) -> Con
             "max_cpu_time": cfg.ipopt_max_cpu_time,
             "print_level": cfg.ipopt_print_level,
             **({"print_timing_statistics": "yes"} if cfg.ipopt_print_level >= 5 else {}),
+            **dict(cfg.ipopt_options),
         },
         None if cfg.compile_dir is None else Path(cfg.compile_dir),
     )

@@ -1,0 +1,144 @@
+"""P_seq under IPOPT option variants, side by side on the same elements (issue #3's 50 ms).
+
+    python bench/seq_options.py [--design samples/pavilion-376.zip] [--limit 40]
+
+The elements are taken in build order (as ``bench/bounds.py``); for each, P_pose runs once with
+the default options and every variant solves P_seq from the same start and hint, in an order
+that rotates from element to element so that no variant always runs first on a noisy machine.
+The next element starts where the default variant's solution ended. A solution counts only
+when the independent replay (coal, at every switch) accepts it.
+
+writes ``bench/results/seq_options.json``: per variant the median and p95 of wall and CPU time,
+IPOPT iterations, the success rate, and the ratio of each median to the default's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from bounds import PAVILION, build_order, replay, stats
+
+from planner import load_design
+from planner.bounds import Deadline, pose_bound, seq_bound
+from planner.config import NlpConfig, PlannerConfig
+from planner.problem import make_problem
+from planner.scene import State
+
+#: name → IPOPT options added to the defaults.
+VARIANTS: dict[str, tuple[tuple[str, Any], ...]] = {
+    "default": (),
+    "limited-memory Hessian": (("hessian_approximation", "limited-memory"),),
+    "adaptive barrier": (("mu_strategy", "adaptive"),),
+    "no NLP scaling": (("nlp_scaling_method", "none"),),
+    "MUMPS without scaling": (("mumps_permuting_scaling", 0), ("mumps_scaling", 0)),
+    "tol 1e-2": (("tol", 1e-2), ("acceptable_tol", 1e-2)),
+}
+
+
+def main() -> int:
+    """Run the variants and write the results."""
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--design", type=Path, default=PAVILION)
+    ap.add_argument("--limit", type=int, default=40)
+    ap.add_argument("--compile-dir", default=str(Path.home() / ".cache" / "montage" / "nlp"))
+    ap.add_argument("--variants", default=",".join(VARIANTS))
+    args = ap.parse_args()
+    names = [v for v in args.variants.split(",") if v]
+    configs = {
+        v: PlannerConfig(
+            nlp=NlpConfig(compile_dir=args.compile_dir or None, ipopt_options=VARIANTS[v])
+        )
+        for v in names
+    }
+    base = configs[names[0]]
+    design = load_design(args.design)
+    order = build_order(design)[: args.limit]
+    problem = make_problem(design, [order[0]], [])
+    start = problem.fleet.home()
+    rows: dict[str, list[dict[str, Any]]] = {v: [] for v in names}
+    t_run = time.perf_counter()
+    for i, eid in enumerate(order):
+        problem = make_problem(design, [eid], order[:i], workspace=problem.workspace, start=start)
+        problem.scene.sync(problem.placed)
+        if not problem.scene.check(State(start), stop_at_first=True).valid:
+            start = problem.fleet.home()
+            problem = make_problem(
+                design, [eid], order[:i], workspace=problem.workspace, start=start
+            )
+        pose = pose_bound(problem, base, Deadline.never())
+        hint = None
+        if pose.feasible and pose.configurations is not None:
+            hint = {problem.fleet.mobile.name: pose.configurations[problem.fleet.mobile.name][-1]}
+        rotated = names[i % len(names) :] + names[: i % len(names)]
+        ends: dict[str, Any] = {}
+        for v in rotated:
+            r = seq_bound(problem.with_hint(hint), configs[v], Deadline.never())
+            ok = r.feasible and replay(problem, r) == ""
+            rows[v].append(
+                {
+                    "element": eid,
+                    "ok": ok,
+                    "wall_s": r.wall_time,
+                    "cpu_s": r.cpu_time,
+                    "iterations": r.iterations,
+                    "restarts": r.restarts,
+                    "first": i == 0,
+                }
+            )
+            if ok:
+                ends[v] = r.final_configuration()
+        if ends.get(names[0]) is not None:
+            start = ends[names[0]]
+        print(
+            f"{i + 1}/{len(order)} {eid}: "
+            + ", ".join(f"{v} {rows[v][-1]['wall_s'] * 1e3:.0f} ms" for v in names),
+            flush=True,
+        )
+    summary: dict[str, Any] = {}
+    for v in names:
+        warm = [r for r in rows[v] if not r["first"]]
+        summary[v] = {
+            "ipopt_options": dict(VARIANTS[v]),
+            "success_rate": sum(r["ok"] for r in rows[v]) / len(rows[v]),
+            "wall_s": stats([r["wall_s"] for r in warm]),
+            "cpu_s": stats([r["cpu_s"] for r in warm]),
+            "iterations": stats([float(r["iterations"]) for r in warm]),
+        }
+    ref = summary[names[0]]
+    for v in names:
+        for key in ("wall_s", "cpu_s"):
+            m, m0 = summary[v][key]["median"], ref[key]["median"]
+            summary[v][f"{key}_median_ratio_to_default"] = m / m0 if m and m0 else None
+    doc = {
+        "benchmark": "P_seq under IPOPT option variants, side by side",
+        "command": "python bench/seq_options.py " + " ".join(sys.argv[1:]),
+        "design": str(args.design),
+        "elements": len(order),
+        "machine": {"cpus": os.cpu_count(), "load_average_at_end": os.getloadavg()},
+        "run_s": time.perf_counter() - t_run,
+        "summary": summary,
+        "per_element": rows,
+    }
+    out = Path(__file__).resolve().parent / "results" / "seq_options.json"
+    out.write_text(json.dumps(doc, indent=1, default=float) + "\n")
+    for v in names:
+        s = summary[v]
+        print(
+            f"{v}: median {s['wall_s']['median'] * 1e3:.0f} ms wall, "
+            f"{s['cpu_s']['median'] * 1e3:.0f} ms CPU, "
+            f"{s['iterations']['median']:.0f} it, success {s['success_rate']:.2f}"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
