@@ -51,6 +51,9 @@ def main() -> int:
     ap.add_argument("--limit", type=int, default=40)
     ap.add_argument("--compile-dir", default=str(Path.home() / ".cache" / "montage" / "nlp"))
     ap.add_argument("--variants", default=",".join(VARIANTS))
+    ap.add_argument(
+        "--out", type=Path, default=Path(__file__).resolve().parent / "results" / "seq_options.json"
+    )
     args = ap.parse_args()
     names = [v for v in args.variants.split(",") if v]
     configs = {
@@ -121,6 +124,7 @@ def main() -> int:
     doc = {
         "benchmark": "P_seq under IPOPT option variants, side by side",
         "command": "python bench/seq_options.py " + " ".join(sys.argv[1:]),
+        "compiled": bool(args.compile_dir),
         "design": str(args.design),
         "elements": len(order),
         "machine": {"cpus": os.cpu_count(), "load_average_at_end": os.getloadavg()},
@@ -128,7 +132,7 @@ def main() -> int:
         "summary": summary,
         "per_element": rows,
     }
-    out = Path(__file__).resolve().parent / "results" / "seq_options.json"
+    out: Path = args.out
     out.write_text(json.dumps(doc, indent=1, default=float) + "\n")
     for v in names:
         s = summary[v]

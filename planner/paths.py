@@ -215,7 +215,10 @@ def plan_paths(
     The signature of :data:`planner.search.PathPlanner`. Never raises for planning failures:
     an infeasible result says which bound gave up and why.
     """
-    opt = options or PathsConfig()
+    if options is None:
+        # P_full's phase NLPs are compiled where the construction NLPs are (if anywhere).
+        options = PathsConfig(full=FullConfig(compile_dir=config.nlp.compile_dir))
+    opt = options
     t0 = time.perf_counter()
     paths_problem = PathProblem(problem, seq, PathCache.of(problem))
     full = solve_full(paths_problem, config, deadline, opt.full)

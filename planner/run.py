@@ -7,6 +7,7 @@ receding-horizon loop of :mod:`planner.horizon`.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from dataclasses import replace
 from typing import Annotated, Any, Literal
@@ -21,6 +22,12 @@ from planner.horizon import HorizonConfig
 from planner.horizon import plan_design as _plan_design
 from planner.plan import Plan
 from planner.search import SearchConfig
+
+#: When this environment variable names a directory, the NLPs (P_pose, P_seq, P_full) are
+#: compiled to machine code there on first use (C, by the system's compiler; minutes per
+#: NLP shape, once per machine) and loaded from there afterwards: the solves run about twice
+#: as fast as in CasADi's virtual machine (bench/results/seq_options*.json).
+NLP_CACHE_ENV = "MONTAGE_NLP_CACHE"
 
 
 def _number_not_text(value: Any) -> Any:
@@ -69,6 +76,7 @@ def configs(params: PlannerParams) -> tuple[PlannerConfig, SearchConfig, Horizon
         base,
         pose=replace(base.pose, seed=params.seed),
         seq=replace(base.seq, seed=params.seed),
+        nlp=replace(base.nlp, compile_dir=os.environ.get(NLP_CACHE_ENV) or None),
     )
     search = SearchConfig(
         stab=StabConfig(psi=params.stability, allow_support=params.allow_support),
