@@ -1,4 +1,5 @@
-"""The ``montage`` command line with the service's commands: serve, worker, submit, token.
+"""The ``montage`` command line with the service's commands: serve, worker, submit, import,
+token.
 
 ``main`` builds the parser from the engine's commands (:func:`planner.cli.add_commands`) and
 these (:func:`add_commands`); it is the console script's entry point, since the planner must
@@ -145,6 +146,26 @@ def cmd_submit(args: argparse.Namespace) -> int:
         client.close()
 
 
+def cmd_import(args: argparse.Namespace) -> int:
+    """``montage import PLAN --design-id N --server URL``: store a plan made by ``montage plan``
+    as a finished job of design N, to review, compare and download like any other."""
+    from backend.client import ApiError, MontageClient
+
+    client = MontageClient(args.server, token=args.token or os.environ.get("MONTAGE_TOKEN"))
+    try:
+        job = client.import_plan(args.design_id, Path(args.plan))
+    except ApiError as exc:
+        print(f"refused ({exc.status}): {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:
+        print(f"cannot read {args.plan}: {exc}", file=sys.stderr)
+        return 1
+    finally:
+        client.close()
+    print(f"job {job['id']} {job['status']}: {args.server.rstrip('/')}/api/jobs/{job['id']}")
+    return 0
+
+
 def _store_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--database-url", help="SQLAlchemy URL (default: sqlite under --data-dir)")
     p.add_argument("--data-dir", type=Path, help="folder of the default SQLite file (./var)")
@@ -191,6 +212,13 @@ def add_commands(sub: Any) -> None:
     p.add_argument("--wait", action="store_true", help="follow the job to its end")
     p.add_argument("-o", "--output", help="write the plan here (with --wait)")
     p.set_defaults(func=cmd_submit)
+
+    p = sub.add_parser("import", help="store a plan made by `montage plan` as a job on a server")
+    p.add_argument("plan", help="a montage.plan/1 JSON file")
+    p.add_argument("--design-id", type=int, required=True, help="the stored design it is for")
+    p.add_argument("--server", required=True, help="e.g. http://127.0.0.1:8000")
+    p.add_argument("--token", help="API token (or MONTAGE_TOKEN)")
+    p.set_defaults(func=cmd_import)
 
 
 def build_parser() -> argparse.ArgumentParser:

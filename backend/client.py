@@ -5,6 +5,7 @@
 >>> job = c.create_job(design["id"], {"stability": "statics"})
 >>> final = c.follow(job["id"], on_event=print)
 >>> Path("plan.json").write_bytes(c.plan(job["id"]))
+>>> c.import_plan(design["id"], Path("offline-plan.json"))  # a plan from `montage plan`
 """
 
 from __future__ import annotations
@@ -92,6 +93,13 @@ class MontageClient:
     def create_job(self, design_id: int, params: dict[str, Any] | None = None) -> dict[str, Any]:
         """Queue a planning job."""
         r = self.http.post("/api/jobs", json={"design_id": design_id, "params": params or {}})
+        result: dict[str, Any] = self._json(r)
+        return result
+
+    def import_plan(self, design_id: int, path: Path) -> dict[str, Any]:
+        """Store a ``montage.plan/1`` file made offline as a finished job of the design."""
+        files = {"plan": (path.name, path.read_bytes(), "application/json")}
+        r = self.http.post("/api/jobs/import", files=files, data={"design_id": str(design_id)})
         result: dict[str, Any] = self._json(r)
         return result
 

@@ -84,21 +84,29 @@ def allowed_methods(request: Request) -> list[str]:
     """Every method the published API documents at this path.
 
     Starlette answers a wrong method with the ``Allow`` of the first route that matched the
-    path only, while a path here has one route per method (GET and POST /api/designs).
+    path only, while a path here has one route per method (GET and POST /api/designs). A path
+    documented as it is (``/api/jobs/import``) has its own methods only, not those of a
+    template it also matches (``/api/jobs/{job_id}``).
     """
     app = request.app
     table: list[tuple[re.Pattern[str], set[str]]] | None = getattr(app.state, "allow_table", None)
-    if table is None:
-        table = []
+    literal: dict[str, set[str]] | None = getattr(app.state, "allow_literal", None)
+    if table is None or literal is None:
+        table, literal = [], {}
         for path, operations in app.openapi().get("paths", {}).items():
+            methods = {m.upper() for m in operations}
+            if "{" not in path:
+                literal[path] = methods
             pattern = re.compile("^" + re.sub(r"\\\{[^/]+?\\\}", "[^/]+", re.escape(path)) + "$")
-            table.append((pattern, {m.upper() for m in operations}))
-        app.state.allow_table = table
-    methods: set[str] = set()
+            table.append((pattern, methods))
+        app.state.allow_table, app.state.allow_literal = table, literal
+    if request.url.path in literal:
+        return sorted(literal[request.url.path])
+    found: set[str] = set()
     for pattern, ops in table:
         if pattern.match(request.url.path):
-            methods |= ops
-    return sorted(methods)
+            found |= ops
+    return sorted(found)
 
 
 async def _http_error(request: Request, exc: Exception) -> JSONResponse:

@@ -31,7 +31,7 @@ from pydantic import ValidationError
 from backend.jobs.protocol import ERROR, RESULT, ChildSpec
 from backend.schemas.designs import DesignOptions
 from backend.services.designs import load_options
-from backend.services.queue import Claim, JobInput, JobQueue
+from backend.services.queue import Claim, JobInput, JobQueue, plan_outcome
 from backend.settings import Settings
 from backend.store import models as m
 from planner.plan import Plan, PlanStep, PlanSummary
@@ -278,14 +278,7 @@ class Supervisor:
         plan_path = folder / "plan.json"
         if result is not None and rc == 0 and plan_path.exists():
             plan = Plan.from_json(plan_path.read_bytes())
-            if cancelled_at is not None or plan.status == "cancelled":
-                status = m.CANCELLED
-            else:
-                status = m.FAILED if plan.status == "failed" else m.SUCCEEDED
-            failure = None
-            if status == m.FAILED:
-                reasons = "; ".join(f"{f.element}: {f.reason}" for f in plan.summary.failures)
-                failure = {"code": "planning-failed", "detail": reasons or "the run failed"}
+            status, failure = plan_outcome(plan, cancelled=cancelled_at is not None)
             self.queue.finish(claim, status, plan=plan, error=failure)
             return status
         if cancelled_at is not None:

@@ -1,20 +1,28 @@
-"""Jobs for the API: create (with the per-account limit), list, get, cancel, read events."""
+"""Jobs for the API: create (with the per-account limit), import a plan made elsewhere, list,
+get, cancel, read events."""
 
 from __future__ import annotations
 
+import json
 import logging
-from collections.abc import Callable
+from collections import Counter
+from collections.abc import Callable, Collection
 from dataclasses import dataclass
+from typing import Any
 
+from pydantic import ValidationError
 from sqlalchemy import func, select
 
-from backend.errors import ConflictError, TooManyJobsError
+from backend.errors import ConflictError, InvalidInputError, TooManyJobsError
 from backend.schemas.jobs import JobCreate, JobProgress, JobPublic, JobsPublic, PlannerParams
 from backend.services import owned
+from backend.services.designs import DesignService, clean_filename
 from backend.services.events import append_events
+from backend.services.queue import close_job, plan_outcome, store_plan
 from backend.settings import Settings
 from backend.store import Store
 from backend.store import models as m
+from planner.plan import PLAN_FORMAT, Plan
 
 log = logging.getLogger(__name__)
 
@@ -44,6 +52,86 @@ def public(row: m.Job) -> JobPublic:
         started_at=row.started_at,
         finished_at=row.finished_at,
     )
+
+
+#: Validation errors of a plan file quoted in its problem.
+QUOTED_ERRORS = 5
+
+
+def _where(loc: tuple[int | str, ...]) -> str:
+    return ".".join(map(str, loc)) or "the document"
+
+
+def read_plan(data: bytes) -> Plan:
+    """``data`` as a ``montage.plan/1`` plan, or a problem saying what is wrong with it."""
+    try:
+        plan = Plan.from_json(data)
+    except ValidationError as exc:
+        errors = exc.errors(include_url=False, include_input=False, include_context=False)
+        if errors and errors[0]["type"] == "json_invalid":
+            raise InvalidInputError(
+                f"the plan file is not JSON: {errors[0]['msg']}", code="plan-invalid", field="plan"
+            ) from exc
+        where = "; ".join(f"{_where(e['loc'])}: {e['msg']}" for e in errors[:QUOTED_ERRORS])
+        raise InvalidInputError(
+            f"the plan file is not a {PLAN_FORMAT} plan ({len(errors)} error(s)): {where}",
+            code="plan-invalid",
+            field="plan",
+            errors=[
+                {"loc": list(e["loc"]), "msg": e["msg"], "type": e["type"]}
+                for e in errors[:QUOTED_ERRORS]
+            ],
+        ) from exc
+    try:
+        json.dumps(plan.model_dump(mode="json"), allow_nan=False)
+    except ValueError as exc:
+        raise InvalidInputError(
+            "the plan holds a number that is not finite (NaN or infinity)",
+            code="plan-invalid",
+            field="plan",
+        ) from exc
+    return plan
+
+
+def _check_steps(plan: Plan, elements: Collection[str], design: str) -> None:
+    """Refuse steps naming elements ``design`` lacks, or two steps of one order or element."""
+    known = set(elements)
+    for i, st in enumerate(plan.steps):
+        named = [st.element, *(a.element for a in st.actions), *st.support_parts]
+        unknown = [e for e in named if e not in known]
+        if unknown:
+            raise InvalidInputError(
+                f"step {st.order} of the plan names element {unknown[0]!r}, which design "
+                f"{design} does not have",
+                code="plan-element-unknown",
+                element=unknown[0],
+                field=f"steps[{i}]",
+            )
+    for what, counts in (
+        ("order", Counter(str(st.order) for st in plan.steps)),
+        ("element", Counter(repr(st.element) for st in plan.steps)),
+    ):
+        twice = [k for k, n in counts.items() if n > 1]
+        if twice:
+            raise InvalidInputError(
+                f"more than one step of the plan has {what} {twice[0]}",
+                code="plan-steps-repeated",
+                field="steps",
+            )
+
+
+def _params(plan: Plan) -> PlannerParams:
+    """The planner parameters of a plan (keys that are no planner parameter are left out)."""
+    given = {k: v for k, v in plan.parameters.items() if k in PlannerParams.model_fields}
+    try:
+        return PlannerParams.model_validate(given)
+    except ValidationError as exc:
+        where = "; ".join(f"{_where(e['loc'])}: {e['msg']}" for e in exc.errors()[:QUOTED_ERRORS])
+        raise InvalidInputError(
+            f"the plan's parameters are not the planner's: {where}",
+            code="plan-invalid",
+            field="parameters",
+        ) from exc
 
 
 class JobService:
@@ -87,6 +175,69 @@ class JobService:
             result = public(job)
         log.info("job %d queued for design %d", result.id, result.design_id)
         self.notify()
+        return result
+
+    def import_plan(
+        self,
+        account_id: int,
+        design_id: int,
+        data: bytes,
+        filename: str | None,
+        designs: DesignService,
+    ) -> JobPublic:
+        """A finished job of one of the account's designs holding the plan file ``data``
+        (``montage.plan/1``, made by ``montage plan`` elsewhere), stored as a run's plan is.
+
+        Refused unless the plan was made for this very design (its content hash) and its steps
+        name only the design's elements; its status gives the job's as a run's would.
+        """
+        design = designs.get(account_id, design_id)
+        plan = read_plan(data)
+        label = f"{design.name!r} (id {design.id}, hash {design.content_hash[:12]}…)"
+        if plan.design_hash != design.content_hash:
+            raise InvalidInputError(
+                f"the plan was made for design {plan.design_name!r} "
+                f"(hash {plan.design_hash[:12] or 'none'}…), not for {label}",
+                code="plan-design-mismatch",
+                field="design_hash",
+            )
+        _check_steps(plan, designs.element_ids(account_id, design_id), label)
+        params = _params(plan)
+        status, error = plan_outcome(plan)
+        imported: dict[str, Any] = {
+            "type": "job_imported",
+            "detail": "imported from a file",
+            "filename": clean_filename(filename),
+            "plan_status": plan.status,
+            "parts_placed": plan.summary.parts_placed,
+            "parts_total": plan.summary.parts_total,
+        }
+        with self.store.write() as s:
+            row = owned(s, m.Design, design_id, account_id)
+            if row.content_hash != plan.design_hash:  # replaced meanwhile (never, today)
+                raise ConflictError(f"design {design_id} changed", code="design-changed")
+            job = m.Job(
+                account_id=account_id,
+                design_id=design_id,
+                params=params.model_dump(mode="json"),
+                status=status,
+                progress={"placed": 0, "total": row.elements, "fraction": 0.0},
+            )
+            s.add(job)
+            s.flush()
+            append_events(s, job.id, [imported])
+            store_plan(self.store, s, job.id, plan)
+            close_job(s, job, status, error)
+            s.flush()
+            s.refresh(job)
+            result = public(job)
+        log.info(
+            "job %d imported for design %d: %s plan, %d steps",
+            result.id,
+            design_id,
+            plan.status,
+            len(plan.steps),
+        )
         return result
 
     def page(

@@ -96,6 +96,43 @@ def _step_rows(job_id: int, steps: Sequence[StepModel]) -> list[dict[str, Any]]:
     ]
 
 
+def plan_outcome(plan: Plan, *, cancelled: bool = False) -> tuple[str, dict[str, Any] | None]:
+    """The job status a finished plan gives, and the error of a failed one.
+
+    A complete or partial plan succeeds (the plan keeps its own status), a failed one fails
+    with the reasons of its failures, a cancelled one (or any, when ``cancelled``) is cancelled.
+    """
+    if cancelled or plan.status == "cancelled":
+        return m.CANCELLED, None
+    if plan.status != "failed":
+        return m.SUCCEEDED, None
+    reasons = "; ".join(f"{f.element}: {f.reason}" for f in plan.summary.failures)
+    return m.FAILED, {"code": "planning-failed", "detail": reasons or "the run failed"}
+
+
+def store_plan(store: Store, s: Session, job_id: int, plan: Plan) -> None:
+    """Store a finished plan of ``job_id``: its steps (those not stored yet) and its header."""
+    store.insert_ignore(s, STEPS, _step_rows(job_id, plan.steps), ["job_id", "step_order"])
+    header = plan.model_dump(mode="json", exclude={"steps"})
+    s.merge(m.Plan(job_id=job_id, status=plan.status, header=header))
+    s.flush()
+
+
+def close_job(s: Session, job: m.Job, status: str, error: dict[str, Any] | None = None) -> None:
+    """End ``job`` with ``status`` (and ``error``): progress from its steps, ``job_finished``."""
+    job.status = status
+    job.error = error
+    job.finished_at = m.utcnow()
+    job.lease_owner = None
+    job.lease_expires_at = None
+    job.progress = _progress(s, job, [])
+    append_events(
+        s,
+        job.id,
+        [{"type": "job_finished", "status": status, "error": error, **job.progress}],
+    )
+
+
 class JobQueue:
     """Claims and lease-fenced writes on the job table."""
 
@@ -214,43 +251,20 @@ class JobQueue:
             if job is None:
                 return False
             if plan is not None:
-                self.store.insert_ignore(
-                    s,
-                    STEPS,
-                    _step_rows(claim.job_id, plan.steps),
-                    ["job_id", "step_order"],
-                )
-                header = plan.model_dump(mode="json", exclude={"steps"})
-                s.merge(m.Plan(job_id=claim.job_id, status=plan.status, header=header))
-                s.flush()
-            self._close(s, job, status, error)
+                store_plan(self.store, s, claim.job_id, plan)
+            close_job(s, job, status, error)
         log.info("job %d %s", claim.job_id, status)
         return True
 
-    def _close(
-        self, s: Session, job: m.Job, status: str, error: dict[str, Any] | None = None
-    ) -> None:
-        job.status = status
-        job.error = error
-        job.finished_at = m.utcnow()
-        job.lease_owner = None
-        job.lease_expires_at = None
-        job.progress = _progress(s, job, [])
-        append_events(
-            s,
-            job.id,
-            [{"type": "job_finished", "status": status, "error": error, **job.progress}],
-        )
-
     def _requeue_or_fail(self, s: Session, job: m.Job, reason: str) -> str:
         if job.cancel_requested:
-            self._close(s, job, m.CANCELLED)
+            close_job(s, job, m.CANCELLED)
         elif job.attempts >= self.settings.max_attempts:
             error = {
                 "code": "attempts-exhausted",
                 "detail": f"the job was started {job.attempts} times; the last time: {reason}",
             }
-            self._close(s, job, m.FAILED, error)
+            close_job(s, job, m.FAILED, error)
         else:
             job.status = m.QUEUED
             job.lease_owner = None

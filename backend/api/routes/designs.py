@@ -21,6 +21,20 @@ CHUNK = 1024 * 1024
 _ID = re.compile(r"^[^\s,]{1,200}$")
 
 
+def read_upload(file: UploadFile, limit: int) -> bytes:
+    """The uploaded file's bytes, read in chunks and refused as soon as they pass ``limit``."""
+    chunks: list[bytes] = []
+    size = 0
+    while chunk := file.file.read(CHUNK):
+        size += len(chunk)
+        if size > limit:
+            raise PayloadTooLargeError(
+                f"the upload is over the limit of {limit} bytes", limit=limit
+            )
+        chunks.append(chunk)
+    return b"".join(chunks)
+
+
 def _supports(text: str | None) -> list[str]:
     ids = [s.strip() for s in (text or "").split(",") if s.strip()]
     bad = [s for s in ids if not _ID.match(s)]
@@ -55,18 +69,9 @@ def upload_design(
 
     A design that does not load comes back as a problem naming the element and field.
     """
-    limit = state.settings.max_upload_bytes
-    chunks: list[bytes] = []
-    size = 0
-    while chunk := file.file.read(CHUNK):
-        size += len(chunk)
-        if size > limit:
-            raise PayloadTooLargeError(
-                f"the upload is over the limit of {limit} bytes", limit=limit
-            )
-        chunks.append(chunk)
+    data = read_upload(file, state.settings.max_upload_bytes)
     options = DesignOptions(supports=_supports(supports), overlaps=overlaps, up_axis=up_axis)
-    design = designs.upload(account, b"".join(chunks), file.filename, options, name=name)
+    design = designs.upload(account, data, file.filename, options, name=name)
     response.headers["Location"] = f"/api/designs/{design.id}"
     return design
 

@@ -1,16 +1,18 @@
-"""``/api/jobs``: create, list, get, cancel, and the event stream (SSE)."""
+"""``/api/jobs``: create, import, list, get, cancel, and the event stream (SSE)."""
 
 from __future__ import annotations
 
 import time
 from collections.abc import AsyncIterator
-from typing import Annotated
+from typing import Annotated, NoReturn
 
 import anyio
-from fastapi import APIRouter, Depends, Header, Query, Response, status
+from fastapi import APIRouter, Depends, File, Form, Header, Query, Response, UploadFile, status
 from fastapi.sse import EventSourceResponse, ServerSentEvent
+from starlette.exceptions import HTTPException as StarletteHTTPException
 
-from backend.api.deps import AccountDep, JobsDep, StateDep
+from backend.api.deps import AccountDep, DesignsDep, JobsDep, StateDep
+from backend.api.routes.designs import read_upload
 from backend.schemas.common import MAX_ID, IdPath, Limit, Offset, problem_responses
 from backend.schemas.jobs import JobCreate, JobPublic, JobsPublic, JobStatus
 
@@ -35,6 +37,41 @@ def create_job(
     job = jobs.create(account, request)
     response.headers["Location"] = f"/api/jobs/{job.id}"
     return job
+
+
+@router.post(
+    "/import",
+    status_code=status.HTTP_201_CREATED,
+    response_model=JobPublic,
+    responses=problem_responses(400, 401, 404, 409, 413, 422),
+    summary="Import a plan made by `montage plan` as a finished job of one of your designs",
+)
+def import_job(
+    account: AccountDep,
+    jobs: JobsDep,
+    designs: DesignsDep,
+    state: StateDep,
+    response: Response,
+    design_id: Annotated[int, Form(ge=1, le=MAX_ID, description="The design it was made for.")],
+    plan: Annotated[UploadFile, File(description="A montage.plan/1 JSON file.")],
+) -> JobPublic:
+    """Store a plan made offline as a job of the design, as if the service had planned it: its
+    plan, steps, CSV, reports and 3D review are then those of any job. The job's status follows
+    the plan's (complete or partial: succeeded); its first event says it was imported.
+
+    Refused, as a problem saying why, unless the plan was made for this design (its content
+    hash) and its steps name only the design's elements.
+    """
+    data = read_upload(plan, state.settings.max_upload_bytes)
+    job = jobs.import_plan(account, design_id, data, plan.filename, designs)
+    response.headers["Location"] = f"/api/jobs/{job.id}"
+    return job
+
+
+@router.api_route("/import", methods=["GET", "HEAD"], include_in_schema=False, response_model=None)
+def import_job_wrong_method() -> NoReturn:
+    """405, not the 422 of ``GET /api/jobs/{job_id}`` with the id ``import``."""
+    raise StarletteHTTPException(status.HTTP_405_METHOD_NOT_ALLOWED, "Method Not Allowed")
 
 
 @router.get("", response_model=JobsPublic, responses=problem_responses(401, 422))
