@@ -118,4 +118,4 @@ def test_the_parser_has_the_engine_and_the_service_commands() -> None:
     parser = build_parser()
     sub = next(a for a in parser._actions if a.dest == "command")
     expected = {"validate", "schema", "samples", "serve", "worker", "submit", "import", "token"}
-    assert expected <= set(sub.choices)
+    assert expected <= set(sub.choices or ())
