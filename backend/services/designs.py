@@ -121,19 +121,22 @@ class DesignService:
         with self.store.read() as s:
             return _public(owned(s, Design, design_id, account_id))
 
-    def element_ids(self, account_id: int, design_id: int) -> list[str]:
-        """The ids of a stored design's elements, as the engine loads it (seconds for a big
-        design: one of the bounded validations)."""
+    def engine_design(self, account_id: int, design_id: int) -> planner.Design:
+        """A stored design as the engine loads it (seconds for a big design: one of the
+        bounded validations); a design that no longer loads is a conflict, in words."""
         options = self.get(account_id, design_id).options
         filename, data = self.file(account_id, design_id)
         with self._validations:
             try:
-                design = planner.load_design(data, **load_options(options, self.settings, filename))
+                return planner.load_design(data, **load_options(options, self.settings, filename))
             except planner.DesignError as exc:
                 raise ConflictError(
                     f"design {design_id} no longer loads: {exc}", code="design-unloadable"
                 ) from exc
-        return [e.id for e in design.elements]
+
+    def element_ids(self, account_id: int, design_id: int) -> list[str]:
+        """The ids of a stored design's elements, as the engine loads it."""
+        return [e.id for e in self.engine_design(account_id, design_id).elements]
 
     def find_upload(self, account_id: int, filename: str, data: bytes) -> DesignPublic | None:
         """The account's newest design uploaded from these very bytes under this name, if any."""

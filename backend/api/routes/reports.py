@@ -21,9 +21,8 @@ from fastapi.responses import HTMLResponse, Response
 
 import planner
 from backend.api.deps import AccountDep, DesignsDep, JobsDep, PlansDep, StateDep
-from backend.errors import ConflictError, ServiceError
+from backend.errors import ServiceError
 from backend.schemas.common import IdPath, problem_responses
-from backend.services.designs import load_options
 from planner.plan import Plan
 
 router = APIRouter(prefix="/jobs/{job_id}", tags=["reports"])
@@ -74,18 +73,10 @@ def _renderer(
     document = plans.document(account, job_id)
     job = jobs.get(account, job_id)
     options = designs.get(account, job.design_id).options
-    filename, data = designs.file(account, job.design_id)
     state_key = hashlib.sha256(document.encode() + options.model_dump_json().encode()).hexdigest()
 
     def inputs() -> tuple[Plan, planner.Design]:
-        plan = Plan.from_json(document)
-        try:
-            design = planner.load_design(data, **load_options(options, state.settings, filename))
-        except planner.DesignError as exc:
-            raise ConflictError(
-                f"the design of job {job_id} no longer loads: {exc}", code="design-unloadable"
-            ) from exc
-        return plan, design
+        return Plan.from_json(document), designs.engine_design(account, job.design_id)
 
     def html() -> bytes:
         from planner.report import render_html
