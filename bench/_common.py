@@ -89,7 +89,14 @@ def _verify(plan: Plan, design: Design) -> dict[str, Any]:
         return {"available": False}
     report = verify_plan(plan, design)
     violations = getattr(report, "violations", ())
-    return {"available": True, "violations": len(violations)}
+    return {
+        "available": True,
+        "violations": len(violations),
+        "first": [
+            f"{v.kind} at step {v.step} ({v.element}), t = {v.time:.2f} s: {v.detail}"
+            for v in violations[:10]
+        ],
+    }
 
 
 def write(name: str, doc: dict[str, Any]) -> Path:

@@ -33,10 +33,13 @@ def main() -> int:
     )
     ap.add_argument("--stability", choices=["neighbors", "statics"], default="neighbors")
     ap.add_argument("--no-paths", action="store_true")
+    ap.add_argument("--save-plan", type=Path, help="also write the plan there")
     args = ap.parse_args()
     design = load_design(args.design)
     params = {"stability": args.stability, "paths": not args.no_paths, "t_subgoal": 60}
     plan, figures = run(design, params, verify=not args.no_paths)
+    if args.save_plan:
+        args.save_plan.write_text(plan.to_json())
     model = StaticsModel.build(design)
     order = [s.element for s in plan.steps]
     unstable = [

@@ -455,10 +455,17 @@ class PathChecker:
             j = int(np.searchsorted(moved, moved[i] + max(d, 0.0) / 2, side="right")) - 1
             i = max(i + 1, min(j, m - 1))
         contacts = self.contacts(phase)
+        slack = self.scene.config.penetration_tolerance
         for end, origin, direction in (("start", 0, 1), ("end", len(td) - 1, -1)):
             for p in [p for p, e in contacts.items() if e == end]:
+                # In contact next to that end, a tool may sink into what it touches no deeper
+                # than it does at the end: a gripper that cuts through the element on its
+                # way to the face it takes it by is colliding, however contiguous the run.
+                limit = hits[origin].get(p, 0.0) + slack
                 i = origin
-                while 0 <= i < len(hits) and (p in hits[i] or i == origin):
+                while 0 <= i < len(hits) and (
+                    i == origin or (p in hits[i] and hits[i][p] <= limit)
+                ):
                     hits[i].pop(p, None)
                     i += direction
         out = [PathHit(i, float(td[i]), h) for i, h in enumerate(hits) if h]
