@@ -151,3 +151,36 @@ def test_full_bound_stops_at_a_passed_deadline(second: PathProblem) -> None:
     result = full_bound(second, PlannerConfig(), Deadline.after(-1.0))
     assert result.status is BoundStatus.TIMEOUT
     assert "deadline" in result.reason
+
+
+def test_a_tool_that_cuts_into_the_element_before_touching_it_collides(
+    second: PathProblem,
+) -> None:
+    """The handover's touch exempts the mobile robot's gripper only as deep as it rests on the
+    element at the end: a path that drives the gripper 6 cm into the element and back out
+    onto the face it takes it by is a collision, though the run of hits reaches the end."""
+    fleet = second.bound.fleet
+    mobile = fleet.mobile
+    phase = second.phases[2]
+    assert phase.action == "handover"
+    q1 = phase.q1[mobile.name]
+    T_tool = mobile.tool_pose(q1)
+    T_e = phase.element_pose(phase.q1, fleet)
+    inward = T_e[:3, 3] - T_tool[:3, 3]
+    inward[2] = 0.0
+    inward /= np.linalg.norm(inward)
+    q_in = q1.copy()
+    q_in[list(mobile.joint_names).index("x")] += 0.06 * inward[0]
+    q_in[list(mobile.joint_names).index("y")] += 0.06 * inward[1]
+    path = {a: np.stack([phase.q1[a], phase.q1[a], phase.q1[a]]) for a in phase.q1}
+    path[mobile.name][1] = q_in
+    checker = second.cache.checker(second.bound)
+    second.bound.scene.sync(phase.placed)
+    hits, _ = checker.check(phase, np.array([0.0, 0.5, 1.0]), path, 0.01)
+    pair = (f"{mobile.name}/gripper", f"held:{phase.element}")
+    deep = [h for h in hits if pair in h.pairs]
+    assert deep and max(h.pairs[pair] for h in deep) > 0.03
+    # Resting on the face the whole way (the path standing still at its end) is no collision.
+    still = {a: np.stack([phase.q1[a]] * 3) for a in phase.q1}
+    hits, _ = checker.check(phase, np.array([0.0, 0.5, 1.0]), still, 0.01)
+    assert not [h for h in hits if pair in h.pairs]
