@@ -73,9 +73,9 @@ def test_phases_follow_the_skeleton_and_its_modes(second: PathProblem) -> None:
             np.testing.assert_array_equal(p.q1[a], q[a][k + 1])
     # The element is where its holder's grasp puts it at both ends of every held phase.
     fleet = second.bound.fleet
-    for a, b in itertools.pairwise(phases):
+    for before, after in itertools.pairwise(phases):
         np.testing.assert_allclose(
-            a.element_pose(a.q1, fleet), b.element_pose(b.q0, fleet), atol=1e-6
+            before.element_pose(before.q1, fleet), after.element_pose(after.q0, fleet), atol=1e-6
         )
 
 
