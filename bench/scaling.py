@@ -10,6 +10,7 @@ promises; a planner that re-optimised the whole sequence would be quadratic or w
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import tempfile
 from pathlib import Path
@@ -30,7 +31,18 @@ def main() -> int:
     ap.add_argument("--sizes", default="50,100,200,376,750")
     ap.add_argument("--no-paths", action="store_true")
     ap.add_argument("--stability", choices=["neighbors", "statics"], default="neighbors")
+    ap.add_argument(
+        "--replot", action="store_true", help="recompute the slopes and the plot of the results"
+    )
     args = ap.parse_args()
+    name = "scaling" + ("-no-paths" if args.no_paths else "")
+    if args.replot:
+        doc = json.loads((RESULTS / f"{name}.json").read_text())
+        doc["slope"] = _slope(doc["runs"], "wall_seconds")
+        doc["cpu_slope"] = _slope(doc["runs"], "cpu_seconds")
+        write(name, doc)
+        _plot(doc["runs"], RESULTS / f"{name}.png")
+        return 0
     sizes = [int(s) for s in args.sizes.split(",")]
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -40,12 +52,7 @@ def main() -> int:
             design = load_design(path)
             _plan, figures = run(design, {"stability": args.stability, "paths": not args.no_paths})
             rows.append(figures)
-            ok = [r for r in rows if r["placed"]]
-            slope = None
-            if len(ok) >= 2:
-                x = np.log([r["elements"] for r in ok])
-                y = np.log([r["wall_seconds"] for r in ok])
-                slope = float(np.polyfit(x, y, 1)[0])
+            slope, cpu_slope = _slope(rows, "wall_seconds"), _slope(rows, "cpu_seconds")
             write(
                 "scaling" + ("-no-paths" if args.no_paths else ""),
                 {
@@ -54,6 +61,7 @@ def main() -> int:
                     "machine": machine(),
                     "target_slope": 1.2,
                     "slope": slope,
+                    "cpu_slope": cpu_slope,
                     "runs": rows,
                 },
             )
@@ -66,6 +74,16 @@ def main() -> int:
     return 0
 
 
+def _slope(rows: list[dict], key: str) -> float | None:
+    """The log-log slope of ``key`` against the element count (runs that placed parts)."""
+    ok = [r for r in rows if r["placed"]]
+    if len(ok) < 2:
+        return None
+    x = np.log([r["elements"] for r in ok])
+    y = np.log([r[key] for r in ok])
+    return float(np.polyfit(x, y, 1)[0])
+
+
 def _plot(rows: list[dict], path: Path) -> None:
     import matplotlib
 
@@ -75,7 +93,9 @@ def _plot(rows: list[dict], path: Path) -> None:
     fig, ax = plt.subplots(figsize=(5, 4))
     n = [r["elements"] for r in rows]
     t = [r["wall_seconds"] for r in rows]
-    ax.loglog(n, t, "o-", label="Montage")
+    c = [r["cpu_seconds"] for r in rows]
+    ax.loglog(n, t, "o-", label=f"wall (slope {_slope(rows, 'wall_seconds') or 0:.2f})")
+    ax.loglog(n, c, "s-", label=f"CPU (slope {_slope(rows, 'cpu_seconds') or 0:.2f})")
     ax.loglog(n, [t[0] * x / n[0] for x in n], "--", color="grey", label="linear")
     ax.set_xlabel("segments")
     ax.set_ylabel("planning time (s)")

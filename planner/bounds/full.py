@@ -93,8 +93,16 @@ class FullConfig:
     steps: int = 10
     """n_t: waypoints per phase (the phase's end is the last)."""
 
-    smooth_steps: int = 16
-    """n_t of the smoothing solve that starts from an RRT path (§IV-F): RRT paths bend more."""
+    smooth_steps: int = 10
+    """n_t of the smoothing solve that starts from an RRT path (§IV-F). OMPL's simplifier
+    leaves a few vertices, which ``steps`` waypoints resolve; at ``steps`` the smoothing solve
+    is the compiled phase NLP (with ``compile_dir``), four times faster than a second shape in
+    the virtual machine. A smoothing solve that fails keeps the RRT path itself."""
+
+    contact_slack: float = 0.01
+    """Next to a phase's end, a tool in contact with what it takes or lets go may sink into
+    it this much (m) deeper than it does at the end (an approach tilted within the grasp's
+    approach angle); deeper is a collision, however contiguous the run."""
 
     margin: float = 0.02
     """Clearance (m) the NLP keeps between robots, held element and obstacles."""
@@ -273,9 +281,16 @@ class PathChecker:
     is not in the scene; its mesh is checked against the robots here.
     """
 
-    def __init__(self, problem: BoundProblem, meshes: ElementMeshes, distances: _Distances) -> None:
+    def __init__(
+        self,
+        problem: BoundProblem,
+        meshes: ElementMeshes,
+        distances: _Distances,
+        contact_slack: float = FullConfig.contact_slack,
+    ) -> None:
         """A checker of one subgoal's world."""
         self.problem = problem
+        self.contact_slack = contact_slack
         self.distances = distances
         self.scene = problem.scene
         self.fleet = problem.fleet
@@ -455,7 +470,7 @@ class PathChecker:
             j = int(np.searchsorted(moved, moved[i] + max(d, 0.0) / 2, side="right")) - 1
             i = max(i + 1, min(j, m - 1))
         contacts = self.contacts(phase)
-        slack = self.scene.config.penetration_tolerance
+        slack = self.contact_slack
         for end, origin, direction in (("start", 0, 1), ("end", len(td) - 1, -1)):
             for p in [p for p, e in contacts.items() if e == end]:
                 # In contact next to that end, a tool may sink into what it touches no deeper
