@@ -95,6 +95,7 @@ def main() -> int:
     ap.add_argument("--no-paths", action="store_true")
     ap.add_argument("--time-limit", type=float, default=None)
     ap.add_argument("--from-plans", nargs="*", type=Path, default=[])
+    ap.add_argument("--save-plans", type=Path, help="write each run's plan into this folder")
     args = ap.parse_args()
     grid = GRID
     if args.runs:
@@ -109,7 +110,11 @@ def main() -> int:
         params = {"stability": psi, "n_max": n_max, "paths": not args.no_paths}
         if args.time_limit:
             params["time_limit_s"] = args.time_limit
-        _plan, figures = run(design, params)
+        plan, figures = run(design, params)
+        if args.save_plans:
+            args.save_plans.mkdir(parents=True, exist_ok=True)
+            name = f"{psi}-{n_max}{'' if params['paths'] else '-no-paths'}.json"
+            (args.save_plans / name).write_text(plan.to_json())
         figures["source"] = "table3"
         rows.append(figures)
         _write(args, rows)

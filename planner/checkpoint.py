@@ -60,7 +60,9 @@ def partial_plan(events: Iterable[dict[str, Any]]) -> Plan:
     horizon: list[int] = []
     failures: list[Failure] = []
     retries: dict[str, int] = {}
+    elapsed = 0.0
     for e in events:
+        elapsed = max(elapsed, float(e.get("elapsed", 0.0)))
         if e["type"] == "header":
             header = e
         elif e["type"] == "subgoal_solved":
@@ -73,10 +75,15 @@ def partial_plan(events: Iterable[dict[str, Any]]) -> Plan:
             for element in again:
                 retries[element] = retries.get(element, 0) + 1
             failures = [f for f in failures if f.element not in again and f.bound != "stab"]
+    bound_seconds: dict[str, float] = {}
+    for step in steps:
+        for t in step.timings:
+            bound_seconds[t.bound] = bound_seconds.get(t.bound, 0.0) + t.seconds
     summary = PlanSummary(
         parts_total=0,
         parts_placed=len(steps),
-        planning_seconds=0.0,
+        planning_seconds=elapsed,
+        bound_seconds=bound_seconds,
         construction_seconds=sum(s.duration for s in steps),
         subgoals=len(horizon),
         failures=failures,

@@ -158,7 +158,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
             steps = [s.model_dump() for s in resume.steps if s.subgoal == g]
             checkpoint({"type": "subgoal_solved", "n_h": n_h, "steps": steps})
         failures = [f.model_dump() for f in resume.summary.failures]
-        checkpoint({"type": "set_aside", "failures": failures})
+        elapsed = resume.summary.planning_seconds
+        checkpoint({"type": "set_aside", "failures": failures, "elapsed": elapsed})
 
     def on_event(event: dict[str, Any]) -> None:
         checkpoint(event)

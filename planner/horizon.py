@@ -168,6 +168,7 @@ def plan_design(
                     "subgoal": run.subgoal,
                     "n_h": run.n_h,
                     "seconds": seconds,
+                    "elapsed": previous_seconds + time.perf_counter() - t_start,
                     "parts_placed": len(run.placed),
                     "steps": [s.model_dump() for s in steps],
                     "estimate_left": _estimate(run, total, time.perf_counter() - t_start),
@@ -203,6 +204,7 @@ def plan_design(
             {
                 "type": "set_aside",
                 "failures": [f.model_dump() for k, f in run.skipped.items() if k not in before],
+                "elapsed": previous_seconds + time.perf_counter() - t_start,
             }
         )
         if not newly and not _retry(run, emit):

@@ -147,6 +147,10 @@ def test_checkpoint_file_resumes_like_the_plan(tower: Design, tmp_path: Path) ->
         return step.model_dump(exclude={"timings"})  # type: ignore[attr-defined]
 
     assert [same(s) for s in resumed.steps[2:]] == [same(s) for s in full.steps[2:]]
+    # The time spent before the crash counts: a resumed run's planning time includes it.
+    assert 0 < partial.summary.planning_seconds <= full.summary.planning_seconds
+    assert resumed.summary.planning_seconds > partial.summary.planning_seconds
+    assert set(partial.summary.bound_seconds) >= {"stab", "pose", "seq"}
 
 
 def test_a_plan_with_paths_embeds_its_robots_and_replays_without_violations(
