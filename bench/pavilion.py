@@ -6,7 +6,8 @@
 
 writes ``bench/results/pavilion.json``: for every plan the parts placed, its planning time and
 time per bound (from the plan's summary), the replay's violations (planner.verify),
-whether every partial structure stands by ψ_statics, and the elements that needed support; for
+whether every partial structure stands by ψ_statics with the temporary supports the plan
+calls for (and how many would not stand without them), and the elements that needed support; for
 every pair of plans how much their orders differ (Kendall's τ between the orders, and the share
 of steps that place a different element).
 """
@@ -46,20 +47,45 @@ def _kendall_tau(a: list[str], b: list[str]) -> float | None:
     return (concordant - discordant) / (concordant + discordant)
 
 
+def _standing(plan: Plan, model: StaticsModel) -> tuple[list[str], list[str], int]:
+    """Replays the plan's temporary supports: the parts a step flags as shored are held from
+    that step on, until the structure stands without them (as the planner releases them).
+    Returns the steps after which the structure does not stand even so, the steps after which
+    it would not stand without any support, and how many steps have parts shored."""
+    order = [s.element for s in plan.steps]
+    held: set[str] = set()
+    unstable: list[str] = []
+    bare: list[str] = []
+    shored = 0
+    for k, step in enumerate(plan.steps):
+        standing = order[: k + 1]
+        held |= set(step.support_parts)
+        alone = model.evaluate(standing).stable
+        if not alone:
+            bare.append(step.element)
+        if not alone and (not held or not model.evaluate(standing, held=held).stable):
+            unstable.append(step.element)
+        if held:
+            shored += 1
+            if alone:
+                held.clear()
+    return unstable, bare, shored
+
+
 def _judge(path: Path, design: Any, model: StaticsModel) -> dict[str, Any]:
     plan = Plan.from_json(path.read_bytes())
     s = plan.summary
     order = [step.element for step in plan.steps]
     t0 = time.perf_counter()
-    unstable = [
-        order[k - 1] for k in range(1, len(order) + 1) if not model.evaluate(order[:k]).stable
-    ]
+    unstable, bare, shored_steps = _standing(plan, model)
     statics_s = time.perf_counter() - t0
-    has_paths = any(step.trajectories for step in plan.steps)
-    t0 = time.perf_counter()
-    report = verify_plan(plan, design)
-    verify_s = time.perf_counter() - t0
-    violations = list(report.violations)
+    has_paths = bool(plan.parameters.get("paths", True))
+    violations: list[Any] = []
+    verify_s = 0.0
+    if has_paths:  # without paths a plan has switching configurations only: nothing to replay
+        t0 = time.perf_counter()
+        violations = list(verify_plan(plan, design).violations)
+        verify_s = time.perf_counter() - t0
     return {
         "plan": str(path),
         "params": plan.parameters,
@@ -76,7 +102,9 @@ def _judge(path: Path, design: Any, model: StaticsModel) -> dict[str, Any]:
         "needs_support": list(s.needs_support),
         "construction_hours": s.construction_seconds / 3600,
         "paths": has_paths,
-        "verify": {
+        "verify": None
+        if not has_paths
+        else {
             "violations": len(violations),
             "first": [
                 f"{v.kind} at step {v.step} ({v.element}): {v.detail}" for v in violations[:10]
@@ -84,6 +112,8 @@ def _judge(path: Path, design: Any, model: StaticsModel) -> dict[str, Any]:
             "seconds": verify_s,
         },
         "partial_states_unstable_by_statics": unstable,
+        "partial_states_unstable_without_temporary_support": bare,
+        "steps_with_parts_shored": shored_steps,
         "statics_check_seconds": statics_s,
         "order": order,
     }
@@ -104,7 +134,8 @@ def main() -> int:
         rows.append(row)
         print(
             f"{path}: {row['placed']}/{row['elements']} placed in "
-            f"{row['planning_minutes']:.1f} min, {row['verify']['violations']} violations, "
+            f"{row['planning_minutes']:.1f} min, "
+            f"{row['verify']['violations'] if row['verify'] else 'no paths, no'} violations, "
             f"{len(row['partial_states_unstable_by_statics'])} unstable partial states",
             flush=True,
         )

@@ -93,11 +93,10 @@ class FullConfig:
     steps: int = 10
     """n_t: waypoints per phase (the phase's end is the last)."""
 
-    smooth_steps: int = 10
-    """n_t of the smoothing solve that starts from an RRT path (§IV-F). OMPL's simplifier
-    leaves a few vertices, which ``steps`` waypoints resolve; at ``steps`` the smoothing solve
-    is the compiled phase NLP (with ``compile_dir``), four times faster than a second shape in
-    the virtual machine. A smoothing solve that fails keeps the RRT path itself."""
+    smooth_steps: int = 16
+    """n_t of the smoothing solve that starts from an RRT path (§IV-F): RRT paths bend more.
+    (At ``steps`` the compiled phase NLP would serve it, but on the pavilion's first 50
+    elements 4 smoothing solves failed at 10 waypoints against 1 at 16.)"""
 
     contact_slack: float = 0.01
     """Next to a phase's end, a tool in contact with what it takes or lets go may sink into
