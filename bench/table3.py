@@ -15,6 +15,7 @@ grid; those rows are marked ``"source": "plan"``.
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
@@ -96,6 +97,9 @@ def main() -> int:
     ap.add_argument("--time-limit", type=float, default=None)
     ap.add_argument("--from-plans", nargs="*", type=Path, default=[])
     ap.add_argument("--save-plans", type=Path, help="write each run's plan into this folder")
+    ap.add_argument(
+        "--append", action="store_true", help="keep the rows of bench/results/table3.json"
+    )
     args = ap.parse_args()
     grid = GRID
     if args.runs:
@@ -103,7 +107,10 @@ def main() -> int:
     if args.runs == "":
         grid = []
     design = load_design(args.design)
-    rows: list[dict] = [_row_from_plan(p) for p in args.from_plans]
+    rows: list[dict] = []
+    if args.append and (RESULTS / "table3.json").exists():
+        rows = json.loads((RESULTS / "table3.json").read_text())["runs"]
+    rows += [_row_from_plan(p) for p in args.from_plans]
     if not grid:
         _write(args, rows)
     for psi, n_max in grid:
