@@ -69,6 +69,7 @@ def _row_from_plan(path: Path) -> dict:
     """A Table III row from a finished plan's summary."""
     plan = Plan.from_json(path.read_bytes())
     s = plan.summary
+    seq = [t for step in plan.steps for t in step.timings if t.bound == "seq"]
     return {
         "source": "plan",
         "plan": str(path),
@@ -77,8 +78,10 @@ def _row_from_plan(path: Path) -> dict:
         "elements": s.parts_total,
         "placed": s.parts_placed,
         "wall_seconds": s.planning_seconds,
-        "restarts_percent": s.restarts_percent,
-        "rrt_percent": s.rrt_percent,
+        # From the steps, as the planner's summary counts them (a plan rebuilt from a
+        # checkpoint carries the steps but not these totals).
+        "restarts_percent": 100.0 * sum(t.restarts > 0 for t in seq) / max(1, len(seq)),
+        "rrt_percent": 100.0 * sum(step.used_rrt for step in plan.steps) / max(1, len(plan.steps)),
         "bound_seconds": s.bound_seconds,
         "subgoals": s.subgoals,
         "horizon": s.horizon,
