@@ -49,7 +49,9 @@ class Hull:
             pushed out to the farthest of their vertices, so the planes' polytope contains
             the hull (it is at most ``FACE_MERGE_OFFSET`` larger).
         areas: (f,) area of each face, m².
-        widths: (f,) inradius estimate of each face (2 · area / perimeter), m.
+        widths: (f,) inradius estimate of each face (2 · area / perimeter), m; 0 for a face
+            the element's own surface covers less than ``SOLID_FACE`` of (a hull face across
+            the opening of a hollow element: there is nothing there for a tool to touch).
     """
 
     vertices: Array
@@ -64,6 +66,11 @@ class Hull:
 #: the NLP dozens of slivers to touch and to keep clear of.
 FACE_MERGE_ANGLE = 0.05
 FACE_MERGE_OFFSET = 5e-3
+
+#: A hull face is a surface a tool may touch when the mesh's own triangles lying in it (same
+#: normal within FACE_MERGE_ANGLE, within FACE_MERGE_OFFSET of its plane) cover this share of
+#: its area.
+SOLID_FACE = 0.9
 
 
 def hull_of(element: Element) -> Hull:
@@ -88,13 +95,21 @@ def hull_of(element: Element) -> Hull:
         else:
             groups.append([int(i)])
     planes, face_areas, widths = [], [], []
+    mesh_normals = np.asarray(mesh.face_normals)
+    mesh_areas = np.asarray(mesh.area_faces)
+    mesh_tris = np.asarray(mesh.vertices)[np.asarray(mesh.faces)]
     for g in groups:
         n = (normals[g] * areas[g, None]).sum(axis=0)
         n /= np.linalg.norm(n)
-        planes.append(np.append(n, float(np.max(V @ n))))
+        d = float(np.max(V @ n))
+        planes.append(np.append(n, d))
         a = float(areas[g].sum())
         face_areas.append(a)
-        widths.append(2.0 * a / max(_outline_length(V, F[g], n), 1e-12))
+        in_face = (mesh_normals @ n > cos_tol) & np.all(
+            np.abs(mesh_tris @ n - d) < 2 * FACE_MERGE_OFFSET, axis=1
+        )
+        solid = float(mesh_areas[in_face].sum()) >= SOLID_FACE * a
+        widths.append(2.0 * a / max(_outline_length(V, F[g], n), 1e-12) if solid else 0.0)
     order = np.argsort(-np.array(face_areas), kind="stable")
     return Hull(V, F, np.array(planes)[order], np.array(face_areas)[order], np.array(widths)[order])
 

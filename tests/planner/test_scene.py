@@ -292,3 +292,28 @@ def test_held_element_moves_with_the_tool(blocks) -> None:
     assert not v.valid and any(c.a == "held:t2" for c in v.collisions)
     corners = apply(crane.tool_pose(q_low) @ T_tool_element, scene.hulls["t2"].vertices)
     assert corners[:, 2].min() < 1.0  # it is inside the course below
+
+
+def test_a_hull_face_across_an_opening_offers_nothing_to_touch() -> None:
+    """A tray (a bottom plate and four walls, open on top): its hull's top face spans air, so
+    it gets no width and no tool is offered it; the bottom, a real plate, keeps its width."""
+    from types import SimpleNamespace
+
+    import trimesh
+
+    parts = [
+        box((1.0, 1.0, 0.05), (0, 0, 0.025)),
+        box((0.05, 1.0, 0.3), (-0.475, 0, 0.2)),
+        box((0.05, 1.0, 0.3), (0.475, 0, 0.2)),
+        box((0.9, 0.05, 0.3), (0, -0.475, 0.2)),
+        box((0.9, 0.05, 0.3), (0, 0.475, 0.2)),
+    ]
+    tray = trimesh.util.concatenate(parts)
+    h = hull_of(SimpleNamespace(vertices=tray.vertices, faces=tray.faces))  # type: ignore[arg-type]
+    top = int(np.argmax(h.planes[:, 2]))
+    bottom = int(np.argmin(h.planes[:, 2]))
+    assert h.planes[top, 2] == pytest.approx(1.0) and h.widths[top] == 0.0
+    assert h.planes[bottom, 2] == pytest.approx(-1.0) and h.widths[bottom] > 0.4
+    closed = box((1.0, 1.0, 0.35), (0, 0, 0.175))
+    h = hull_of(SimpleNamespace(vertices=closed.vertices, faces=closed.faces))  # type: ignore[arg-type]
+    assert np.all(h.widths > 0.2)  # every face of a closed box is solid

@@ -53,6 +53,11 @@ def test_capsule_clearance_never_overestimates(a, d, radius, lo, size) -> None:
     b = a + 0.5 * d
     value = float(_clearance_fn()(a, b, P, bias)) - radius
     exact = _coal_distance(a, b, radius, box)
+    if exact < -1e100:
+        # coal gives -DBL_MAX when its penetration depth fails (EPA): the shapes overlap, so
+        # all that can be asked of the bound is that it does not call them apart.
+        assert value <= 1e-6
+        return
     assert value <= exact + 1e-6
 
 
