@@ -51,18 +51,33 @@ def run(design: Design, params: dict[str, Any], *, verify: bool = False) -> tupl
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     solved = [s for s in per_subgoal if s["solved"] and s["placed"]]
     cpu_per_element = [s["cpu"] / s["placed"] for s in solved]
-    s = plan.summary
     figures: dict[str, Any] = {
+        **plan_figures(plan),
         "params": params,
-        "status": plan.status,
         "elements": len(design.elements),
-        "placed": s.parts_placed,
         "wall_seconds": wall,
         "cpu_seconds": cpu,
         "cpu_per_element_median": statistics.median(cpu_per_element) if solved else None,
         "cpu_per_element_p95": _p95(cpu_per_element),
-        "restarts_percent": s.restarts_percent,
-        "rrt_percent": s.rrt_percent,
+    }
+    if verify:
+        figures["verify"] = _verify(plan, design)
+    return plan, figures
+
+
+def plan_figures(plan: Plan) -> dict[str, Any]:
+    """A plan's Table III figures, counted from its steps (as the planner's summary counts
+    them; a plan rebuilt from a checkpoint carries the steps but not those totals)."""
+    s = plan.summary
+    seq = [t for step in plan.steps for t in step.timings if t.bound == "seq"]
+    return {
+        "params": plan.parameters,
+        "status": plan.status,
+        "elements": s.parts_total,
+        "placed": s.parts_placed,
+        "wall_seconds": s.planning_seconds,
+        "restarts_percent": 100.0 * sum(t.restarts > 0 for t in seq) / max(1, len(seq)),
+        "rrt_percent": 100.0 * sum(step.used_rrt for step in plan.steps) / max(1, len(plan.steps)),
         "bound_seconds": s.bound_seconds,
         "subgoals": s.subgoals,
         "horizon": s.horizon,
@@ -70,9 +85,6 @@ def run(design: Design, params: dict[str, Any], *, verify: bool = False) -> tupl
         "failures": [f.model_dump() for f in s.failures],
         "construction_hours": s.construction_seconds / 3600,
     }
-    if verify:
-        figures["verify"] = _verify(plan, design)
-    return plan, figures
 
 
 def _p95(values: list[float]) -> float | None:

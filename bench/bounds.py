@@ -65,6 +65,21 @@ def build_order(design: Design) -> list[str]:
     ]
 
 
+def element_problem(
+    design: Design, order: list[str], i: int, workspace: Any, start: dict[str, np.ndarray]
+) -> tuple[BoundProblem, bool]:
+    """The single-element subgoal of ``order[i]`` with the elements before it placed, the
+    agents at ``start``; True when that start collides with them and home is used instead."""
+    problem = make_problem(design, [order[i]], order[:i], workspace=workspace, start=start)
+    problem.scene.sync(problem.placed)
+    if problem.scene.check(State(start), stop_at_first=True).valid:
+        return problem, False
+    # The last solved subgoal's end is now inside elements placed after it (their own P_seq
+    # failed, yet they count as placed): the robots start from home instead.
+    home = problem.fleet.home()
+    return make_problem(design, [order[i]], order[:i], workspace=workspace, start=home), True
+
+
 def replay(problem: BoundProblem, result: BoundResult) -> str:
     """Check a P_seq solution independently at every switch; '' when coal accepts it."""
     assert result.configurations is not None
@@ -169,18 +184,9 @@ def main(argv: list[str] | None = None) -> int:
     seen_shapes: set[str] = set()
     t_run = time.perf_counter()
     for i, eid in enumerate(order):
-        problem = make_problem(design, [eid], order[:i], workspace=problem.workspace, start=start)
-        problem.scene.sync(problem.placed)
-        if not problem.scene.check(State(start), stop_at_first=True).valid:
-            # The last solved subgoal's end is now inside elements placed after it (their own
-            # P_seq failed, yet they count as placed): the robots start from home instead.
-            start = problem.fleet.home()
-            problem = make_problem(
-                design, [eid], order[:i], workspace=problem.workspace, start=start
-            )
-            rec_note = "start reset to home"
-        else:
-            rec_note = ""
+        problem, reset = element_problem(design, order, i, problem.workspace, start)
+        start = dict(problem.start)
+        rec_note = "start reset to home" if reset else ""
         rec: dict[str, Any] = {"index": i, "element": eid, "note": rec_note}
         pose = pose_bound(problem, config, Deadline.never())
         rec["pose"] = _record(pose, "pose" not in seen_shapes)

@@ -25,13 +25,12 @@ from typing import Any
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from bounds import PAVILION, build_order, replay, stats
+from bounds import PAVILION, build_order, element_problem, replay, stats
 
 from planner import load_design
 from planner.bounds import Deadline, pose_bound, seq_bound
 from planner.config import NlpConfig, PlannerConfig
 from planner.problem import make_problem
-from planner.scene import State
 
 #: name → IPOPT options added to the defaults.
 VARIANTS: dict[str, tuple[tuple[str, Any], ...]] = {
@@ -70,13 +69,8 @@ def main() -> int:
     rows: dict[str, list[dict[str, Any]]] = {v: [] for v in names}
     t_run = time.perf_counter()
     for i, eid in enumerate(order):
-        problem = make_problem(design, [eid], order[:i], workspace=problem.workspace, start=start)
-        problem.scene.sync(problem.placed)
-        if not problem.scene.check(State(start), stop_at_first=True).valid:
-            start = problem.fleet.home()
-            problem = make_problem(
-                design, [eid], order[:i], workspace=problem.workspace, start=start
-            )
+        problem, _reset = element_problem(design, order, i, problem.workspace, start)
+        start = dict(problem.start)
         pose = pose_bound(problem, base, Deadline.never())
         hint = None
         if pose.feasible and pose.configurations is not None:

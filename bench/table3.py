@@ -21,7 +21,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import RESULTS, machine, run, write
+from _common import RESULTS, machine, plan_figures, run, write
 
 from planner import load_design
 from planner.plan import Plan
@@ -67,28 +67,7 @@ def _markdown(rows: list[dict]) -> str:
 
 def _row_from_plan(path: Path) -> dict:
     """A Table III row from a finished plan's summary."""
-    plan = Plan.from_json(path.read_bytes())
-    s = plan.summary
-    seq = [t for step in plan.steps for t in step.timings if t.bound == "seq"]
-    return {
-        "source": "plan",
-        "plan": str(path),
-        "params": plan.parameters,
-        "status": plan.status,
-        "elements": s.parts_total,
-        "placed": s.parts_placed,
-        "wall_seconds": s.planning_seconds,
-        # From the steps, as the planner's summary counts them (a plan rebuilt from a
-        # checkpoint carries the steps but not these totals).
-        "restarts_percent": 100.0 * sum(t.restarts > 0 for t in seq) / max(1, len(seq)),
-        "rrt_percent": 100.0 * sum(step.used_rrt for step in plan.steps) / max(1, len(plan.steps)),
-        "bound_seconds": s.bound_seconds,
-        "subgoals": s.subgoals,
-        "horizon": s.horizon,
-        "needs_support": len(s.needs_support),
-        "failures": [f.model_dump() for f in s.failures],
-        "construction_hours": s.construction_seconds / 3600,
-    }
+    return {"source": "plan", "plan": str(path), **plan_figures(Plan.from_json(path.read_bytes()))}
 
 
 def main() -> int:
