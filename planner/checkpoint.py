@@ -15,7 +15,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from planner.plan import Failure, Plan, PlanStep, PlanSummary
+from planner.plan import Failure, Plan, PlanStep, PlanSummary, bound_seconds
 
 
 class CheckpointWriter:
@@ -75,15 +75,11 @@ def partial_plan(events: Iterable[dict[str, Any]]) -> Plan:
             for element in again:
                 retries[element] = retries.get(element, 0) + 1
             failures = [f for f in failures if f.element not in again and f.bound != "stab"]
-    bound_seconds: dict[str, float] = {}
-    for step in steps:
-        for t in step.timings:
-            bound_seconds[t.bound] = bound_seconds.get(t.bound, 0.0) + t.seconds
     summary = PlanSummary(
         parts_total=0,
         parts_placed=len(steps),
         planning_seconds=elapsed,
-        bound_seconds=bound_seconds,
+        bound_seconds=bound_seconds(steps),
         construction_seconds=sum(s.duration for s in steps),
         subgoals=len(horizon),
         failures=failures,

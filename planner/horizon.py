@@ -29,7 +29,7 @@ from planner.config import PlannerConfig
 from planner.design import Design
 from planner.logic import domain_of
 from planner.nlp.workspace import Workspace
-from planner.plan import Failure, Plan, PlanStep, PlanSummary
+from planner.plan import Failure, Plan, PlanStep, PlanSummary, bound_seconds
 from planner.problem import make_problem
 from planner.search import PathPlanner, SearchConfig, SearchContext, SubgoalResult, solve_subgoal
 from planner.stability import StaticsModel
@@ -340,11 +340,9 @@ def _plan(
     robots: Mapping[str, Any] | None,
     total: int,
 ) -> Plan:
-    bound_seconds: dict[str, float] = {}
     seq_calls = restarted = 0
     for step in run.steps:
         for t in step.timings:
-            bound_seconds[t.bound] = bound_seconds.get(t.bound, 0.0) + t.seconds
             if t.bound == "seq":
                 seq_calls += 1
                 restarted += t.restarts > 0
@@ -358,7 +356,7 @@ def _plan(
         rrt_percent=100.0 * sum(s.used_rrt for s in run.steps) / len(run.steps)
         if run.steps
         else 0.0,
-        bound_seconds=bound_seconds,
+        bound_seconds=bound_seconds(run.steps),
         needs_support=[s.element for s in run.steps if s.needs_support],
         failures=list(run.skipped.values()),
         horizon=run.horizon,

@@ -39,6 +39,7 @@ from planner.plan import (
     PlanStep,
     PlanSummary,
     Trajectory,
+    bound_seconds,
 )
 from planner.problem import BoundProblem
 from planner.robots.fleet import Fleet
@@ -409,10 +410,6 @@ def make_plan(
     """A plan of the given steps that embeds the fleet, with the totals of Table III."""
     subgoals = sorted({s.subgoal for s in steps})
     first = {g: next(s for s in steps if s.subgoal == g) for g in subgoals}
-    bound_seconds: dict[str, float] = {}
-    for s in steps:
-        for tm in s.timings:
-            bound_seconds[tm.bound] = bound_seconds.get(tm.bound, 0.0) + tm.seconds
     n = max(1, len(subgoals))
     summary = PlanSummary(
         parts_total=len(design.elements),
@@ -422,7 +419,7 @@ def make_plan(
         subgoals=len(subgoals),
         restarts_percent=100.0 * sum(1 for g in subgoals if first[g].restarts > 0) / n,
         rrt_percent=100.0 * sum(1 for g in subgoals if first[g].used_rrt) / n,
-        bound_seconds=bound_seconds,
+        bound_seconds=bound_seconds(steps),
         horizon=[sum(1 for s in steps if s.subgoal == g) for g in subgoals],
     )
     return Plan(

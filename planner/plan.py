@@ -14,6 +14,7 @@ builds it from its own frozen dataclasses at the end of each subgoal.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
@@ -146,6 +147,15 @@ class Plan(_Model):
     def from_json(cls, text: str | bytes) -> Plan:
         """Read a plan written by :meth:`to_json` (raises pydantic's ValidationError)."""
         return cls.model_validate_json(text)
+
+
+def bound_seconds(steps: Iterable[PlanStep]) -> dict[str, float]:
+    """Seconds spent in each bound over the steps (Table III's columns)."""
+    out: dict[str, float] = {}
+    for step in steps:
+        for t in step.timings:
+            out[t.bound] = out.get(t.bound, 0.0) + t.seconds
+    return out
 
 
 def plan_json_schema() -> dict[str, Any]:
