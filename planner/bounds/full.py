@@ -86,6 +86,13 @@ MOVING: dict[ActionName, tuple[str, ...]] = {
 }
 
 
+#: Next to a phase's end, a tool in contact with what it takes or lets go may sink into it
+#: this much (m) deeper than it does at the end (an approach tilted within the grasp's approach
+#: angle); deeper is a collision, however contiguous the run. A property of the exact check,
+#: which P_full and P_RRT share.
+CONTACT_SLACK = 0.01
+
+
 @dataclass(frozen=True)
 class FullConfig:
     """P_full's discretisation, NLP and exact check (lengths in m, times in s)."""
@@ -97,11 +104,6 @@ class FullConfig:
     """n_t of the smoothing solve that starts from an RRT path (§IV-F): RRT paths bend more.
     (At ``steps`` the compiled phase NLP would serve it, but on the pavilion's first 50
     elements 4 smoothing solves failed at 10 waypoints against 1 at 16.)"""
-
-    contact_slack: float = 0.01
-    """Next to a phase's end, a tool in contact with what it takes or lets go may sink into
-    it this much (m) deeper than it does at the end (an approach tilted within the grasp's
-    approach angle); deeper is a collision, however contiguous the run."""
 
     margin: float = 0.02
     """Clearance (m) the NLP keeps between robots, held element and obstacles."""
@@ -280,16 +282,9 @@ class PathChecker:
     is not in the scene; its mesh is checked against the robots here.
     """
 
-    def __init__(
-        self,
-        problem: BoundProblem,
-        meshes: ElementMeshes,
-        distances: _Distances,
-        contact_slack: float = FullConfig.contact_slack,
-    ) -> None:
+    def __init__(self, problem: BoundProblem, meshes: ElementMeshes, distances: _Distances) -> None:
         """A checker of one subgoal's world."""
         self.problem = problem
-        self.contact_slack = contact_slack
         self.distances = distances
         self.scene = problem.scene
         self.fleet = problem.fleet
@@ -469,7 +464,7 @@ class PathChecker:
             j = int(np.searchsorted(moved, moved[i] + max(d, 0.0) / 2, side="right")) - 1
             i = max(i + 1, min(j, m - 1))
         contacts = self.contacts(phase)
-        slack = self.contact_slack
+        slack = CONTACT_SLACK
         for end, origin, direction in (("start", 0, 1), ("end", len(td) - 1, -1)):
             for p in [p for p, e in contacts.items() if e == end]:
                 # In contact next to that end, a tool may sink into what it touches no deeper
