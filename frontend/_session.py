@@ -256,11 +256,12 @@ class ReviewSession:
         target = centre + PANEL_SHIFT * size * right
         client.camera.position = tuple(target + VIEW_DISTANCE * size * view)
         client.camera.look_at = tuple(target)
+        # The colours exist before the panel does: its callbacks may render at once.
+        self._recolour()
         self._build_panel()
         n = self.n
         self.k = n
         self.u = 0.0
-        self._recolour()
         self._render()
 
     def _build_panel(self) -> None:
