@@ -250,6 +250,77 @@ class _Moving:
     at_target: bool = False
 
 
+class _ShapeTable:
+    """The robots' collision shapes as arrays, for batched bounding boxes and pair tests.
+
+    ``rows`` lists (robot, shape, name, coal object) in fleet order; ``pair_a``/``pair_b`` the
+    index pairs of shapes checked against each other (two robots' shapes, or one robot's
+    shapes on different bodies that its file does not exempt); ``touches_ground`` the shapes
+    checked against the ground.
+    """
+
+    def __init__(self, fleet: Fleet, objs: Mapping[tuple[str, str], coal.CollisionObject]) -> None:
+        self.rows = [
+            (r, s, f"{r.name}/{s.name}", objs[(r.name, s.name)])
+            for r in fleet.robots
+            for s in r.shapes
+        ]
+        self._robot = [r.name for r, *_ in self.rows]
+        self._link = np.array([s.link for _, s, *_ in self.rows], dtype=np.int64)
+        self._T = (
+            np.stack([s.T_link_shape for _, s, *_ in self.rows])
+            if self.rows
+            else np.zeros((0, 4, 4))
+        )
+        self._corners = (
+            np.stack([_local_corners(s) for _, s, *_ in self.rows])
+            if self.rows
+            else np.zeros((0, 8, 3))
+        )
+        self.touches_ground = np.array(
+            [not _allowed(r, s.name, GROUND_NAME) for r, s, *_ in self.rows], dtype=bool
+        )
+        pairs = [
+            (i, j)
+            for i, (ra, sa, *_) in enumerate(self.rows)
+            for j, (rb, sb, *_) in enumerate(self.rows)
+            if i < j
+            and (ra is not rb or (sa.link != sb.link and not _allowed(ra, sa.name, sb.name)))
+        ]
+        self.pair_a = np.array([i for i, _ in pairs], dtype=np.int64)
+        self.pair_b = np.array([j for _, j in pairs], dtype=np.int64)
+        self._slices: dict[str, slice] = {}
+        start = 0
+        for r in fleet.robots:
+            self._slices[r.name] = slice(start, start + len(r.shapes))
+            start += len(r.shapes)
+
+    def poses(self, bodies: Mapping[str, Array]) -> tuple[Array, Array, Array]:
+        """World poses (S, 4, 4) of the shapes and their boxes' corners lo, hi (S, 3)."""
+        links = np.empty((len(self.rows), 4, 4))
+        for name, sl in self._slices.items():
+            links[sl] = bodies[name][self._link[sl]]
+        poses = links @ self._T
+        C = np.einsum("sij,skj->ski", links[:, :3, :3], self._corners) + links[:, None, :3, 3]
+        return poses, C.min(axis=1), C.max(axis=1)
+
+
+def _local_corners(s: Shape) -> Array:
+    """(8, 3) corners of a box around a shape, in its body's frame."""
+    if s.kind == "box":
+        lo, hi = -s.dims / 2, s.dims / 2
+    elif s.kind == "sphere":
+        lo, hi = -np.full(3, s.dims[0]), np.full(3, s.dims[0])
+    elif s.kind == "convex":
+        lo, hi = s.points.min(axis=0), s.points.max(axis=0)
+    else:  # capsule and cylinder: along the shape's z
+        h = np.array([s.dims[0], s.dims[0], s.dims[1] / 2 + s.dims[0]])
+        lo, hi = -h, h
+    c = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], dtype=float)
+    local = lo + c * (hi - lo)
+    return local @ s.T_link_shape[:3, :3].T + s.T_link_shape[:3, 3]
+
+
 class Scene:
     """The collision world of one design and fleet, grown as elements are placed.
 
@@ -277,6 +348,7 @@ class Scene:
         self._static_names = [f"element:{eid}" for eid in self._ids]
         self._boxes = np.stack(boxes) if boxes else np.zeros((0, 2, 3))
         self._placed = np.zeros(len(self._ids), dtype=bool)
+        self._placed_cache: tuple[NDArray[np.int64], Array, Array] | None = None
         self.keep_out_boxes: dict[str, Array] = {}
         for k in design.site.keep_out:
             lo, hi = np.asarray(k.min, dtype=float), np.asarray(k.max, dtype=float)
@@ -300,6 +372,7 @@ class Scene:
             for r in fleet.robots
             for s in r.shapes
         }
+        self._shapes = _ShapeTable(fleet, self._robot_objs)
 
     # ---- the placed set ------------------------------------------------------------------
 
@@ -318,6 +391,7 @@ class Scene:
             obj.computeAABB()
             self._manager.registerObject(obj)
             self._placed[i] = True
+        self._placed_cache = None
         self._manager.update()
 
     def remove_placed(self, ids: Iterable[str]) -> None:
@@ -328,6 +402,7 @@ class Scene:
                 continue
             self._manager.unregisterObject(self._static[f"element:{eid}"])
             self._placed[i] = False
+        self._placed_cache = None
         self._manager.update()
 
     def sync(self, placed: Iterable[str]) -> None:
@@ -351,25 +426,139 @@ class Scene:
     # ---- queries -------------------------------------------------------------------------
 
     def check(self, state: State, *, stop_at_first: bool = False) -> Validity:
-        """Is the state valid: every agent within its limits and no collision beyond tolerance."""
+        """Is the state valid: every agent within its limits and no collision beyond tolerance.
+
+        The candidate pairs come from bounding boxes computed for all robot shapes at once
+        (their box corners through the forward kinematics, one batched product); coal's
+        exact query runs only on pairs whose boxes meet, and a robot shape's coal object is
+        moved only when it has such a pair. This is the sampler's validity checker (P_RRT),
+        so its cost is mostly what Python does per query.
+        """
         limits: list[str] = []
         for r in self.fleet.robots:
             if r.name in state.q:
                 limits += r.limit_violations(np.asarray(state.q[r.name]))
         if limits and stop_at_first:
             return Validity(False, (), tuple(limits))
+        table = self._shapes
+        bodies = {
+            r.name: r.kinematics.body_poses(np.asarray(state.q.get(r.name, r.home), dtype=float))
+            for r in self.fleet.robots
+        }
+        poses, lo, hi = table.poses(bodies)
+        held = self._held_list(state, bodies)
+        tol_r = self.config.penetration_tolerance
+        # Robot shapes against placed elements and keep-outs: one box test for all of them.
+        idx, plo, phi = self._placed_boxes()
+        near = (plo[0] <= hi[:, 0:1]) & (phi[0] >= lo[:, 0:1])
+        for ax in (1, 2):
+            near &= (plo[ax] <= hi[:, ax : ax + 1]) & (phi[ax] >= lo[:, ax : ax + 1])
+        keep = [
+            (name, box)
+            for name, box in self.keep_out_boxes.items()
+            if np.any(np.all(box[0] <= hi, axis=1) & np.all(box[1] >= lo, axis=1))
+        ]
+        low = lo[:, 2] <= self.ground_z - tol_r
+        pa, pb = table.pair_a, table.pair_b
+        meet = np.all(lo[pa] <= hi[pb] + 1e-9, axis=1) & np.all(lo[pb] <= hi[pa] + 1e-9, axis=1)
+        placed_any = near.any(axis=1)
+        moved = np.zeros(len(table.rows), dtype=bool)
+
+        def obj(i: int) -> coal.CollisionObject:
+            o = table.rows[i][3]
+            if not moved[i]:
+                o.setTransform(_tf(poses[i]))
+                moved[i] = True
+            return o
+
         hits: list[Collision] = []
-        for m, other in self._pairs(self._moving(state)):
-            if other is None:
-                found = self._static_hits(m, stop_at_first)
-            elif isinstance(other, str):
-                found = self._ground_hit(m)
-            else:
-                found = self._pair_hit(m, other)
-            hits += found
-            if hits and stop_at_first:
+
+        def done() -> bool:
+            return stop_at_first and bool(hits)
+
+        for i, (_r, _s, name, _) in enumerate(table.rows):
+            if placed_any[i]:
+                for k in idx[near[i]]:
+                    c = self._collide(
+                        name, obj(i), self._static_names[k], self._static_obj(k), tol_r
+                    )
+                    if c is not None:
+                        hits.append(c)
+                        if done():
+                            break
+            for kname, box in keep:
+                if done():
+                    break
+                if np.all(box[0] <= hi[i]) and np.all(box[1] >= lo[i]):
+                    c = self._collide(name, obj(i), kname, self._static[kname], tol_r)
+                    if c is not None:
+                        hits.append(c)
+            if done():
                 break
+            if low[i] and table.touches_ground[i]:
+                c = self._collide(name, obj(i), GROUND_NAME, self._ground, tol_r)
+                if c is not None:
+                    hits.append(c)
+                    if done():
+                        break
+        if not done():
+            for j in np.flatnonzero(meet):
+                a, b = int(pa[j]), int(pb[j])
+                c = self._collide(table.rows[a][2], obj(a), table.rows[b][2], obj(b), tol_r)
+                if c is not None:
+                    hits.append(c)
+                    if done():
+                        break
+        for n, m in enumerate(held):
+            if done():
+                break
+            hits += self._static_hits(m, stop_at_first)
+            if done():
+                break
+            hits += self._ground_hit(m)
+            for i, (r, s, name, _) in enumerate(table.rows):
+                if done():
+                    break
+                if r in m.holders and s.name in r.tool_shapes:
+                    continue
+                if np.any(m.aabb[0] > hi[i] + 1e-9) or np.any(lo[i] > m.aabb[1] + 1e-9):
+                    continue
+                tol = min(tol_r, m.tolerance)
+                c = self._collide(name, obj(i), m.name, m.obj, tol)
+                if c is not None:
+                    hits.append(c)
+            for o in held[n + 1 :]:
+                if done():
+                    break
+                hits += self._pair_hit(m, o)
         return Validity(not hits and not limits, tuple(hits), tuple(limits))
+
+    def _placed_boxes(self) -> tuple[NDArray[np.int64], Array, Array]:
+        """Indices of the placed elements and their boxes' lower and upper corners (3, P)."""
+        if self._placed_cache is None:
+            idx = np.flatnonzero(self._placed)
+            boxes = self._boxes[idx]
+            self._placed_cache = (
+                idx,
+                np.ascontiguousarray(boxes[:, 0].T),
+                np.ascontiguousarray(boxes[:, 1].T),
+            )
+        return self._placed_cache
+
+    def _static_obj(self, k: int) -> coal.CollisionObject:
+        return self._static[self._static_names[k]]
+
+    def _held_list(self, state: State, bodies: Mapping[str, Array]) -> list[_Moving]:
+        """The held elements of a state as moving objects (coal transforms set)."""
+        by_element: dict[str, list[tuple[Robot, Held]]] = {}
+        for name, h in state.held.items():
+            by_element.setdefault(h.element, []).append((self.fleet.robot(name), h))
+        out = []
+        for eid, holders in by_element.items():
+            r0, h0 = holders[0]
+            T = bodies[r0.name][r0.tool_link] @ r0.T_link_tool @ h0.T_tool_element
+            out.append(self._held(eid, T, tuple(r for r, _ in holders)))
+        return out
 
     def distance(self, state: State) -> Distance:
         """The closest pair of the state (signed: negative when penetrating)."""
