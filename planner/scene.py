@@ -52,6 +52,11 @@ class Hull:
         widths: (f,) inradius estimate of each face (2 · area / perimeter), m; 0 for a face
             the element's own surface covers less than ``SOLID_FACE`` of (a hull face across
             the opening of a hollow element: there is nothing there for a tool to touch).
+        support: (s, 4) supporting planes ``[n, d]`` of the hull that are not faces, normals
+            along the world's axes at the element's target pose (in the element frame), the
+            direction least like any face first. Separation bounds of the form "both ends of
+            a segment outside one plane" need them: a tall vertical capsule beside an element
+            whose side faces are sloped is outside no face plane (see ``support_planes``).
     """
 
     vertices: Array
@@ -59,6 +64,7 @@ class Hull:
     planes: Array
     areas: Array
     widths: Array
+    support: Array = field(default_factory=lambda: np.zeros((0, 4)))
 
 
 #: Hull triangles whose normals differ by less than this angle (rad, 3°) and whose planes are
@@ -111,7 +117,30 @@ def hull_of(element: Element) -> Hull:
         solid = float(mesh_areas[in_face].sum()) >= SOLID_FACE * a
         widths.append(2.0 * a / max(_outline_length(V, F[g], n), 1e-12) if solid else 0.0)
     order = np.argsort(-np.array(face_areas), kind="stable")
-    return Hull(V, F, np.array(planes)[order], np.array(face_areas)[order], np.array(widths)[order])
+    P = np.array(planes)[order]
+    R = element.T_world_element[:3, :3]
+    return Hull(
+        V,
+        F,
+        P,
+        np.array(face_areas)[order],
+        np.array(widths)[order],
+        support_planes(V, P[:, :3], R.T),
+    )
+
+
+def support_planes(V: Array, normals: Array, directions: Array) -> Array:
+    """(s, 4) supporting planes of the points ``V`` (n, 3) along the world axes ±x, ±y, ±z
+    (``directions`` (3, 3): their coordinates as columns; ``R.T`` for an element at pose
+    R), leaving out those within ``FACE_MERGE_ANGLE`` of a face normal (``normals`` (f, 3)),
+    ordered by how unlike every face each one is (least like first)."""
+    cands = np.concatenate([directions.T, -directions.T])
+    likeness = np.max(cands @ normals.T, axis=1) if len(normals) else np.full(len(cands), -1.0)
+    keep = likeness < np.cos(FACE_MERGE_ANGLE)
+    order = [i for i in np.argsort(likeness, kind="stable") if keep[i]]
+    return np.array([np.append(cands[i], float(np.max(V @ cands[i]))) for i in order]).reshape(
+        -1, 4
+    )
 
 
 def _outline_length(V: Array, tris: NDArray[np.int64], n: Array) -> float:

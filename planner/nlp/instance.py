@@ -38,11 +38,32 @@ class Polytope:
     box: Array
 
 
+def nlp_planes(hull: Hull, n_faces: int | None = None) -> tuple[Array, Array]:
+    """The planes the NLPs bound an element by, in its frame, and their widths.
+
+    The hull's faces (largest first), then as many of its extra supporting planes
+    (:attr:`planner.scene.Hull.support`, width 0: nothing to touch) as ``n_faces`` leaves
+    room for: more planes only tighten the bound max_i min(n_i·a − d_i, n_i·b − d_i) on a
+    segment's distance, and they ride in slots the compiled NLP already has.
+    """
+    n = len(hull.planes) + len(hull.support) if n_faces is None else n_faces
+    faces = hull.planes[:n]
+    extra = hull.support[: max(0, n - len(faces))]
+    widths = np.concatenate([hull.widths[: len(faces)], np.zeros(len(extra))])
+    return np.concatenate([faces, extra]), widths
+
+
 def hull_planes_world(hull: Hull, T_world_element: Array) -> Array:
-    """(f, 4) hull face planes moved to the world (the hull's order: largest face first)."""
+    """(f, 4) the NLPs' planes of a hull (:func:`nlp_planes`) moved to the world."""
+    planes, _ = nlp_planes(hull)
+    return planes_world(planes, T_world_element)
+
+
+def planes_world(planes: Array, T_world_element: Array) -> Array:
+    """(f, 4) planes of an element's frame moved to the world."""
     R, p = T_world_element[:3, :3], T_world_element[:3, 3]
-    n = hull.planes[:, :3] @ R.T
-    d = hull.planes[:, 3] + n @ p
+    n = planes[:, :3] @ R.T
+    d = planes[:, 3] + n @ p
     return np.column_stack([n, d])
 
 
@@ -145,12 +166,13 @@ def element_data(
     """The parameter values of an element for an NLP of ``shape``."""
     e = design.element(element_id)
     hull = scene.hulls[element_id]
-    planes, bias = pad_planes(hull.planes, shape.n_faces, k)
+    used, used_widths = nlp_planes(hull, shape.n_faces)
+    planes, bias = pad_planes(used, shape.n_faces, k)
     T = e.T_world_element
     com = np.asarray(np.linalg.solve(T[:3, :3], e.com_world - T[:3, 3]), dtype=np.float64)
     Vw = hull.vertices @ T[:3, :3].T + T[:3, 3]
     widths = np.zeros(shape.n_faces)
-    widths[: min(shape.n_faces, len(hull.widths))] = hull.widths[: shape.n_faces]
+    widths[: len(used_widths)] = used_widths
     return ElementData(
         element_id,
         planes,

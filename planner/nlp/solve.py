@@ -36,6 +36,7 @@ from planner.nlp.instance import (
     element_params,
     element_slot_params,
     pad_planes,
+    planes_world,
     separating_guess,
 )
 from planner.nlp.komo import KomoSolution
@@ -452,14 +453,7 @@ class ConstructionAttempt:
         SC = self.shape.element_capsules
         for pr in wp.present:
             T_e = geo[f"element/{pr.index}"][t - 1]
-            eid = self.task.elements[pr.index]
-            hull = self.ws.scene.hulls[eid]
-            planes = np.column_stack(
-                [
-                    hull.planes[:, :3] @ T_e[:3, :3].T,
-                    hull.planes[:, 3] + (hull.planes[:, :3] @ T_e[:3, :3].T) @ T_e[:3, 3],
-                ]
-            )
+            planes = planes_world(self.data[pr.index].planes, T_e)
             scored = []
             for k_, (name, i, c) in enumerate(caps):
                 if c.tool and name in pr.touching:

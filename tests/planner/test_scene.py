@@ -309,11 +309,48 @@ def test_a_hull_face_across_an_opening_offers_nothing_to_touch() -> None:
         box((0.9, 0.05, 0.3), (0, 0.475, 0.2)),
     ]
     tray = trimesh.util.concatenate(parts)
-    h = hull_of(SimpleNamespace(vertices=tray.vertices, faces=tray.faces))  # type: ignore[arg-type]
+    h = hull_of(
+        SimpleNamespace(vertices=tray.vertices, faces=tray.faces, T_world_element=np.eye(4))
+    )  # type: ignore[arg-type]
     top = int(np.argmax(h.planes[:, 2]))
     bottom = int(np.argmin(h.planes[:, 2]))
     assert h.planes[top, 2] == pytest.approx(1.0) and h.widths[top] == 0.0
     assert h.planes[bottom, 2] == pytest.approx(-1.0) and h.widths[bottom] > 0.4
     closed = box((1.0, 1.0, 0.35), (0, 0, 0.175))
-    h = hull_of(SimpleNamespace(vertices=closed.vertices, faces=closed.faces))  # type: ignore[arg-type]
+    h = hull_of(
+        SimpleNamespace(vertices=closed.vertices, faces=closed.faces, T_world_element=np.eye(4))
+    )  # type: ignore[arg-type]
     assert np.all(h.widths > 0.2)  # every face of a closed box is solid
+
+
+def test_support_planes_contain_the_hull_and_separate_a_mast_beside_a_sloped_side() -> None:
+    """A prism whose long sides slope (a trapezoid section) and a tall vertical segment beside
+    it, reaching under the ground (a telescopic mast): no face plane has both of the segment's
+    ends outside, so the face-plane bound says "penetrating"; the world-axis supporting plane
+    beside the prism separates them, and it cuts nothing off the hull."""
+    from types import SimpleNamespace
+
+    import trimesh
+
+    from planner.nlp.instance import nlp_planes
+
+    section = [(-0.5, 0.0), (0.5, 0.0), (0.2, 0.6), (-0.2, 0.6)]  # x, z: sides slope inwards
+    V = np.array([(x, y, z) for x, z in section for y in (-0.5, 0.5)])
+    mesh = trimesh.Trimesh(V, process=True).convex_hull
+    h = hull_of(
+        SimpleNamespace(vertices=mesh.vertices, faces=mesh.faces, T_world_element=np.eye(4))  # type: ignore[arg-type]
+    )
+    assert len(h.support) and np.all(mesh.vertices @ h.support[:, :3].T <= h.support[:, 3] + 1e-12)
+    # Faces already along world axes (the bottom, the ends at y = ±0.5) are not repeated.
+    assert not any(np.allclose(s[:3], [0, 0, -1]) or abs(s[1]) > 0.99 for s in h.support)
+    a, b = np.array([0.7, 0.0, -5.0]), np.array([0.7, 0.0, 2.5])
+
+    def bound(P: np.ndarray) -> float:
+        return float(np.max(np.minimum(P[:, :3] @ a - P[:, 3], P[:, :3] @ b - P[:, 3])))
+
+    assert bound(h.planes) < 0.0  # faces alone cannot tell the mast from a collision
+    planes, widths = nlp_planes(h)
+    assert bound(planes) == pytest.approx(0.2)  # x = 0.7 against the hull's x ≤ 0.5
+    assert np.all(widths[len(h.planes) :] == 0.0)  # nothing there to touch
+    few, _ = nlp_planes(h, len(h.planes) + 1)  # the slots left decide how many fit
+    assert len(few) == len(h.planes) + 1 and np.allclose(few[-1], h.support[0])
