@@ -541,18 +541,39 @@ class Scene:
         for n, m in enumerate(held):
             if done():
                 break
-            hits += self._static_hits(m, stop_at_first)
+            if m.at_target:
+                hits += self._static_hits(m, stop_at_first)
+            else:
+                ok = np.all(plo <= m.aabb[1][:, None], axis=0)
+                ok &= np.all(phi >= m.aabb[0][:, None], axis=0)
+                for k in idx[ok]:
+                    if self._ids[k] == m.element:
+                        continue
+                    c = self._collide(
+                        m.name, m.obj, self._static_names[k], self._static_obj(k), m.tolerance
+                    )
+                    if c is not None:
+                        hits.append(c)
+                        if done():
+                            break
+                for kname, box in self.keep_out_boxes.items():
+                    if done():
+                        break
+                    if np.all(box[0] <= m.aabb[1]) and np.all(box[1] >= m.aabb[0]):
+                        c = self._collide(m.name, m.obj, kname, self._static[kname], m.tolerance)
+                        if c is not None:
+                            hits.append(c)
             if done():
                 break
             hits += self._ground_hit(m)
-            for i, (r, s, name, _) in enumerate(table.rows):
+            near_m = np.all(lo <= m.aabb[1] + 1e-9, axis=1) & np.all(hi >= m.aabb[0] - 1e-9, axis=1)
+            tol = min(tol_r, m.tolerance)
+            for i in np.flatnonzero(near_m):
                 if done():
                     break
+                r, s, name, _ = table.rows[i]
                 if r in m.holders and s.name in r.tool_shapes:
                     continue
-                if np.any(m.aabb[0] > hi[i] + 1e-9) or np.any(lo[i] > m.aabb[1] + 1e-9):
-                    continue
-                tol = min(tol_r, m.tolerance)
                 c = self._collide(name, obj(i), m.name, m.obj, tol)
                 if c is not None:
                     hits.append(c)
