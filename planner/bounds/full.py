@@ -1268,6 +1268,12 @@ class _PhaseSolver:
         return new
 
 
+#: A refinement that leaves the exact check finding only pairs it found before, each at least
+#: this share of its depth then, stops the phase: the NLP carried them and could not clear
+#: them (its rows sample the geometry), so more solves only cost time before P_RRT.
+STAGNATION = 0.5
+
+
 def solve_phase(
     problem: BoundProblem,
     cache: PathCache,
@@ -1308,6 +1314,7 @@ def solve_phase(
     forced: dict[tuple[int, str], set[tuple[str, str]]] = {}
     solves = iterations = 0
     last_hits: list[PathHit] = []
+    previous: dict[tuple[str, str], float] = {}
     for _ in range(opt.max_refinements + 1):
         if stop():
             return PhasePath(
@@ -1356,6 +1363,14 @@ def solve_phase(
                 states,
                 time.perf_counter() - t0,
             )
+        depth = {p: d for h in last_hits for p, d in h.pairs.items()}
+        if (
+            previous
+            and depth.keys() <= previous.keys()
+            and all(d > STAGNATION * previous[p] for p, d in depth.items())
+        ):
+            break  # forcing those pairs did not move the path off them: a re-solve won't
+        previous = depth
         solver.force(last_hits, 1.0, forced)
     worst = max(last_hits, key=lambda h: max(h.pairs.values(), default=0.0))
     words = "; ".join(f"{a} hits {b} ({d * 1e3:.1f} mm)" for (a, b), d in worst.pairs.items())
