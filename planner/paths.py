@@ -288,7 +288,7 @@ def _time_law(q: Mapping[str, Array], fleet: Fleet, method: str) -> Array:
     """(m,) sample times of a path as fractions 0 … 1 of its phase: NLP waypoints are uniform
     in time; an RRT polyline's vertices in proportion to each segment's slowest joint."""
     n = len(next(iter(q.values())))
-    if method in ("line", "nlp", "smooth") or n < 2:
+    if method in ("line", "detour", "nlp", "smooth") or n < 2:
         return np.linspace(0.0, 1.0, n)
     steps = np.zeros(n - 1)
     for r in fleet.robots:

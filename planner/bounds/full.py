@@ -52,6 +52,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.bounds.base import BoundResult, BoundStatus, Deadline, Failure
+from planner.bounds.detour import detour_vertices
 from planner.config import PlannerConfig
 from planner.nlp import features as ft
 from planner.nlp.construction import CapsuleDef, robot_capsules
@@ -856,7 +857,8 @@ class PhasePath:
         q: agent → (n + 1, n_dof) waypoints from q0 to q1 (uniform in time).
         status: feasible, infeasible or timeout.
         reason: why not, in words ('' when feasible).
-        method: ``line`` (the straight line passed), ``nlp``, ``rrt`` or ``''`` (none).
+        method: ``line`` (the straight line passed), ``detour`` (the crane's lift-over path
+            passed, :mod:`planner.bounds.detour`), ``nlp``, ``rrt`` or ``''`` (none).
         solves: IPOPT solves.
         iterations: IPOPT iterations.
         states: states the exact check tested.
@@ -1307,6 +1309,20 @@ def solve_phase(
                 states=states,
                 wall_time=time.perf_counter() - t0,
             )
+        lifted = _detour(problem, checker, phase, n)
+        if lifted is not None:
+            hits, n_states = checker.check(phase, t_grid, lifted, opt.check_step, first=True)
+            states += n_states
+            if not hits:
+                return PhasePath(
+                    phase,
+                    lifted,
+                    BoundStatus.FEASIBLE,
+                    method="detour",
+                    states=states,
+                    wall_time=time.perf_counter() - t0,
+                )
+            Q = lifted  # a better start for the NLP than the line through the structure
     else:
         Q = resample(init, n, joint_scale(problem.fleet))
     solver = _PhaseSolver(problem, cache, phase, n, config, opt)
@@ -1387,6 +1403,20 @@ def solve_phase(
         time.perf_counter() - t0,
         tuple(last_hits),
     )
+
+
+def _detour(
+    problem: BoundProblem, checker: PathChecker, phase: Phase, n: int
+) -> dict[str, Array] | None:
+    """The crane's lift-over path of a phase (:mod:`planner.bounds.detour`) at n + 1
+    waypoints, or None when the straight line needs none."""
+    held = {}
+    if phase.holder is not None:
+        T = phase.element_pose(phase.q0, problem.fleet)
+        held[phase.holder] = checker.meshes.corners(phase.element) @ T[:3, :3].T + T[:3, 3]
+    boxes = np.array([problem.scene.element_box(e) for e in sorted(phase.placed)]).reshape(-1, 2, 3)
+    V = detour_vertices(problem.fleet, phase.q0, phase.q1, phase.moving, held, boxes)
+    return None if V is None else resample(V, n, joint_scale(problem.fleet))
 
 
 def joint_scale(fleet: Fleet) -> dict[str, Array]:

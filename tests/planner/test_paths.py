@@ -79,7 +79,7 @@ def test_each_subgoal_records_its_branch_times_and_restarts(
             assert sg.records[0].status is not BoundStatus.FEASIBLE
             assert [r.bound for r in sg.records][:2] == ["full", "rrt"]
         assert sg.seq_restarts == sg.problem.seq.restarts
-        assert {p.method for p in sg.phases} <= {"line", "nlp", "smooth", "rrt"}
+        assert {p.method for p in sg.phases} <= {"line", "detour", "nlp", "smooth", "rrt"}
     # The first block's phases are mostly straight lines (one may need the NLP: postLift rises
     # above the stock area first).
     assert [p.method for p in subgoals[0].phases].count("line") >= 3
