@@ -568,13 +568,13 @@ class Scene:
             hits += self._ground_hit(m)
             near_m = np.all(lo <= m.aabb[1] + 1e-9, axis=1) & np.all(hi >= m.aabb[0] - 1e-9, axis=1)
             tol = min(tol_r, m.tolerance)
-            for i in np.flatnonzero(near_m):
+            for j in np.flatnonzero(near_m):
                 if done():
                     break
-                r, s, name, _ = table.rows[i]
+                r, s, name, _ = table.rows[j]
                 if r in m.holders and s.name in r.tool_shapes:
                     continue
-                c = self._collide(name, obj(i), m.name, m.obj, tol)
+                c = self._collide(name, obj(int(j)), m.name, m.obj, tol)
                 if c is not None:
                     hits.append(c)
             for o in held[n + 1 :]:
