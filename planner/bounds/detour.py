@@ -107,6 +107,7 @@ def detour_vertices(
         lifted = True
         legs = np.array([abs(z - z0), float(np.linalg.norm(t1[:2, 3] - t0[:2, 3])), abs(z - z1)])
         fractions = np.concatenate([[0.0], np.cumsum(legs)]) / max(float(legs.sum()), 1e-9)
+        fractions[-1] = 1.0
     backed = False
     for a in moving:
         r = fleet.robot(a)

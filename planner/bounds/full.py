@@ -1379,11 +1379,14 @@ def solve_phase(
                 states,
                 time.perf_counter() - t0,
             )
-        depth = {p: d for h in last_hits for p, d in h.pairs.items()}
+        depth: dict[tuple[str, str], float] = {}
+        for h in last_hits:  # each pair's deepest point along the path
+            for pair, d in h.pairs.items():
+                depth[pair] = max(depth.get(pair, 0.0), d)
         if (
             previous
             and depth.keys() <= previous.keys()
-            and all(d > STAGNATION * previous[p] for p, d in depth.items())
+            and all(d > STAGNATION * previous[pair] for pair, d in depth.items())
         ):
             break  # forcing those pairs did not move the path off them: a re-solve won't
         previous = depth
@@ -1416,7 +1419,37 @@ def _detour(
         held[phase.holder] = checker.meshes.corners(phase.element) @ T[:3, :3].T + T[:3, 3]
     boxes = np.array([problem.scene.element_box(e) for e in sorted(phase.placed)]).reshape(-1, 2, 3)
     V = detour_vertices(problem.fleet, phase.q0, phase.q1, phase.moving, held, boxes)
-    return None if V is None else resample(V, n, joint_scale(problem.fleet))
+    return None if V is None else resample_legs(V, n, joint_scale(problem.fleet))
+
+
+def resample_legs(
+    path: Mapping[str, Array], n: int, scale: Mapping[str, Array]
+) -> dict[str, Array]:
+    """agent → (n + 1, n_dof): a polyline through its vertices, each leg rest to rest.
+
+    The n steps are shared among the legs in proportion to their scaled length (at least one
+    each); every vertex is a waypoint, so the straight segments between waypoints the NLP and
+    the exact check see are the polyline's own and cut no corner (a crane stops where it
+    turns from hoisting to travelling).
+    """
+    names = list(path)
+    X = np.concatenate([path[a] * scale[a] for a in names], axis=1)
+    legs = np.linalg.norm(np.diff(X, axis=0), axis=1)
+    keep = [i for i, d in enumerate(legs) if d > 1e-9]
+    if not keep or n < len(keep):
+        return resample(path, n, scale)
+    share = legs[keep] / legs[keep].sum() * n
+    counts = np.maximum(1, np.floor(share).astype(int))
+    while counts.sum() < n:  # hand out the rest by the largest remainder
+        counts[int(np.argmax(share - counts))] += 1
+    while counts.sum() > n:
+        counts[int(np.argmax(np.where(counts > 1, counts - share, -np.inf)))] -= 1
+    out = {a: [path[a][:1]] for a in names}
+    for i, c in zip(keep, counts, strict=True):
+        s = rest_profile(int(c))[1:, None]
+        for a in names:
+            out[a].append(path[a][i] + s * (path[a][i + 1] - path[a][i]))
+    return {a: np.concatenate(v) for a, v in out.items()}
 
 
 def joint_scale(fleet: Fleet) -> dict[str, Array]:

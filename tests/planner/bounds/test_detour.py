@@ -72,3 +72,29 @@ def test_a_mobile_robot_with_empty_hands_backs_away_from_its_tool(fleet) -> None
     # Holding the element it drives as it is (the grasp must not be dragged).
     held = {mobile.name: np.zeros((8, 3))}
     assert detour_vertices(fleet, q, qe, (mobile.name,), held, np.zeros((0, 2, 3))) is None
+
+
+def test_resampled_legs_keep_every_corner_as_a_waypoint(fleet) -> None:
+    """Resampling a lift-over path by arc length would cut its corners (a chord from the
+    hoist to the traverse dips back into what it lifted over); by legs, each vertex is kept."""
+    from planner.bounds.full import joint_scale, resample_legs
+
+    crane, mobile = fleet.crane, fleet.mobile
+    q0 = crane.home.copy()
+    q0[:3] = [0.0, 0.0, 1.0]
+    up, across, q1 = q0.copy(), q0.copy(), q0.copy()
+    up[2] = across[2] = 4.0
+    across[0] = q1[0] = 10.0
+    V = {
+        crane.name: np.stack([q0, up, across, q1]),
+        mobile.name: np.repeat(mobile.home[None], 4, 0),
+    }
+    Q = resample_legs(V, 10, joint_scale(fleet))
+    path = Q[crane.name]
+    assert len(path) == 11
+    for vertex in (q0, up, across, q1):
+        assert np.min(np.linalg.norm(path - vertex, axis=1)) < 1e-12
+    # Between the corners the hook never dips below the traverse, nor strays off the legs.
+    travel = path[(path[:, 0] > 1e-9) & (path[:, 0] < 10.0 - 1e-9)]
+    assert len(travel) and np.allclose(travel[:, 2], 4.0)
+    np.testing.assert_allclose(Q[mobile.name], np.repeat(mobile.home[None], 11, 0))
