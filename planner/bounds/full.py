@@ -1270,6 +1270,12 @@ class _PhaseSolver:
         return new
 
 
+#: An iterate whose rows are violated by at most this much (m, or m² for the robot pairs) is
+#: judged by the exact check like a converged one: the rows are conservative stand-ins for
+#: the geometry, and IPOPT often stops at its time limit a fraction of a millimetre short
+#: when an element settles between its neighbours.
+NEAR_FEASIBLE = 1e-3
+
 #: A refinement that leaves the exact check finding only pairs it found before, each at least
 #: this share of its depth then, stops the phase: the NLP carried them and could not clear
 #: them (its rows sample the geometry), so more solves only cost time before P_RRT.
@@ -1350,7 +1356,7 @@ def solve_phase(
         sol = solver.nlp.komo.solve(x, p, stop, fixed)
         solves += 1
         iterations += sol.iterations
-        if sol.violation > 10 * opt.ipopt_tol:
+        if sol.violation > max(10 * opt.ipopt_tol, NEAR_FEASIBLE):
             return PhasePath(
                 phase,
                 solver.unpack(sol.x),
