@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -154,6 +154,7 @@ def plan_design(
             budget,
             paths=paths if horizon.paths else None,
             seed=run.subgoal,
+            demoted=demoted(run.steps, run.subgoal),
         )
         seconds = time.perf_counter() - t0
         if result.feasible:
@@ -324,6 +325,27 @@ def _steps(ctx: SearchContext, run: _Run, result: SubgoalResult, ws: Workspace) 
         support_parts=support_parts,
         support_notes=notes,
     )
+
+
+#: For how many subgoals an element whose motions failed stays behind the other candidates.
+DEMOTE_SUBGOALS = 10
+
+#: The bounds whose failure demotes a candidate: the paths (P_full, P_RRT and its smoothing).
+_PATH_BOUNDS = frozenset({"full", "rrt"})
+
+
+def demoted(steps: Sequence[PlanStep], subgoal: int) -> frozenset[str]:
+    """Elements whose paths failed as candidates of the last :data:`DEMOTE_SUBGOALS`
+    subgoals before ``subgoal`` (read from the steps' timings, so a resumed run demotes the
+    same ones as an uninterrupted run)."""
+    out: set[str] = set()
+    for step in reversed(steps):
+        if step.subgoal < subgoal - DEMOTE_SUBGOALS:
+            break
+        for t in step.timings:
+            if t.bound in _PATH_BOUNDS and t.outcome != "feasible":
+                out.update(t.candidate)
+    return frozenset(out)
 
 
 def _estimate(run: _Run, total: int, elapsed: float) -> float:

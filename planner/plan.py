@@ -70,6 +70,10 @@ class BoundTiming(_Model):
     outcome: Outcome
     restarts: int = Field(default=0, ge=0)
     reason: str | None = Field(default=None, description="Why it failed, in words.")
+    candidate: list[str] = Field(
+        default_factory=list,
+        description="The placement order this call tried (empty for P_stab, which scores all).",
+    )
 
 
 class PlanStep(_Model):

@@ -170,9 +170,15 @@ def solve_subgoal(
     *,
     paths: PathPlanner | None = None,
     seed: int = 0,
+    demoted: frozenset[str] = frozenset(),
 ) -> SubgoalResult:
     """Solve one subgoal: place n_h more elements onto ``placed``; never raises for planning
-    failures. ``seed`` seeds the restarts, so that a resumed run repeats a subgoal exactly."""
+    failures. ``seed`` seeds the restarts, so that a resumed run repeats a subgoal exactly.
+
+    Orders that place an element of ``demoted`` (its motions failed in a recent subgoal, see
+    :func:`planner.horizon.demoted`) are tried after the others, in their P_stab order: the
+    best-scored candidate whose paths cannot be found would otherwise cost every subgoal the
+    same failed P_full and P_RRT before the next candidate runs."""
     calls: list[BoundCall] = []
     found, stab_seconds, rejected = candidate_orders(ctx, placed, held, n_h, search, deadline)
     calls.append(
@@ -204,6 +210,8 @@ def solve_subgoal(
         seq=replace(config.seq, seed=config.seq.seed + seed),
     )
     failed: dict[str, tuple[str, str]] = {}
+    if demoted:
+        found = sorted(found, key=lambda item: any(e in demoted for e in item[1]))
     for _score, order, verdict in found[: search.max_attempts]:
         if deadline.expired():
             break

@@ -120,6 +120,7 @@ def steps_of(
                     outcome=c.status.value,
                     restarts=c.restarts,
                     reason=c.reason or None,
+                    candidate=list(c.order),
                 )
                 for c in result.calls
             ]

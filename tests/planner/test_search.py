@@ -1,0 +1,66 @@
+"""One subgoal of the search (planner.search) with real P_stab, P_pose and P_seq on the tower
+of tests/planner/conftest.py, and the demotion of candidates whose motions failed
+(planner.horizon.demoted)."""
+
+from __future__ import annotations
+
+import pytest
+
+from planner import Design
+from planner.bounds.base import Deadline
+from planner.config import PlannerConfig
+from planner.horizon import DEMOTE_SUBGOALS, demoted
+from planner.logic import domain_of
+from planner.plan import BoundTiming, PlanStep
+from planner.problem import make_problem
+from planner.search import SearchConfig, SearchContext, solve_subgoal
+
+
+def _first_tried(design: Design, demote: frozenset[str]) -> tuple[str, ...]:
+    problem = make_problem(design, ())
+    ctx = SearchContext(design, domain_of(design), problem.workspace, None)
+    result = solve_subgoal(
+        ctx,
+        frozenset(),
+        frozenset(),
+        problem.workspace.fleet.home(),
+        1,
+        PlannerConfig(),
+        SearchConfig(),
+        Deadline.after(60),
+        demoted=demote,
+    )
+    assert result.feasible, result.reason
+    pose = [c for c in result.calls if c.bound == "pose"]
+    return pose[0].order
+
+
+def test_a_demoted_candidate_is_tried_after_the_others(tower: Design) -> None:
+    """On the empty site both ground blocks pass P_stab; the one P_stab ranks first is tried
+    first, unless it is demoted, when the other one goes first."""
+    best = _first_tried(tower, frozenset())
+    assert len(best) == 1 and best[0] in ("a", "d")
+    assert _first_tried(tower, frozenset(best)) != best
+
+
+def _step(subgoal: int, *timings: BoundTiming) -> PlanStep:
+    return PlanStep(order=subgoal, subgoal=subgoal, element=f"e{subgoal}", timings=list(timings))
+
+
+def test_demoted_are_the_candidates_whose_paths_failed_lately() -> None:
+    fail = BoundTiming(bound="full", seconds=1.0, outcome="infeasible", candidate=["x"])
+    rrt = BoundTiming(bound="rrt", seconds=1.0, outcome="timeout", candidate=["y"])
+    pose = BoundTiming(bound="pose", seconds=1.0, outcome="infeasible", candidate=["z"])
+    ok = BoundTiming(bound="full", seconds=1.0, outcome="feasible", candidate=["e3"])
+    steps = [_step(0, fail), _step(1, rrt, pose), _step(2), _step(3, ok)]
+    # Only path failures count (P_pose's say nothing about motions), and only recent ones.
+    assert demoted(steps, 4) == {"x", "y"}
+    assert demoted(steps, 1 + DEMOTE_SUBGOALS) == {"y"}
+    assert demoted(steps, 2 + DEMOTE_SUBGOALS) == set()
+    assert demoted([], 0) == set()
+
+
+@pytest.mark.parametrize("bound", ["stab", "seq"])
+def test_other_bounds_demote_nothing(bound: str) -> None:
+    t = BoundTiming(bound=bound, seconds=1.0, outcome="infeasible", candidate=["x"])
+    assert demoted([_step(0, t)], 1) == set()
