@@ -2,7 +2,7 @@
 
     montage plan samples/pavilion-376.zip --stability neighbors --n-max 1 -o runs/n1.json
     montage plan samples/pavilion-376.zip --stability statics --n-max 1 -o runs/s1.json
-    python bench/pavilion.py runs/n1.json runs/s1.json [--design samples/pavilion-376.zip]
+    python bench/pavilion.py runs/n1.json runs/s1.json --jobs 2 [--design DESIGN]
 
 writes ``bench/results/pavilion.json``: for every plan the parts placed, its planning time and
 time per bound (from the plan's summary), the replay's violations (planner.verify),
@@ -16,8 +16,10 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import statistics
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -86,9 +88,28 @@ def _judge(path: Path, design: Any, model: StaticsModel) -> dict[str, Any]:
         t0 = time.perf_counter()
         violations = list(verify_plan(plan, design).violations)
         verify_s = time.perf_counter() - t0
+    # The paths' share per step: the call that found the step's motions (P_full alone, or
+    # the RRT branch with its smoothing), and what the failed candidates' paths cost.
+    full_s, rrt_s, failed_s = [], [], 0.0
+    for step in plan.steps:
+        paths = [t for t in step.timings if t.bound in ("full", "rrt")]
+        ok = [t for t in paths if t.outcome == "feasible"]
+        failed_s += sum(t.seconds for t in paths if t.outcome != "feasible")
+        if ok:
+            (rrt_s if step.used_rrt else full_s).append(ok[-1].seconds)
+    kinds: dict[str, int] = {}
+    for v in violations:
+        kinds[v.kind] = kinds.get(v.kind, 0) + 1
     return {
         "plan": str(path),
         "params": plan.parameters,
+        "paths_seconds_per_step": {
+            "full_median": statistics.median(full_s) if full_s else None,
+            "full_steps": len(full_s),
+            "rrt_branch_median": statistics.median(rrt_s) if rrt_s else None,
+            "rrt_steps": len(rrt_s),
+            "failed_candidates_total": failed_s,
+        },
         "status": plan.status,
         "elements": s.parts_total,
         "placed": s.parts_placed,
@@ -106,6 +127,7 @@ def _judge(path: Path, design: Any, model: StaticsModel) -> dict[str, Any]:
         if not has_paths
         else {
             "violations": len(violations),
+            "by_kind": kinds,
             "first": [
                 f"{v.kind} at step {v.step} ({v.element}): {v.detail}" for v in violations[:10]
             ],
@@ -119,18 +141,24 @@ def _judge(path: Path, design: Any, model: StaticsModel) -> dict[str, Any]:
     }
 
 
+def _judge_file(path: Path, design_path: str) -> dict[str, Any]:
+    """:func:`_judge` in a process of its own (the design and statics model loaded there)."""
+    design = load_design(design_path)
+    return _judge(path, design, StaticsModel.build(design))
+
+
 def main() -> int:
     """Judge the plans and write the results."""
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("plans", nargs="+", type=Path)
     ap.add_argument("--design", default="samples/pavilion-376.zip")
     ap.add_argument("--name", default="pavilion", help="results file: bench/results/NAME.json")
+    ap.add_argument("--jobs", type=int, default=1, help="plans judged at once (processes)")
     args = ap.parse_args()
-    design = load_design(args.design)
-    model = StaticsModel.build(design)
+    with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:
+        judged = list(pool.map(_judge_file, args.plans, itertools.repeat(args.design)))
     rows = []
-    for path in args.plans:
-        row = _judge(path, design, model)
+    for path, row in zip(args.plans, judged, strict=True):
         rows.append(row)
         print(
             f"{path}: {row['placed']}/{row['elements']} placed in "
