@@ -20,11 +20,13 @@ import statistics
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+import numpy as np
 from _common import machine, write
 
 from planner import load_design
@@ -74,7 +76,50 @@ def _standing(plan: Plan, model: StaticsModel) -> tuple[list[str], list[str], in
     return unstable, bare, shored
 
 
-def _judge(path: Path, design: Any, model: StaticsModel) -> dict[str, Any]:
+def _verify_chunk(path: Path, design_path: str, first: int, last: int) -> list[Any]:
+    """Replay steps ``first`` … ``last - 1`` of a plan, the elements of the steps before them
+    standing and the agents where the step before left them (planner.verify's continuation);
+    the violations' step numbers are the plan's."""
+    plan = Plan.from_json(path.read_bytes())
+    design = load_design(design_path)
+    before = plan.steps[:first]
+    start = (
+        {t.agent: np.asarray(t.q[-1], dtype=float) for t in before[-1].trajectories}
+        if before
+        else None
+    )
+    part = plan.model_copy(update={"steps": plan.steps[first:last]})
+    report = verify_plan(part, design, placed=[s.element for s in before], start=start)
+    return [replace(v, step=v.step + first) for v in report.violations]
+
+
+def verify_chunks(path: Path, plan: Plan, design: Any, chunk_steps: int, jobs: int) -> list[Any]:
+    """planner.verify over the whole plan, in chunks of ``chunk_steps`` replayed by ``jobs``
+    processes at once (0: one piece, in this process). The steps of a plan are independent
+    once the elements before them stand and the agents start where the step before ended."""
+    n = len(plan.steps)
+    if chunk_steps <= 0 or n <= chunk_steps:
+        return list(verify_plan(plan, design).violations)
+    bounds = [*range(0, n, chunk_steps), n]
+    design_path = _DESIGN[0]
+    with ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:
+        parts = pool.map(
+            _verify_chunk,
+            itertools.repeat(path),
+            itertools.repeat(design_path),
+            bounds[:-1],
+            bounds[1:],
+        )
+        return [v for part in parts for v in part]
+
+
+#: The design file of the run (set by main; the workers load it themselves).
+_DESIGN = ["samples/pavilion-376.zip"]
+
+
+def _judge(
+    path: Path, design: Any, model: StaticsModel, chunk_steps: int = 0, jobs: int = 1
+) -> dict[str, Any]:
     plan = Plan.from_json(path.read_bytes())
     s = plan.summary
     order = [step.element for step in plan.steps]
@@ -86,7 +131,7 @@ def _judge(path: Path, design: Any, model: StaticsModel) -> dict[str, Any]:
     verify_s = 0.0
     if has_paths:  # without paths a plan has switching configurations only: nothing to replay
         t0 = time.perf_counter()
-        violations = list(verify_plan(plan, design).violations)
+        violations = verify_chunks(path, plan, design, chunk_steps, jobs)
         verify_s = time.perf_counter() - t0
     # The paths' share per step: the call that found the step's motions (P_full alone, or
     # the RRT branch with its smoothing), and what the failed candidates' paths cost.
@@ -141,22 +186,24 @@ def _judge(path: Path, design: Any, model: StaticsModel) -> dict[str, Any]:
     }
 
 
-def _judge_file(path: Path, design_path: str) -> dict[str, Any]:
-    """:func:`_judge` in a process of its own (the design and statics model loaded there)."""
-    design = load_design(design_path)
-    return _judge(path, design, StaticsModel.build(design))
-
-
 def main() -> int:
     """Judge the plans and write the results."""
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("plans", nargs="+", type=Path)
     ap.add_argument("--design", default="samples/pavilion-376.zip")
     ap.add_argument("--name", default="pavilion", help="results file: bench/results/NAME.json")
-    ap.add_argument("--jobs", type=int, default=1, help="plans judged at once (processes)")
+    ap.add_argument("--jobs", type=int, default=1, help="processes replaying at once")
+    ap.add_argument(
+        "--chunk-steps",
+        type=int,
+        default=60,
+        help="steps per replay chunk (chunks of all plans share the --jobs processes; 0: one)",
+    )
     args = ap.parse_args()
-    with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-        judged = list(pool.map(_judge_file, args.plans, itertools.repeat(args.design)))
+    _DESIGN[0] = args.design
+    design = load_design(args.design)
+    model = StaticsModel.build(design)
+    judged = [_judge(p, design, model, args.chunk_steps, args.jobs) for p in args.plans]
     rows = []
     for path, row in zip(args.plans, judged, strict=True):
         rows.append(row)
