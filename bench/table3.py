@@ -82,6 +82,11 @@ def main() -> int:
     ap.add_argument(
         "--append", action="store_true", help="keep the rows of bench/results/table3.json"
     )
+    ap.add_argument(
+        "--drop-plan-rows",
+        action="store_true",
+        help="with --append: leave out the kept rows that came from plans (--from-plans)",
+    )
     args = ap.parse_args()
     grid = GRID
     if args.runs:
@@ -92,6 +97,8 @@ def main() -> int:
     rows: list[dict] = []
     if args.append and (RESULTS / "table3.json").exists():
         rows = json.loads((RESULTS / "table3.json").read_text())["runs"]
+        if args.drop_plan_rows:
+            rows = [r for r in rows if r.get("source") != "plan"]
     rows += [_row_from_plan(p) for p in args.from_plans]
     if not grid:
         _write(args, rows)
