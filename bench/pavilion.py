@@ -15,12 +15,14 @@ of steps that place a different element).
 from __future__ import annotations
 
 import argparse
+import hashlib
 import itertools
+import json
 import statistics
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import replace
+from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
@@ -32,7 +34,7 @@ from _common import machine, write
 from planner import load_design
 from planner.plan import Plan
 from planner.stability import StaticsModel
-from planner.verify import verify_plan
+from planner.verify import Violation, verify_plan
 
 
 def _kendall_tau(a: list[str], b: list[str]) -> float | None:
@@ -81,8 +83,24 @@ def _verify_chunk(path: Path, design_path: str, first: int, last: int) -> list[A
     standing and the agents where the step before left them (planner.verify's continuation);
     the violations' step numbers are the plan's."""
     plan = Plan.from_json(path.read_bytes())
-    design = load_design(design_path)
     before = plan.steps[:first]
+    cached = None
+    if _CACHE[0] is not None:
+        # The replay of a chunk depends on its steps, the step before and what stands: the
+        # same chunk of a plan that grew since (a run still going) is not replayed again.
+        key = hashlib.sha256(
+            json.dumps(
+                [s.element for s in before]
+                + [s.model_dump(mode="json") for s in plan.steps[max(0, first - 1) : last]]
+            ).encode()
+        ).hexdigest()[:24]
+        cached = _CACHE[0] / f"{key}.json"
+        if cached.exists():
+            return [
+                Violation(**{**v, "bodies": tuple(v["bodies"])})
+                for v in json.loads(cached.read_text())
+            ]
+    design = load_design(design_path)
     start = (
         {t.agent: np.asarray(t.q[-1], dtype=float) for t in before[-1].trajectories}
         if before
@@ -90,7 +108,11 @@ def _verify_chunk(path: Path, design_path: str, first: int, last: int) -> list[A
     )
     part = plan.model_copy(update={"steps": plan.steps[first:last]})
     report = verify_plan(part, design, placed=[s.element for s in before], start=start)
-    return [replace(v, step=v.step + first) for v in report.violations]
+    out = [replace(v, step=v.step + first) for v in report.violations]
+    if cached is not None:
+        cached.parent.mkdir(parents=True, exist_ok=True)
+        cached.write_text(json.dumps([asdict(v) for v in out]))
+    return out
 
 
 def verify_chunks(path: Path, plan: Plan, design: Any, chunk_steps: int, jobs: int) -> list[Any]:
@@ -115,6 +137,9 @@ def verify_chunks(path: Path, plan: Plan, design: Any, chunk_steps: int, jobs: i
 
 #: The design file of the run (set by main; the workers load it themselves).
 _DESIGN = ["samples/pavilion-376.zip"]
+
+#: Where replayed chunks are kept (--cache), or None.
+_CACHE: list[Path | None] = [None]
 
 
 def _judge(
@@ -199,8 +224,10 @@ def main() -> int:
         default=60,
         help="steps per replay chunk (chunks of all plans share the --jobs processes; 0: one)",
     )
+    ap.add_argument("--cache", type=Path, help="keep replayed chunks here and reuse them")
     args = ap.parse_args()
     _DESIGN[0] = args.design
+    _CACHE[0] = args.cache
     design = load_design(args.design)
     model = StaticsModel.build(design)
     judged = [_judge(p, design, model, args.chunk_steps, args.jobs) for p in args.plans]
