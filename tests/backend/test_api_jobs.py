@@ -175,18 +175,21 @@ def test_nobody_reads_or_cancels_another_accounts_job(server: LiveServer, tower:
 
 
 def test_partial_plan_while_running_then_cancel(client: httpx.Client) -> None:
-    design = _design(client, stack_zip(8))
+    # Tall enough that the run is still going when the cancel arrives, on a loaded machine
+    # too (with 8 blocks a starved test process once saw the run finish first).
+    n = 24
+    design = _design(client, stack_zip(n))
     job = _job(client, design["id"])
     wait_for(
         lambda: client.get(f"/api/jobs/{job['id']}").json()["progress"]["placed"] >= 2,
         timeout=JOB_TIMEOUT,
     )
     partial = client.get(f"/api/jobs/{job['id']}/plan").json()
-    assert partial["status"] == "partial" and 2 <= len(partial["steps"]) < 8
-    assert partial["summary"]["parts_total"] == 8
+    assert partial["status"] == "partial" and 2 <= len(partial["steps"]) < n
+    assert partial["summary"]["parts_total"] == n
     placed = {st["element"] for st in partial["steps"]}
     check_real_steps(
-        partial["steps"], placed, {k: v for k, v in stack_below(8).items() if k in placed}
+        partial["steps"], placed, {k: v for k, v in stack_below(n).items() if k in placed}
     )
     assert child_pids(job["id"])
     r = client.post(f"/api/jobs/{job['id']}/cancel")
@@ -198,7 +201,7 @@ def test_partial_plan_while_running_then_cancel(client: httpx.Client) -> None:
     assert events[-1][1] == "job_finished" and events[-1][2]["status"] == "cancelled"
     assert "job_cancel_requested" in [e[1] for e in events]
     plan = client.get(f"/api/jobs/{job['id']}/plan").json()
-    assert plan["status"] == "cancelled" and len(plan["steps"]) < 8
+    assert plan["status"] == "cancelled" and len(plan["steps"]) < n
     assert [s["order"] for s in plan["steps"]] == list(range(len(plan["steps"])))
     assert client.post(f"/api/jobs/{job['id']}/cancel").status_code == 202  # idempotent
 
