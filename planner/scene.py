@@ -313,8 +313,7 @@ class _ShapeTable:
             (i, j)
             for i, (ra, sa, *_) in enumerate(self.rows)
             for j, (rb, sb, *_) in enumerate(self.rows)
-            if i < j
-            and (ra is not rb or (sa.link != sb.link and not _allowed(ra, sa.name, sb.name)))
+            if i < j and not _shapes_exempt(ra, sa, rb, sb)
         ]
         self.pair_a = np.array([i for i, _ in pairs], dtype=np.int64)
         self.pair_b = np.array([j for _, j in pairs], dtype=np.int64)
@@ -572,7 +571,7 @@ class Scene:
                 if done():
                     break
                 r, s, name, _ = table.rows[j]
-                if r in m.holders and s.name in r.tool_shapes:
+                if _holds_with(r, s, m.holders):
                     continue
                 c = self._collide(name, obj(int(j)), m.name, m.obj, tol)
                 if c is not None:
@@ -728,17 +727,12 @@ class Scene:
     def _exempt(a: _Moving, b: _Moving) -> bool:
         if a.robot is not None and b.robot is not None:
             assert a.shape is not None and b.shape is not None
-            if a.robot is not b.robot:
-                return False
-            return a.shape.link == b.shape.link or _allowed(a.robot, a.shape.name, b.shape.name)
+            return _shapes_exempt(a.robot, a.shape, b.robot, b.shape)
         if a.element is not None and b.element is not None:
             return False
         shape_side, held = (a, b) if a.robot is not None else (b, a)
         assert shape_side.robot is not None and shape_side.shape is not None
-        return (
-            shape_side.robot in held.holders
-            and shape_side.shape.name in shape_side.robot.tool_shapes
-        )
+        return _holds_with(shape_side.robot, shape_side.shape, held.holders)
 
     def _request(self, tolerance: float) -> coal.CollisionRequest:
         req = coal.CollisionRequest()
@@ -845,3 +839,14 @@ class Scene:
 
 def _allowed(robot: Robot, a: str, b: str) -> bool:
     return frozenset((a, b)) in robot.allowed
+
+
+def _shapes_exempt(ra: Robot, sa: Shape, rb: Robot, sb: Shape) -> bool:
+    """Two robot shapes are not checked against each other: one robot's, on one body or a
+    pair its file allows."""
+    return ra is rb and (sa.link == sb.link or _allowed(ra, sa.name, sb.name))
+
+
+def _holds_with(robot: Robot, shape: Shape, holders: tuple[Robot, ...]) -> bool:
+    """The shape is a tool shape of a robot holding the element (it may touch it)."""
+    return robot in holders and shape.name in robot.tool_shapes
