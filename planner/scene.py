@@ -540,28 +540,7 @@ class Scene:
         for n, m in enumerate(held):
             if done():
                 break
-            if m.at_target:
-                hits += self._static_hits(m, stop_at_first)
-            else:
-                ok = np.all(plo <= m.aabb[1][:, None], axis=0)
-                ok &= np.all(phi >= m.aabb[0][:, None], axis=0)
-                for k in idx[ok]:
-                    if self._ids[k] == m.element:
-                        continue
-                    c = self._collide(
-                        m.name, m.obj, self._static_names[k], self._static_obj(k), m.tolerance
-                    )
-                    if c is not None:
-                        hits.append(c)
-                        if done():
-                            break
-                for kname, box in self.keep_out_boxes.items():
-                    if done():
-                        break
-                    if np.all(box[0] <= m.aabb[1]) and np.all(box[1] >= m.aabb[0]):
-                        c = self._collide(m.name, m.obj, kname, self._static[kname], m.tolerance)
-                        if c is not None:
-                            hits.append(c)
+            hits += self._static_hits(m, stop_at_first)
             if done():
                 break
             hits += self._ground_hit(m)
@@ -751,13 +730,8 @@ class Scene:
                     if c is not None:
                         out.append(c)
             return out
-        cb = coal.CollisionCallBackDefault()
-        cb.data.request.security_margin = -m.tolerance
-        self._manager.collide(m.obj, cb)
-        if not cb.data.result.isCollision():
-            return []
         out = []
-        for name in self._static_candidates(m, 0.0):
+        for name in self._static_candidates(m, 0.0):  # the placed boxes and keep-outs it meets
             c = self._collide(m.name, m.obj, name, self._static[name], m.tolerance)
             if c is not None:
                 out.append(c)

@@ -42,12 +42,8 @@ CORRIDOR = 0.5
 def lift_joint(robot: Robot) -> int | None:
     """Index of a leading prismatic joint that moves the robot vertically (the crane's hoist),
     or None (the mobile robot's lift comes after its base rotation and is not one)."""
-    R = np.eye(3)
-    for i, (kind, axis) in enumerate(zip(robot.joint_kinds, robot.axes, strict=True)):
-        if kind != "prismatic":
-            return None
-        R = R @ np.asarray(robot.model.jointPlacements[i + 1].rotation)
-        if abs((R @ axis)[2]) > 1 - 1e-9:
+    for i, a in enumerate(robot.leading_prismatic_axes()):
+        if abs(a[2]) > 1 - 1e-9:
             return i
     return None
 
@@ -73,7 +69,7 @@ def detour_vertices(
         boxes: (m, 2, 3) bounding boxes of the placed elements.
     """
     out = {a: np.stack([q0[a], q0[a], q1[a], q1[a]]).astype(float) for a in q0}
-    lifted = False
+    detoured: set[str] = set()  # agents given a lift-over or a back-off
     fractions = None
     for a in moving:
         r = fleet.robot(a)
@@ -104,15 +100,14 @@ def detour_vertices(
             continue  # both ends already clear the structure: the line stays above it
         z = min(max(z, z0, z1), float(r.upper[iz]))
         out[a][1, iz] = out[a][2, iz] = z
-        lifted = True
+        detoured.add(a)
         legs = np.array([abs(z - z0), float(np.linalg.norm(t1[:2, 3] - t0[:2, 3])), abs(z - z1)])
         fractions = np.concatenate([[0.0], np.cumsum(legs)]) / max(float(legs.sum()), 1e-9)
         fractions[-1] = 1.0
-    backed = False
     for a in moving:
         r = fleet.robot(a)
         base = r.base_joints()
-        if lift_joint(r) is not None or base is None or a in held:
+        if a in detoured or lift_joint(r) is not None or base is None or a in held:
             continue
         # A mobile robot with empty hands backs away from where its tool is before it
         # drives, and comes back in at the end: its arm leaves the face it let go of.
@@ -126,14 +121,14 @@ def detour_vertices(
             out[a][k] = np.asarray(q, dtype=float)
             out[a][k, [ix, iy]] += BACK_OFF * away / norm
             out[a][k] = np.clip(out[a][k], r.lower, r.upper)
-            backed = True
-    if not lifted and not backed:
+            detoured.add(a)
+    if not detoured:
         return None
     if fractions is None:
         fractions = np.array([0.0, 0.2, 0.8, 1.0])
     # The other agents move straight, in step with the legs of the hoist (or the back-off).
     for a in q0:
-        if a in moving and not np.allclose(out[a][1:3], np.stack([q0[a], q1[a]])):
+        if a in detoured:
             continue
         d = np.asarray(q1[a], dtype=float) - np.asarray(q0[a], dtype=float)
         out[a] = np.asarray(q0[a], dtype=float) + fractions[:, None] * d

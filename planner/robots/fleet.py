@@ -117,17 +117,24 @@ class Robot:
         joint's frame is the base placement); None when the chain does not start that way.
         """
         ix = iy = None
-        R = np.eye(3)
-        for i, (kind, axis) in enumerate(zip(self.joint_kinds, self.axes, strict=True)):
-            if kind != "prismatic":
-                break
-            R = R @ np.asarray(self.model.jointPlacements[i + 1].rotation)
-            a = R @ axis
+        for i, a in enumerate(self.leading_prismatic_axes()):
             if abs(a[0]) > 1 - 1e-9:
                 ix = i
             elif abs(a[1]) > 1 - 1e-9:
                 iy = i
         return None if ix is None or iy is None else (ix, iy)
+
+    def leading_prismatic_axes(self) -> list[Array]:
+        """World directions (3,) of the leading prismatic joints of the chain, root first
+        (the first joint's frame is the base placement); they stop at the first revolute."""
+        out = []
+        R = np.eye(3)
+        for i, (kind, axis) in enumerate(zip(self.joint_kinds, self.axes, strict=True)):
+            if kind != "prismatic":
+                break
+            R = R @ np.asarray(self.model.jointPlacements[i + 1].rotation)
+            out.append(R @ axis)
+        return out
 
     def geometry_model(self) -> pin.GeometryModel:
         """The robot's shapes as a pinocchio GeometryModel (coal geometries on its joints)."""
