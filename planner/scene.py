@@ -50,8 +50,9 @@ class Hull:
             the hull (it is at most ``FACE_MERGE_OFFSET`` larger).
         areas: (f,) area of each face, m².
         widths: (f,) inradius estimate of each face (2 · area / perimeter), m; 0 for a face
-            the element's own surface covers less than ``SOLID_FACE`` of (a hull face across
-            the opening of a hollow element: there is nothing there for a tool to touch).
+            the element's own surface, within ``TOUCH_FLATNESS`` of its plane, covers less
+            than ``SOLID_FACE`` of (a hull face across the opening of a hollow element, or
+            merged over a curved one: there is nothing there flat for a tool to touch).
         support: (s, 4) supporting planes ``[n, d]`` of the hull that are not faces, normals
             along the world's axes at the element's target pose (in the element frame), the
             direction least like any face first. Separation bounds of the form "both ends of
@@ -74,9 +75,15 @@ FACE_MERGE_ANGLE = 0.05
 FACE_MERGE_OFFSET = 5e-3
 
 #: A hull face is a surface a tool may touch when the mesh's own triangles lying in it (same
-#: normal within FACE_MERGE_ANGLE, within FACE_MERGE_OFFSET of its plane) cover this share of
+#: normal within FACE_MERGE_ANGLE, within TOUCH_FLATNESS of its plane) cover this share of
 #: its area.
 SOLID_FACE = 0.9
+
+#: How far (m) the mesh under a touchable face may lie behind the face's plane. The tool lands
+#: anywhere on the plane, and the replay (``planner.verify.VerifyConfig.touch_tolerance``,
+#: 3 mm) wants it that close to the mesh: a merged face over a faceted curved surface, up to
+#: FACE_MERGE_OFFSET proud of it, is kept clear of but not touched.
+TOUCH_FLATNESS = 2e-3
 
 
 def hull_of(element: Element) -> Hull:
@@ -112,7 +119,7 @@ def hull_of(element: Element) -> Hull:
         a = float(areas[g].sum())
         face_areas.append(a)
         in_face = (mesh_normals @ n > cos_tol) & np.all(
-            np.abs(mesh_tris @ n - d) < 2 * FACE_MERGE_OFFSET, axis=1
+            np.abs(mesh_tris @ n - d) < TOUCH_FLATNESS, axis=1
         )
         solid = float(mesh_areas[in_face].sum()) >= SOLID_FACE * a
         widths.append(2.0 * a / max(_outline_length(V, F[g], n), 1e-12) if solid else 0.0)

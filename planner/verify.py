@@ -14,7 +14,8 @@ ended. Every violation is reported with its step, time, bodies and depth.
 
 Touch is not collision: overlaps up to the tolerances count as contact. A tool may overlap the
 element it takes or releases only while it is in contact with it around that instant (a hook
-resting on a sloping face sinks into it); once apart, it must stay clear.
+resting on a sloping face sinks into it; :func:`contact_run`); once apart — farther than the
+touch band — it must stay clear.
 
 Only this module's private adapter touches coal; :class:`ElementMeshes` and :func:`densify` are
 shared with the path bounds (:mod:`planner.bounds.full`), which re-check with exact meshes.
@@ -28,6 +29,7 @@ import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any, Literal
 
 import coal
@@ -331,6 +333,20 @@ class ElementMeshes:
         depth = _depth_from(res)
         return depth if depth > tolerance else None
 
+    def shape_distance(
+        self,
+        geometry: coal.CollisionGeometry,
+        T_world_shape: Array,
+        element_id: str,
+        T_world_element: Array,
+    ) -> float:
+        """Distance (m) between a primitive and an element's mesh; ≤ 0 where they meet."""
+        oe = self.object(element_id, T_world_element)
+        os_ = coal.CollisionObject(geometry, _tf(T_world_shape))
+        res = coal.DistanceResult()
+        coal.distance(os_, oe, self._request, res)
+        return float(res.min_distance)
+
     def point_distance(self, element_id: str, T_world_element: Array, point: Array) -> float:
         """Distance (m) from a world point to the element's mesh surface."""
         oe = self._plain(element_id)
@@ -554,6 +570,16 @@ class _World:
                     out[(element_name, kname)] = d
         return out
 
+    def touching(
+        self, state: Mapping[str, Array], robot: str, shape: str, element: str, T_e: Array
+    ) -> bool:
+        """Is a robot shape within the touch band (``robot_tolerance``) of an element?"""
+        r = self.fleet.robot(robot)
+        s = next(s for s in r.shapes if s.name == shape)
+        T = r.kinematics.body_poses(state[robot])[s.link] @ s.T_link_shape
+        d = self.meshes.shape_distance(self.geoms[(robot, shape)], T, element, T_e)
+        return d <= self.config.robot_tolerance
+
 
 def _primitive_pair(a: coal.CollisionObject, b: coal.CollisionObject, tol: float) -> float | None:
     """Penetration of two coal objects deeper than ``tol`` (contacts' depth), else None."""
@@ -706,6 +732,25 @@ def _runs(idx: NDArray[np.int64]) -> list[NDArray[np.int64]]:
         return []
     cuts = np.flatnonzero(np.diff(idx) > 1) + 1
     return list(np.split(idx, cuts))
+
+
+def contact_run(
+    origin: int, direction: int, n: int, in_contact: Callable[[int], bool]
+) -> list[int]:
+    """States ``origin``, ``origin + direction``, … of a tool's contact run: from the state
+    of an instant it takes or lets go of something, for as long as it stays in contact.
+
+    The one rule of the replay and of the path bounds' exact check (``planner.bounds.full``):
+    a tool may overlap what it takes or lets go while it is in contact with it around that
+    instant. In contact is each caller's ``in_contact(i)``: overlapping, or within the touch
+    band — a tool touching a face 2 mm deep is in contact, though it collides with nothing.
+    """
+    run = [origin]
+    i = origin + direction
+    while 0 <= i < n and in_contact(i):
+        run.append(i)
+        i += direction
+    return run
 
 
 def _tool(fleet: Fleet, agent: str, q: Array) -> Array:
@@ -899,21 +944,27 @@ def _replay_motion(
         events += [(w.agent, eid, w.t0), (w.agent, eid, w.t1)]
     if released is not None:
         events.append((released[0], released[1], 0.0))
+
+    def in_contact(p: tuple[str, str], element: str, k: int) -> bool:
+        """Is the tool of pair ``p`` in contact with ``element`` at state ``k``?"""
+        if p in hits[k]:
+            return True
+        state = {a: qd[a][k] for a in qd}
+        if element == eid:
+            T_e = pose(float(td[k]), state)[0]
+        else:  # the element the previous step let go of
+            T_e = world.design.element(element).T_world_element
+        robot, shape = p[0].split("/", 1)
+        return world.touching(state, robot, shape, element, T_e)
+
     for agent, element, when in events:
         tools = {f"{agent}/{s}" for s in fleet.robot(agent).tool_shapes}
         k0 = int(np.argmin(np.abs(td - when)))
-        pairs = {
-            p
-            for h in hits[max(0, k0 - 1) : k0 + 2]
-            for p in h
-            if p[0] in tools and p[1].split(":", 1)[-1] == element
-        }
+        pairs = {p for h in hits for p in h if p[0] in tools and p[1].split(":", 1)[-1] == element}
         for p in pairs:
             for direction in (1, -1):
-                k = k0
-                while 0 <= k < len(hits) and (p in hits[k] or k == k0):
+                for k in contact_run(k0, direction, len(hits), partial(in_contact, p, element)):
                     hits[k].pop(p, None)
-                    k += direction
     runs: dict[tuple[str, str], list[int]] = {}
     for k, h in enumerate(hits):
         for p in h:

@@ -44,6 +44,7 @@ import time
 import weakref
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any, Literal
 
@@ -65,6 +66,7 @@ from planner.robots.fleet import GROUND_NAME, Fleet, Robot
 from planner.scene import Collision, Held, State
 from planner.verify import (
     ElementMeshes,
+    contact_run,
     interpolate,
     primitive_geometry,
     robot_points,
@@ -442,6 +444,7 @@ class PathChecker:
             [[0.0], np.cumsum(sum(np.abs(np.diff(qd[a], axis=0)) @ lever[a] for a in names))]
         )
         hits: list[Hits] = [{} for _ in range(m)]
+        start_runs: dict[tuple[str, str], int] = {}  # pair → last state of its start run
         checked = 0
         i = 0
         while i < m:
@@ -459,27 +462,55 @@ class PathChecker:
                     contacts = self.contacts(phase)
                     for p in hits[i]:
                         end = contacts.get(p)
-                        held_on = end == "start" and all(p in hits[k] for k in range(i))
+                        if end == "start" and p not in start_runs:
+                            start_runs[p] = contact_run(
+                                0, 1, m, partial(self._in_contact, phase, states, hits, p, 0)
+                            )[-1]
+                        held_on = end == "start" and i <= start_runs[p]
                         if end != "end" and not held_on:
                             return [PathHit(i, float(td[i]), hits[i])], checked
             j = int(np.searchsorted(moved, moved[i] + max(d, 0.0) / 2, side="right")) - 1
             i = max(i + 1, min(j, m - 1))
         contacts = self.contacts(phase)
-        slack = CONTACT_SLACK
         for end, origin, direction in (("start", 0, 1), ("end", len(td) - 1, -1)):
             for p in [p for p, e in contacts.items() if e == end]:
-                # In contact next to that end, a tool may sink into what it touches no deeper
-                # than it does at the end: a gripper that cuts through the element on its
-                # way to the face it takes it by is colliding, however contiguous the run.
-                limit = hits[origin].get(p, 0.0) + slack
-                i = origin
-                while 0 <= i < len(hits) and (
-                    i == origin or (p in hits[i] and hits[i][p] <= limit)
-                ):
+                in_contact = partial(self._in_contact, phase, states, hits, p, origin)
+                for i in contact_run(origin, direction, m, in_contact):
                     hits[i].pop(p, None)
-                    i += direction
         out = [PathHit(i, float(td[i]), h) for i, h in enumerate(hits) if h]
         return out, checked
+
+    def _in_contact(
+        self,
+        phase: Phase,
+        states: Sequence[Mapping[str, Array]],
+        hits: Sequence[Hits],
+        p: tuple[str, str],
+        origin: int,
+        i: int,
+    ) -> bool:
+        """Is the tool of pair ``p``, in contact at the phase's end ``origin``, still in
+        contact at state ``i`` (``planner.verify.contact_run``'s rule)? Overlapping, no more
+        than ``CONTACT_SLACK`` deeper than at the end — a gripper that cuts through the element
+        on its way to the face it takes it by is colliding, however contiguous the run — or
+        within the touch band of an element."""
+        if p in hits[i]:
+            return hits[i][p] <= hits[origin].get(p, 0.0) + CONTACT_SLACK
+        robot, _, shape = p[0].partition("/")
+        kind, _, eid = p[1].partition(":")
+        if kind == "held":
+            T_e = phase.element_pose(states[i], self.fleet)
+        elif kind == "stock" and phase.T_static is not None:
+            T_e = phase.T_static
+        elif kind == "element":
+            T_e = self.problem.design.element(eid).T_world_element
+        else:
+            return False
+        r = self.fleet.robot(robot)
+        s = next(s for s in r.shapes if s.name == shape)
+        T = r.kinematics.body_poses(states[i][robot])[s.link] @ s.T_link_shape
+        d = self.meshes.shape_distance(self._geoms[(robot, shape)], T, eid, T_e)
+        return d <= self.scene.config.penetration_tolerance
 
 
 # ---- the phase NLP ---------------------------------------------------------------------------

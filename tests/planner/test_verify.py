@@ -17,6 +17,7 @@ from planner import load_design
 from planner.bounds import Deadline, seq_bound
 from planner.config import PlannerConfig
 from planner.design import Design
+from planner.geometry import pose_to_matrix
 from planner.paths import make_plan, plan_paths, to_plan_steps
 from planner.plan import Plan
 from planner.problem import make_problem
@@ -27,6 +28,7 @@ from planner.verify import (
     densify,
     fleet_from_dict,
     fleet_to_dict,
+    primitive_geometry,
     robot_points,
     verify_plan,
 )
@@ -107,6 +109,74 @@ def test_a_hook_driven_into_the_ground_is_a_collision_with_its_depth(
     # The state was only at one sample: the run is reported once per pair, with its time.
     t = np.array(plan.steps[0].trajectories[0].t)
     assert any(t[0] < v.time < t[-1] for v in hits)
+
+
+def _approach(plan: Plan, design: Design, targets: dict[int, float]) -> Plan:
+    """A copy of the plan in which the crane waits at the handover from the sample
+    ``k_handover - max(targets)`` on, while the mobile robot, at the samples
+    ``k_handover - i``, has its gripper at the signed distance ``targets[i]`` (m; < 0
+    overlapping) from the block, moving its base and lift only; the handover itself stays as
+    planned."""
+    fleet = load_fleet(design)
+    mobile, crane = fleet.mobile, fleet.crane
+    step = plan.steps[0]
+    window = next(h for h in step.holding if h.agent == crane.name)
+    G = pose_to_matrix(window.grasp_position, window.grasp_quaternion_wxyz)
+    traj = {tr.agent: tr for tr in step.trajectories}
+    t = np.array(traj[mobile.name].t)
+    kh = int(np.argmin(np.abs(t - window.t_end)))
+    q_crane = np.array(traj[crane.name].q)
+    meshes = ElementMeshes(design)
+    gripper = next(s for s in mobile.shapes if s.name == "gripper")
+    geom = primitive_geometry(gripper)
+    movable = [mobile.joint_names.index(j) for j in ("x", "y", "lift")]
+
+    T_block = crane.tool_pose(q_crane[kh]) @ G
+
+    def distance(q: np.ndarray) -> float:
+        T = mobile.kinematics.body_poses(q)[gripper.link] @ gripper.T_link_shape
+        return meshes.shape_distance(geom, T, step.element, T_block)
+
+    def wait(t: np.ndarray, q: np.ndarray) -> None:
+        q[kh - max(targets) : kh] = q[kh]
+
+    def edit(t: np.ndarray, q: np.ndarray) -> None:
+        q_h = q[kh].copy()
+        grad = np.zeros(len(q_h))
+        for j in movable:
+            dq = np.zeros(len(q_h))
+            dq[j] = 1e-4
+            grad[j] = (distance(q_h + dq) - distance(q_h - dq)) / 2e-4
+        into = -grad / np.linalg.norm(grad)  # the way the gripper closes in on the block
+        for i, target in targets.items():
+            lo, hi = -0.1, 0.1  # along `into`: the distance falls as s grows
+            for _ in range(50):
+                s = (lo + hi) / 2
+                lo, hi = (s, hi) if distance(q_h + s * into) > target else (lo, s)
+            assert distance(q_h + s * into) == pytest.approx(target, abs=2e-4)
+            q[kh - i] = q_h + s * into
+
+    return _edit(_edit(plan, crane.name, wait), mobile.name, edit)
+
+
+@pytest.mark.parametrize(
+    ("between", "reported"),
+    [(0.0015, False), (0.02, True)],
+    ids=["stays-in-contact", "leaves-and-comes-back"],
+)
+def test_a_tool_may_sink_into_what_it_takes_only_while_in_contact_with_it(
+    plan: Plan, design: Design, between: float, reported: bool
+) -> None:
+    """The mobile robot's gripper, on its way to take the block at the handover, sinks 6 mm
+    into it, then comes up to ``between`` (m from its surface; 1.5 mm is touching: within the
+    3 mm band) and takes it. Still in contact, the overlap belongs to the handover;
+    2 cm away in between, the gripper has let go of the block's surface, and the 6 mm are a
+    collision (contact_run: planner.verify and planner.bounds.full share the rule)."""
+    edited = _approach(plan, design, {3: 0.05, 2: -0.006, 1: between})
+    report = verify_plan(edited, design)
+    hits = [v for v in report.violations if v.bodies == ("mobile/gripper", f"held:{FIRST}")]
+    assert bool(hits) is reported, report.summary()
+    assert all(v.depth > VerifyConfig().robot_tolerance for v in hits)
 
 
 def test_a_joint_beyond_its_limit_is_reported(plan: Plan, design: Design) -> None:
