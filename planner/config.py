@@ -100,9 +100,11 @@ class NlpConfig:
     """The same for the crane's hook (rad): it hangs plumb, so it takes elements on any face
     that looks up, tilted elements included."""
 
-    touch_tolerance: float = 6e-3
+    touch_tolerance: float = 2.5e-3
     """The exact check accepts a touch when the tool-centre point is this close (m) to the
-    element's hull: faces merged from a faceted surface lie up to 5 mm outside it."""
+    element's mesh (the replay, ``planner.verify``, allows 3 mm). A face merged from a faceted
+    surface lies up to 5 mm outside it: where the tool lands that far above the mesh, the
+    face's plane is moved in by the gap and the NLP solved again."""
 
     fit_tolerance: float = 1e-4
     """The exact check accepts fitPose when position (m) and angle (rad) errors are below this."""

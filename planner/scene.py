@@ -51,8 +51,8 @@ class Hull:
         areas: (f,) area of each face, m².
         widths: (f,) inradius estimate of each face (2 · area / perimeter), m; 0 for a face
             the element's own surface, within ``TOUCH_FLATNESS`` of its plane, covers less
-            than ``SOLID_FACE`` of (a hull face across the opening of a hollow element, or
-            merged over a curved one: there is nothing there flat for a tool to touch).
+            than ``SOLID_FACE`` of (a hull face across the opening of a hollow element: there
+            is nothing there for a tool to touch).
         support: (s, 4) supporting planes ``[n, d]`` of the hull that are not faces, normals
             along the world's axes at the element's target pose (in the element frame), the
             direction least like any face first. Separation bounds of the form "both ends of
@@ -79,11 +79,11 @@ FACE_MERGE_OFFSET = 5e-3
 #: its area.
 SOLID_FACE = 0.9
 
-#: How far (m) the mesh under a touchable face may lie behind the face's plane. The tool lands
-#: anywhere on the plane, and the replay (``planner.verify.VerifyConfig.touch_tolerance``,
-#: 3 mm) wants it that close to the mesh: a merged face over a faceted curved surface, up to
-#: FACE_MERGE_OFFSET proud of it, is kept clear of but not touched.
-TOUCH_FLATNESS = 2e-3
+#: How far (m) the mesh's triangles under a touchable face may lie behind the face's plane
+#: (twice FACE_MERGE_OFFSET: a merged face over a faceted curve stands up to that proud of
+#: it). Where the tool lands above the mesh, P_pose and P_seq move the plane in onto it
+#: (``planner.nlp.solve``).
+TOUCH_FLATNESS = 2 * FACE_MERGE_OFFSET
 
 
 def hull_of(element: Element) -> Hull:

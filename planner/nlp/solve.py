@@ -41,7 +41,7 @@ from planner.nlp.instance import (
 )
 from planner.nlp.komo import KomoSolution
 from planner.nlp.workspace import Workspace
-from planner.scene import Collision, Held, State
+from planner.scene import FACE_MERGE_OFFSET, Collision, Held, State
 
 Array = NDArray[np.float64]
 log = logging.getLogger(__name__)
@@ -195,6 +195,11 @@ def _select(
     return [s[2] for s in scored[:count]]
 
 
+#: How far (m) a touch's face plane may be moved in onto the mesh under the tool: the most a
+#: merged face stands proud of its facets (FACE_MERGE_OFFSET), and a millimetre.
+MAX_SINK = FACE_MERGE_OFFSET + 1e-3
+
+
 class ConstructionAttempt:
     """Solves one task from one guess, refining its obstacle slots with coal's findings."""
 
@@ -217,6 +222,8 @@ class ConstructionAttempt:
         self.base_params = base
         self.skeleton_place = self._place_waypoints()
         self._p_blocks = self.cnlp.komo.p.index()
+        # touch name → how far (m) its face plane is moved in, onto the mesh under the tool.
+        self._sink: dict[str, float] = {}
 
     def _place_waypoints(self) -> list[int]:
         if self.shape.kind == "pose":
@@ -279,9 +286,9 @@ class ConstructionAttempt:
                     iterations=iterations,
                     base_xy=guess.base_xy,
                 )
-            report, missing = self._verify(sol, p)
+            report, missing, resink = self._verify(sol, p)
             report = replace(report, solves=solves, iterations=iterations, base_xy=guess.base_xy)
-            if report.ok or not missing:
+            if report.ok or not (missing or resink):
                 return report
             for key, names in missing.items():
                 forced.setdefault(key, set()).update(names)
@@ -431,7 +438,12 @@ class ConstructionAttempt:
         i = int(np.argmax(vals)) if np.isfinite(vals).any() else int(np.argmax(d.widths))
         mask = np.ones((len(d.planes), 1))
         mask[i] = 0.0
-        values[f"{name}/face"] = d.planes[i].reshape(4, 1)
+        # A face merged over a faceted curve stands up to FACE_MERGE_OFFSET proud of the
+        # mesh; where the exact check found the tool that far above it, the plane the tool
+        # is put on is moved in by the gap (``_verify``).
+        face = d.planes[i].copy()
+        face[3] -= self._sink.get(f"{name}/{i}", 0.0)
+        values[f"{name}/face"] = face.reshape(4, 1)
         values[f"{name}/mask"] = mask
         # The crane hangs the element at its centre of mass (it is lifted by slings, not a
         # fingertip): no inset; the gripper stands well inside the face it pushes on.
@@ -471,8 +483,10 @@ class ConstructionAttempt:
 
     def _verify(
         self, sol: KomoSolution, p: Array
-    ) -> tuple[AttemptReport, dict[tuple[int, str], set[tuple[str, str]]]]:
-        """Replay the solution in the collision world; collisions with unslotted obstacles."""
+    ) -> tuple[AttemptReport, dict[tuple[int, str], set[tuple[str, str]]], bool]:
+        """Replay the solution in the collision world: the report, the collisions with
+        unslotted obstacles, and whether a touch's face was moved onto the mesh (a re-solve
+        may then touch it)."""
         cfg = self.config
         scene = self.ws.scene
         geo = self.cnlp.evaluate(sol.x, p)
@@ -501,42 +515,58 @@ class ConstructionAttempt:
                         G = np.linalg.solve(T_tool, poses[eid][t - 1])
                         held[agent] = Held(eid, G)
                         grasps.setdefault(eid, {}).setdefault(agent, G)
-                        gap = self._touch_gap(eid, poses[eid][t - 1], T_tool[:3, 3])
-                        if abs(gap) > cfg.nlp.touch_tolerance:
-                            return self._reject(
-                                sol,
-                                q,
-                                poses,
-                                grasps,
-                                wp,
-                                f"{agent}'s tool is {gap * 1e3:.0f} mm from the surface of "
-                                f"{eid!r} it should touch",
-                            ), {}
+                        gap = self.ws.meshes.point_distance(eid, poses[eid][t - 1], T_tool[:3, 3])
+                        if gap > cfg.nlp.touch_tolerance:
+                            key = self._touch_key(wp, p)
+                            resink = key is not None and self._sink.get(key, 0.0) < MAX_SINK
+                            if resink and key is not None:
+                                self._sink[key] = self._sink.get(key, 0.0) + gap
+                            return (
+                                self._reject(
+                                    sol,
+                                    q,
+                                    poses,
+                                    grasps,
+                                    wp,
+                                    f"{agent}'s tool is {gap * 1e3:.1f} mm from the surface of "
+                                    f"{eid!r} it should touch",
+                                ),
+                                {},
+                                resink,
+                            )
                 state = State({n: q[n][t] for n in names}, held)
                 v = scene.check(state)
                 if wp.action == "place" and wp.element >= 0:
                     eid = self.task.elements[wp.element]
                     err = self._fit_error(poses[eid][t - 1], self.data[wp.element].T_target)
                     if self.shape.kind == "seq" and err > cfg.nlp.fit_tolerance:
-                        return self._reject(
-                            sol,
-                            q,
-                            poses,
-                            grasps,
-                            wp,
-                            f"{eid!r} ends {err * 1e3:.2f} mm / mrad off its target",
-                        ), {}
+                        return (
+                            self._reject(
+                                sol,
+                                q,
+                                poses,
+                                grasps,
+                                wp,
+                                f"{eid!r} ends {err * 1e3:.2f} mm / mrad off its target",
+                            ),
+                            {},
+                            False,
+                        )
                 if not v.valid:
                     missing = self._missing(t, v.collisions)
                     report = self._reject(
                         sol, q, poses, grasps, wp, f"coal rejects it: {v.reason}", v
                     )
-                    return report, missing
+                    return report, missing, False
         finally:
             scene.remove_placed(extra)
-        return AttemptReport(
-            True, "", q, poses, grasps, sol.cost, sol.status, sol.violation, sol.worst
-        ), {}
+        return (
+            AttemptReport(
+                True, "", q, poses, grasps, sol.cost, sol.status, sol.violation, sol.worst
+            ),
+            {},
+            False,
+        )
 
     def _reject(self, sol: KomoSolution, q, poses, grasps, wp, words: str, v=None) -> AttemptReport:
         eid = self.task.elements[wp.element] if wp.element >= 0 else None
@@ -583,10 +613,14 @@ class ConstructionAttempt:
                     out.setdefault(key, set()).add(pair)
         return out
 
-    def _touch_gap(self, eid: str, T_e: Array, tcp: Array) -> float:
-        hull = self.ws.scene.hulls[eid]
-        local = np.linalg.solve(T_e[:3, :3], tcp - T_e[:3, 3])
-        return float(np.max(hull.planes[:, :3] @ local - hull.planes[:, 3]))
+    def _touch_key(self, wp: Waypoint, p: Array) -> str | None:
+        """``touch/{action}/{element}/{face}``: the face the touch at ``wp`` was made on."""
+        name = f"touch/{wp.action}/{wp.element}"
+        if f"{name}/face" not in self._p_blocks:
+            return None
+        face = self.cnlp.komo.p.unpack(p)[f"{name}/face"].ravel()
+        normals = self.data[wp.element].planes[:, :3]
+        return f"{name}/{int(np.argmax(normals @ face[:3]))}"
 
     @staticmethod
     def _fit_error(T: Array, T_target: Array) -> float:

@@ -22,6 +22,7 @@ from planner.nlp.instance import Polytope, box_polytope, element_polytope
 from planner.robots.fleet import Fleet
 from planner.robots.reach import Reach, reach_of, unreachable
 from planner.scene import Scene
+from planner.verify import ElementMeshes
 
 log = logging.getLogger(__name__)
 
@@ -38,6 +39,14 @@ class Workspace:
     _polytopes: dict[str, Polytope] = field(default_factory=dict)
     _unreachable: dict[str, str] | None = None
     _reaches: dict[str, Reach] | None = None
+    _meshes: ElementMeshes | None = None
+
+    @property
+    def meshes(self) -> ElementMeshes:
+        """The elements' exact triangle meshes (built on first use), for touches."""
+        if self._meshes is None:
+            self._meshes = ElementMeshes(self.design)
+        return self._meshes
 
     def shape(self, kind: BoundKind, n_elements: int, cfg: NlpConfig) -> NlpShape:
         """The NLP shape for a skeleton of ``n_elements`` of this design."""

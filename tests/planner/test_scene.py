@@ -323,34 +323,6 @@ def test_a_hull_face_across_an_opening_offers_nothing_to_touch() -> None:
     assert np.all(h.widths > 0.2)  # every face of a closed box is solid
 
 
-@pytest.mark.parametrize(("sag", "touchable"), [(0.0, True), (0.004, False)])
-def test_a_face_merged_over_a_faceted_curve_is_kept_clear_of_but_not_touched(
-    sag: float, touchable: bool
-) -> None:
-    """A slab whose top is a shallow arc of eight facets, ``sag`` (m) below its chord: the
-    facets merge into one hull face, pushed out to the highest vertex. With a sag of 4 mm a
-    tool on that plane can be 4 mm from the wood, more than the replay's 3 mm touch band, so
-    the face is not offered for touch; the flat slab's top is."""
-    from types import SimpleNamespace
-
-    import shapely
-    import trimesh
-
-    xs = np.linspace(-0.5, 0.5, 9)
-    r = (0.25 + sag**2) / (2 * sag) if sag else np.inf
-    top = [(x, 0.2 - (sag - (r - np.sqrt(r**2 - x**2)) if sag else 0.0)) for x in xs]
-    section = shapely.Polygon([(-0.5, 0.0), (0.5, 0.0), *top[::-1]])
-    slab = trimesh.creation.extrude_polygon(section, 0.6)
-    slab.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0]))
-    h = hull_of(
-        SimpleNamespace(vertices=slab.vertices, faces=slab.faces, T_world_element=np.eye(4))
-    )  # type: ignore[arg-type]
-    up = int(np.argmax(h.planes[:, 2]))
-    assert h.planes[up, 2] == pytest.approx(1.0, abs=1e-6)
-    assert h.planes[up, 3] == pytest.approx(0.2, abs=1e-6)  # the plane contains the hull
-    assert bool(h.widths[up] > 0.2) is touchable
-
-
 def test_support_planes_contain_the_hull_and_separate_a_mast_beside_a_sloped_side() -> None:
     """A prism whose long sides slope (a trapezoid section) and a tall vertical segment beside
     it, reaching under the ground (a telescopic mast): no face plane has both of the segment's

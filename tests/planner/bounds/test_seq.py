@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from helpers import SHARED_DESIGNS
@@ -122,3 +124,57 @@ def test_wall_52_in_build_order() -> None:
         assert seq.feasible, seq.reason
         replay(problem, seq)
         start = seq.final_configuration()
+
+
+@pytest.fixture(scope="module")
+def dished(tmp_path_factory: pytest.TempPathFactory) -> Design:
+    """A 0.8 x 0.4 x 0.4 m block on the ground whose top is dished: eight facets sag 4 mm in
+    the middle. Its hull's top is flat, across the two top edges, 4 mm above the wood at the
+    middle, where the crane's hook hangs it by its centre of mass (a cassette's concave side)."""
+    import shapely
+    import trimesh
+
+    from tests.planner.bounds.conftest import write_bundle
+
+    xs = np.linspace(0.4, -0.4, 9)
+    top = [(x, 0.4 - 0.004 * (1 - (x / 0.4) ** 2)) for x in xs]
+    section = shapely.Polygon([(-0.4, 0.0), (0.4, 0.0), *top])
+    block = trimesh.creation.extrude_polygon(section, 0.4)
+    block.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0]))
+    block.apply_translation([0.0, 0.2, 0.0])
+    return write_bundle(tmp_path_factory.mktemp("dished"), {"d": block}, {"d"})
+
+
+def _tool_gaps(design: Design, problem: BoundProblem, result: BoundResult) -> dict[str, float]:
+    """agent → distance (m) of its tool point from the block's mesh where it takes it."""
+    from planner.verify import ElementMeshes
+
+    meshes = ElementMeshes(design)
+    assert result.configurations is not None
+    fleet = problem.fleet
+    out = {}
+    for agent, G in result.grasps["d"].items():
+        k = 1 if agent == fleet.crane.name else 3  # pick, handover
+        T_tool = fleet.robot(agent).tool_pose(result.configurations[agent][k])
+        out[agent] = meshes.point_distance("d", T_tool @ G, T_tool[:3, 3])
+    return out
+
+
+def test_a_touch_on_a_dished_face_lands_on_the_wood(dished: Design, monkeypatch) -> None:
+    """The NLP puts the hook on the hull's flat top, 4 mm above the dish; the exact check
+    measures the tool point against the mesh, as the replay does, and the touch's plane is
+    moved in by the gap: the hook takes the block on the wood. Without that move the attempt
+    fails the exact check, and the reason says why."""
+    import planner.nlp.solve
+
+    problem = make_problem(dished, ["d"], [])
+    result = seq_bound(problem, CONFIG, Deadline.after(60))
+    assert result.feasible, result.reason
+    gaps = _tool_gaps(dished, problem, result)
+    assert all(g <= CONFIG.nlp.touch_tolerance for g in gaps.values()), gaps
+    monkeypatch.setattr(planner.nlp.solve, "MAX_SINK", 0.0)
+    problem = make_problem(dished, ["d"], [])
+    one = replace(CONFIG, seq=replace(CONFIG.seq, max_attempts=1))  # the warm start only
+    without = seq_bound(problem, one, Deadline.after(30))
+    assert not without.feasible
+    assert "mm from the surface of 'd'" in without.reason
