@@ -103,8 +103,8 @@ class NlpConfig:
     touch_tolerance: float = 2.5e-3
     """The exact check accepts a touch when the tool-centre point is this close (m) to the
     element's mesh (the replay, ``planner.verify``, allows 3 mm). A face merged from a faceted
-    surface lies up to 5 mm outside it: where the tool lands that far above the mesh, the
-    face's plane is moved in by the gap and the NLP solved again."""
+    surface lies up to 5 mm outside it: where the tool lands that far above the mesh (a
+    dished surface), the NLP is solved again with the tool on another face."""
 
     fit_tolerance: float = 1e-4
     """The exact check accepts fitPose when position (m) and angle (rad) errors are below this."""

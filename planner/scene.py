@@ -81,8 +81,8 @@ SOLID_FACE = 0.9
 
 #: How far (m) the mesh's triangles under a touchable face may lie behind the face's plane
 #: (twice FACE_MERGE_OFFSET: a merged face over a faceted curve stands up to that proud of
-#: it). Where the tool lands above the mesh, P_pose and P_seq move the plane in onto it
-#: (``planner.nlp.solve``).
+#: it). Where the tool lands above the mesh (a dished surface), P_pose and P_seq try another
+#: face (``planner.nlp.solve``).
 TOUCH_FLATNESS = 2 * FACE_MERGE_OFFSET
 
 

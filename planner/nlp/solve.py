@@ -41,7 +41,7 @@ from planner.nlp.instance import (
 )
 from planner.nlp.komo import KomoSolution
 from planner.nlp.workspace import Workspace
-from planner.scene import FACE_MERGE_OFFSET, Collision, Held, State
+from planner.scene import Collision, Held, State
 
 Array = NDArray[np.float64]
 log = logging.getLogger(__name__)
@@ -195,11 +195,6 @@ def _select(
     return [s[2] for s in scored[:count]]
 
 
-#: How far (m) a touch's face plane may be moved in onto the mesh under the tool: the most a
-#: merged face stands proud of its facets (FACE_MERGE_OFFSET), and a millimetre.
-MAX_SINK = FACE_MERGE_OFFSET + 1e-3
-
-
 class ConstructionAttempt:
     """Solves one task from one guess, refining its obstacle slots with coal's findings."""
 
@@ -222,8 +217,9 @@ class ConstructionAttempt:
         self.base_params = base
         self.skeleton_place = self._place_waypoints()
         self._p_blocks = self.cnlp.komo.p.index()
-        # touch name → how far (m) its face plane is moved in, onto the mesh under the tool.
-        self._sink: dict[str, float] = {}
+        # touch name → faces (plane indices) where the exact check found the tool above the
+        # mesh: a face merged over a dished faceted surface stands clear of it in the middle.
+        self._not_here: dict[str, set[int]] = {}
 
     def _place_waypoints(self) -> list[int]:
         if self.shape.kind == "pose":
@@ -286,9 +282,9 @@ class ConstructionAttempt:
                     iterations=iterations,
                     base_xy=guess.base_xy,
                 )
-            report, missing, resink = self._verify(sol, p)
+            report, missing, retry = self._verify(sol, p)
             report = replace(report, solves=solves, iterations=iterations, base_xy=guess.base_xy)
-            if report.ok or not (missing or resink):
+            if report.ok or not (missing or retry):
                 return report
             for key, names in missing.items():
                 forced.setdefault(key, set()).update(names)
@@ -435,15 +431,14 @@ class ConstructionAttempt:
         # The face the tool is on: the plane it is nearest to among faces wide enough to
         # stand on (a sliver cannot take the inset).
         vals[d.widths < self.config.nlp.touch_min_width] = -np.inf
+        # Not a face the tool was found above the mesh on (``_verify``), while there is another.
+        not_here = sorted(self._not_here.get(name, ()))
+        if np.isfinite(np.delete(vals, not_here)).any():
+            vals[not_here] = -np.inf
         i = int(np.argmax(vals)) if np.isfinite(vals).any() else int(np.argmax(d.widths))
         mask = np.ones((len(d.planes), 1))
         mask[i] = 0.0
-        # A face merged over a faceted curve stands up to FACE_MERGE_OFFSET proud of the
-        # mesh; where the exact check found the tool that far above it, the plane the tool
-        # is put on is moved in by the gap (``_verify``).
-        face = d.planes[i].copy()
-        face[3] -= self._sink.get(f"{name}/{i}", 0.0)
-        values[f"{name}/face"] = face.reshape(4, 1)
+        values[f"{name}/face"] = d.planes[i].reshape(4, 1)
         values[f"{name}/mask"] = mask
         # The crane hangs the element at its centre of mass (it is lifted by slings, not a
         # fingertip): no inset; the gripper stands well inside the face it pushes on.
@@ -485,8 +480,8 @@ class ConstructionAttempt:
         self, sol: KomoSolution, p: Array
     ) -> tuple[AttemptReport, dict[tuple[int, str], set[tuple[str, str]]], bool]:
         """Replay the solution in the collision world: the report, the collisions with
-        unslotted obstacles, and whether a touch's face was moved onto the mesh (a re-solve
-        may then touch it)."""
+        unslotted obstacles, and whether a touch failed on a face and another is left for a
+        re-solve to try."""
         cfg = self.config
         scene = self.ws.scene
         geo = self.cnlp.evaluate(sol.x, p)
@@ -517,10 +512,7 @@ class ConstructionAttempt:
                         grasps.setdefault(eid, {}).setdefault(agent, G)
                         gap = self.ws.meshes.point_distance(eid, poses[eid][t - 1], T_tool[:3, 3])
                         if gap > cfg.nlp.touch_tolerance:
-                            key = self._touch_key(wp, p)
-                            resink = key is not None and self._sink.get(key, 0.0) < MAX_SINK
-                            if resink and key is not None:
-                                self._sink[key] = self._sink.get(key, 0.0) + gap
+                            retry = self._another_face(wp, p)
                             return (
                                 self._reject(
                                     sol,
@@ -532,7 +524,7 @@ class ConstructionAttempt:
                                     f"{eid!r} it should touch",
                                 ),
                                 {},
-                                resink,
+                                retry,
                             )
                 state = State({n: q[n][t] for n in names}, held)
                 v = scene.check(state)
@@ -613,14 +605,17 @@ class ConstructionAttempt:
                     out.setdefault(key, set()).add(pair)
         return out
 
-    def _touch_key(self, wp: Waypoint, p: Array) -> str | None:
-        """``touch/{action}/{element}/{face}``: the face the touch at ``wp`` was made on."""
+    def _another_face(self, wp: Waypoint, p: Array) -> bool:
+        """Rule out the face the touch at ``wp`` was made on; is another one left to try?"""
         name = f"touch/{wp.action}/{wp.element}"
         if f"{name}/face" not in self._p_blocks:
-            return None
+            return False
+        d = self.data[wp.element]
         face = self.cnlp.komo.p.unpack(p)[f"{name}/face"].ravel()
-        normals = self.data[wp.element].planes[:, :3]
-        return f"{name}/{int(np.argmax(normals @ face[:3]))}"
+        ruled_out = self._not_here.setdefault(name, set())
+        ruled_out.add(int(np.argmax(d.planes[:, :3] @ face[:3])))
+        wide = np.flatnonzero(d.widths >= self.config.nlp.touch_min_width)
+        return any(int(i) not in ruled_out for i in wide)
 
     @staticmethod
     def _fit_error(T: Array, T_target: Array) -> float:

@@ -127,22 +127,20 @@ def test_wall_52_in_build_order() -> None:
 
 
 @pytest.fixture(scope="module")
-def dished(tmp_path_factory: pytest.TempPathFactory) -> Design:
-    """A 0.8 x 0.4 x 0.4 m block on the ground whose top is dished: eight facets sag 4 mm in
-    the middle. Its hull's top is flat, across the two top edges, 4 mm above the wood at the
-    middle, where the crane's hook hangs it by its centre of mass (a cassette's concave side)."""
+def recessed(tmp_path_factory: pytest.TempPathFactory) -> Design:
+    """A 0.8 x 0.4 x 0.4 m block on the ground whose ends are recessed 4 mm behind a 1 cm
+    rim at the edges. The hull's end faces span the rims: the wood under them lies 4 mm
+    behind the plane (within the 1 cm a face merged over facets may), and the mobile robot's
+    gripper, standing inside the face, pushes on air there."""
     import shapely
     import trimesh
 
     from tests.planner.bounds.conftest import write_bundle
 
-    xs = np.linspace(0.4, -0.4, 9)
-    top = [(x, 0.4 - 0.004 * (1 - (x / 0.4) ** 2)) for x in xs]
-    section = shapely.Polygon([(-0.4, 0.0), (0.4, 0.0), *top])
-    block = trimesh.creation.extrude_polygon(section, 0.4)
-    block.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0]))
-    block.apply_translation([0.0, 0.2, 0.0])
-    return write_bundle(tmp_path_factory.mktemp("dished"), {"d": block}, {"d"})
+    east = [(0.4, -0.2), (0.396, -0.19), (0.396, 0.19), (0.4, 0.2)]
+    west = [(-x, -y) for x, y in east]
+    block = trimesh.creation.extrude_polygon(shapely.Polygon(east + west), 0.4)
+    return write_bundle(tmp_path_factory.mktemp("recessed"), {"d": block}, {"d"})
 
 
 def _tool_gaps(design: Design, problem: BoundProblem, result: BoundResult) -> dict[str, float]:
@@ -160,20 +158,20 @@ def _tool_gaps(design: Design, problem: BoundProblem, result: BoundResult) -> di
     return out
 
 
-def test_a_touch_on_a_dished_face_lands_on_the_wood(dished: Design, monkeypatch) -> None:
-    """The NLP puts the hook on the hull's flat top, 4 mm above the dish; the exact check
-    measures the tool point against the mesh, as the replay does, and the touch's plane is
-    moved in by the gap: the hook takes the block on the wood. Without that move the attempt
-    fails the exact check, and the reason says why."""
+def test_a_touch_on_a_recessed_face_moves_to_another_face(recessed: Design, monkeypatch) -> None:
+    """The NLP puts the gripper inside an end's hull face, 4 mm off the recessed wood; the
+    exact check measures the tool point against the mesh, as the replay does, and the NLP is
+    solved again with the gripper on another face. Without that re-solve the attempt fails the
+    exact check, and the reason says why."""
     import planner.nlp.solve
 
-    problem = make_problem(dished, ["d"], [])
+    problem = make_problem(recessed, ["d"], [])
     result = seq_bound(problem, CONFIG, Deadline.after(60))
     assert result.feasible, result.reason
-    gaps = _tool_gaps(dished, problem, result)
+    gaps = _tool_gaps(recessed, problem, result)
     assert all(g <= CONFIG.nlp.touch_tolerance for g in gaps.values()), gaps
-    monkeypatch.setattr(planner.nlp.solve, "MAX_SINK", 0.0)
-    problem = make_problem(dished, ["d"], [])
+    monkeypatch.setattr(planner.nlp.solve.ConstructionAttempt, "_another_face", lambda *a: False)
+    problem = make_problem(recessed, ["d"], [])
     one = replace(CONFIG, seq=replace(CONFIG.seq, max_attempts=1))  # the warm start only
     without = seq_bound(problem, one, Deadline.after(30))
     assert not without.feasible
