@@ -1,5 +1,7 @@
 """P_seq under IPOPT option variants, side by side on the same elements (issue #3's 50 ms).
 
+The variants are IPOPT options, and the threads of the BLAS under MUMPS.
+
     python bench/seq_options.py [--design samples/pavilion-376.zip] [--limit 40]
 
 The elements are taken in build order (as ``bench/bounds.py``); for each, P_pose runs once with
@@ -30,6 +32,7 @@ from bounds import PAVILION, build_order, element_problem, replay, stats
 from planner import load_design
 from planner.bounds import Deadline, pose_bound, seq_bound
 from planner.config import NlpConfig, PlannerConfig
+from planner.nlp.komo import BLAS_THREADS, set_blas_threads
 from planner.problem import make_problem
 
 #: name → IPOPT options added to the defaults.
@@ -40,7 +43,12 @@ VARIANTS: dict[str, tuple[tuple[str, Any], ...]] = {
     "no NLP scaling": (("nlp_scaling_method", "none"),),
     "MUMPS without scaling": (("mumps_permuting_scaling", 0), ("mumps_scaling", 0)),
     "tol 1e-2": (("tol", 1e-2), ("acceptable_tol", 1e-2)),
+    "2 BLAS threads": (),
 }
+
+#: name → threads of CasADi's OpenBLAS under MUMPS (planner.nlp.komo.set_blas_threads); the
+#: others run with the planner's default, BLAS_THREADS. Two is CasADi's own default here.
+THREADS: dict[str, int] = {"2 BLAS threads": 2}
 
 
 def main() -> int:
@@ -78,6 +86,7 @@ def main() -> int:
         rotated = names[i % len(names) :] + names[: i % len(names)]
         ends: dict[str, Any] = {}
         for v in rotated:
+            set_blas_threads(THREADS.get(v, BLAS_THREADS))
             r = seq_bound(problem.with_hint(hint), configs[v], Deadline.never())
             ok = r.feasible and replay(problem, r) == ""
             rows[v].append(
@@ -105,6 +114,7 @@ def main() -> int:
         warm = [r for r in rows[v] if not r["first"]]
         summary[v] = {
             "ipopt_options": dict(VARIANTS[v]),
+            "blas_threads": THREADS.get(v, BLAS_THREADS),
             "success_rate": sum(r["ok"] for r in rows[v]) / len(rows[v]),
             "wall_s": stats([r["wall_s"] for r in warm]),
             "cpu_s": stats([r["cpu_s"] for r in warm]),

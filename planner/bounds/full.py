@@ -296,7 +296,10 @@ class PathChecker:
         shapes = [(r.name, s) for r in self.fleet.robots for s in r.shapes]
         self._geoms = {(n, s.name): primitive_geometry(s) for n, s in shapes}
         self._corners = {(n, s.name): shape_box_corners(s) for n, s in shapes}
-        self._contacts: dict[tuple[int, str], dict[tuple[str, str], Literal["start", "end"]]] = {}
+        self._contacts: dict[
+            tuple[int, str],
+            tuple[dict[tuple[str, str], Literal["start", "end"]], dict[tuple[str, str], float]],
+        ] = {}
         self._lever_cache: dict[str, dict[str, Array]] = {}
 
     def _levers(self, phase: Phase) -> dict[str, Array]:
@@ -385,23 +388,34 @@ class PathChecker:
                     out[(f"{r.name}/{s.name}", f"stock:{phase.element}")] = d
         return out
 
-    def _tool_pairs_at(self, phase: Phase, q: Mapping[str, Array]) -> set[tuple[str, str]]:
+    def _tool_pairs_at(self, phase: Phase, q: Mapping[str, Array]) -> dict[tuple[str, str], float]:
         tools = {f"{r.name}/{s}" for r in self.fleet.robots for s in r.tool_shapes}
-        return {p for p in self.state_hits(phase, q) if p[0] in tools}
+        return {p: d for p, d in self.state_hits(phase, q).items() if p[0] in tools}
 
     def contacts(self, phase: Phase) -> dict[tuple[str, str], Literal["start", "end"]]:
         """Tool pairs in contact at the phase's ends: the element it takes or lets go, and
         anything else a tool touches (overlapping) at the fixed start or end configuration."""
+        return self._contacts_and_depths(phase)[0]
+
+    def _contacts_and_depths(
+        self, phase: Phase
+    ) -> tuple[dict[tuple[str, str], Literal["start", "end"]], dict[tuple[str, str], float]]:
+        """:meth:`contacts`, and how deep (m) each pair overlaps at its end (0: touching)."""
         key = (phase.k, phase.element)
         found = self._contacts.get(key)
         if found is None:
-            found = {p: "start" for p in self._tool_pairs_at(phase, phase.q0)}
-            found |= {p: "end" for p in self._tool_pairs_at(phase, phase.q1)}
+            at_start = self._tool_pairs_at(phase, phase.q0)
+            at_end = self._tool_pairs_at(phase, phase.q1)
+            ends: dict[tuple[str, str], Literal["start", "end"]] = {p: "start" for p in at_start}
+            ends |= {p: "end" for p in at_end}
             for agent, eid, end in phase.contacts:
                 for s in self.fleet.robot(agent).tool_shapes:
                     for prefix in ("held", "stock", "element"):
-                        found[(f"{agent}/{s}", f"{prefix}:{eid}")] = end
-            self._contacts[key] = found
+                        ends[(f"{agent}/{s}", f"{prefix}:{eid}")] = end
+            depths = {
+                p: (at_start if e == "start" else at_end).get(p, 0.0) for p, e in ends.items()
+            }
+            found = self._contacts[key] = (ends, depths)
         return found
 
     def valid(self, phase: Phase, q: Mapping[str, Array]) -> bool:
@@ -415,8 +429,10 @@ class PathChecker:
         hits = self.state_hits(phase, q)
         if not hits:
             return True
-        contacts = self.contacts(phase)
-        return all(p in contacts for p in hits)
+        # A tool may overlap what it touches at an end no deeper than it does there (and
+        # CONTACT_SLACK), as in the exact check: not a gripper through the element it takes.
+        contacts, depths = self._contacts_and_depths(phase)
+        return all(p in contacts and d <= depths[p] + CONTACT_SLACK for p, d in hits.items())
 
     def check(
         self, phase: Phase, t: Array, q: Mapping[str, Array], step: float, *, first: bool = False

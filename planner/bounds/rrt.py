@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 from planner.bounds.base import BoundResult, BoundStatus, Deadline
 from planner.bounds.full import (
     FullSolution,
+    PathHit,
     PathProblem,
     Phase,
     PhasePath,
@@ -58,6 +59,12 @@ class RrtConfig:
     resolution: float = 0.05
     """OMPL checks motions at states this far apart; the found path is then checked exactly
     at ``check_step`` (and the smoothing solve keeps its clearance)."""
+
+    fine_resolution: float = 0.02
+    """When the exact check finds the path grazing something between OMPL's states, the
+    phase is planned again at this resolution in what is left of its budget (2.5 times the
+    checks per motion: not the first try; on the pavilion a path at 0.05 grazed a neighbour
+    by 5–10 mm, and its smoothing then failed)."""
 
     simplify_time: float = 0.3
     """Budget (s) of OMPL's path simplifier (shortcuts): short, since the smoothing solve of
@@ -89,6 +96,7 @@ def _ompl_connect(
     opt: RrtConfig,
     budget: float,
     stop: Callable[[], bool],
+    resolution: float,
 ) -> _Outcome:
     """Adapter: RRT-Connect from ``start`` to ``goal`` (n,) in the box [lower, upper]."""
     import ompl.base as ob
@@ -117,7 +125,7 @@ def _ompl_connect(
     ss = og.SimpleSetup(space)
     ss.setStateValidityChecker(is_valid)
     si = ss.getSpaceInformation()
-    si.setStateValidityCheckingResolution(opt.resolution / max(space.getMaximumExtent(), 1e-9))
+    si.setStateValidityCheckingResolution(resolution / max(space.getMaximumExtent(), 1e-9))
     planner = og.RRTConnect(si)
     planner.setRange(opt.range)
     ss.setPlanner(planner)
@@ -223,42 +231,59 @@ def rrt_phase(
                 ),
                 0,
             )
-    out = _ompl_connect(
-        lower,
-        upper,
-        scaled(phase.q0),
-        scaled(phase.q1),
-        lambda x: checker.valid(phase, config(x)),
-        opt,
-        budget,
-        stop,
-    )
-    wall = time.perf_counter() - t0
-    if out.path is None:
-        status = (
-            BoundStatus.TIMEOUT if stop() and out.status == "timeout" else BoundStatus.INFEASIBLE
+    checks = 0
+    hits: list[PathHit] = []
+    Q: dict[str, Array] = {}
+    states = 0
+    for resolution in (opt.resolution, opt.fine_resolution):
+        left = budget - (time.perf_counter() - t0)
+        if hits and (left <= 0.5 or stop()):
+            break  # no time to plan again: the grazing path initialises the smoothing
+        out = _ompl_connect(
+            lower,
+            upper,
+            scaled(phase.q0),
+            scaled(phase.q1),
+            lambda x: checker.valid(phase, config(x)),
+            opt,
+            left,
+            stop,
+            resolution,
         )
-        return (
-            PhasePath(
-                phase,
-                None,
-                status,
-                f"{phase.label}: RRT-Connect found no path ({out.status} after {wall:.1f} s)",
-                "rrt",
-                wall_time=wall,
-            ),
-            out.checks,
-        )
-    Q = {
-        a: np.repeat(np.asarray(phase.q0[a], dtype=float)[None], len(out.path), 0) for a in phase.q0
-    }
-    for i, r in enumerate(moving):
-        Q[r.name] = out.path[:, cuts[i] : cuts[i + 1]] / scale[r.name]
-    # The path's ends are the switching configurations exactly (the simplifier keeps them).
-    for a in phase.q0:
-        Q[a][0], Q[a][-1] = phase.q0[a], phase.q1[a]
-    t = _arc_times(Q, scale)
-    hits, states = checker.check(phase, t, Q, opt.check_step)
+        checks += out.checks
+        if out.path is None:
+            if hits:
+                break  # keep the grazing path found at the coarser resolution
+            wall = time.perf_counter() - t0
+            status = (
+                BoundStatus.TIMEOUT
+                if stop() and out.status == "timeout"
+                else BoundStatus.INFEASIBLE
+            )
+            return (
+                PhasePath(
+                    phase,
+                    None,
+                    status,
+                    f"{phase.label}: RRT-Connect found no path ({out.status} after {wall:.1f} s)",
+                    "rrt",
+                    wall_time=wall,
+                ),
+                checks,
+            )
+        Q = {
+            a: np.repeat(np.asarray(phase.q0[a], dtype=float)[None], len(out.path), 0)
+            for a in phase.q0
+        }
+        for i, r in enumerate(moving):
+            Q[r.name] = out.path[:, cuts[i] : cuts[i + 1]] / scale[r.name]
+        # The path's ends are the switching configurations exactly (the simplifier keeps them).
+        for a in phase.q0:
+            Q[a][0], Q[a][-1] = phase.q0[a], phase.q1[a]
+        hits, n_states = checker.check(phase, _arc_times(Q, scale), Q, opt.check_step)
+        states += n_states
+        if not hits:
+            break
     wall = time.perf_counter() - t0
     # A path OMPL found at its resolution solves eq. (4) and initialises the smoothing solve
     # even when the finer exact check finds it grazing something (``hits``); only a path
@@ -279,7 +304,7 @@ def rrt_phase(
             wall_time=wall,
             hits=tuple(hits),
         ),
-        out.checks,
+        checks,
     )
 
 

@@ -30,6 +30,36 @@ from numpy.typing import NDArray
 Array = NDArray[np.float64]
 log = logging.getLogger(__name__)
 
+#: Threads of the BLAS under IPOPT's linear solver (MUMPS). Its fronts are tens of rows: a
+#: second thread only adds the hand-off, and workers waiting for it spin (``sched_yield``),
+#: taking a core from the other jobs. ``MONTAGE_BLAS_THREADS`` overrides it.
+BLAS_THREADS = 1
+
+
+def set_blas_threads(n: int | None = None) -> int | None:
+    """Set the threads of CasADi's bundled OpenBLAS (the BLAS of its MUMPS), in this process.
+
+    ``n`` defaults to ``MONTAGE_BLAS_THREADS``, else :data:`BLAS_THREADS`; left alone when the
+    user set ``OPENBLAS_NUM_THREADS`` and ``n`` is not given. Returns the count set, or None
+    when the library is not there (another CasADi build) or it was left alone.
+    """
+    if n is None:
+        if "OPENBLAS_NUM_THREADS" in os.environ and "MONTAGE_BLAS_THREADS" not in os.environ:
+            return None
+        n = int(os.environ.get("MONTAGE_BLAS_THREADS", BLAS_THREADS))
+    import ctypes
+
+    folder = Path(ca.__file__).parent
+    for name in ("libcasadi-tp-openblas.so.0", "libcasadi-tp-openblas.so"):
+        if (folder / name).exists():
+            try:
+                lib = ctypes.CDLL(str(folder / name))
+                lib.openblas_set_num_threads(int(n))
+            except (OSError, AttributeError):
+                return None
+            return int(n)
+    return None
+
 
 @dataclass(frozen=True)
 class AgentVars:
@@ -245,6 +275,7 @@ class KomoBuilder:
         a later process with the same problem loads it without compiling): the evaluations
         then run as machine code instead of CasADi's virtual machine.
         """
+        _blas_once()
         x, p = self._x.vector(), self._p.vector()
         g = ca.vertcat(*self._g) if self._g else ca.SX(0, 1)
         opts: dict[str, Any] = {
@@ -279,6 +310,17 @@ class KomoBuilder:
             lbg=np.concatenate(self._lbg) if self._lbg else np.zeros(0),
             ubg=np.concatenate(self._ubg) if self._ubg else np.zeros(0),
         )
+
+
+_blas_set = False
+
+
+def _blas_once() -> None:
+    """:func:`set_blas_threads` before the first NLP of the process."""
+    global _blas_set
+    if not _blas_set:
+        _blas_set = True
+        log.debug("BLAS threads: %s", set_blas_threads())
 
 
 def _compiled(solver: ca.Function, name: str, directory: Path) -> Path | None:

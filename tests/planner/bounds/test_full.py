@@ -184,3 +184,32 @@ def test_a_tool_that_cuts_into_the_element_before_touching_it_collides(
     still = {a: np.stack([phase.q1[a]] * 3) for a in phase.q1}
     hits, _ = checker.check(phase, np.array([0.0, 0.5, 1.0]), still, 0.01)
     assert not [h for h in hits if pair in h.pairs]
+
+
+def test_a_sampler_state_with_the_tool_through_what_it_takes_is_invalid(
+    second: PathProblem,
+) -> None:
+    """P_RRT's validity (``PathChecker.valid``) exempts a tool's contact at the phase's end
+    only as deep as the exact check does: a gripper 6 cm inside the element it takes at the
+    handover is invalid (RRT-Connect once returned paths 24 cm through it), 2 mm is not."""
+    fleet = second.bound.fleet
+    mobile = fleet.mobile
+    phase = second.phases[2]
+    q1 = phase.q1[mobile.name]
+    T_e = phase.element_pose(phase.q1, fleet)
+    inward = T_e[:3, 3] - mobile.tool_pose(q1)[:3, 3]
+    inward[2] = 0.0
+    inward /= np.linalg.norm(inward)
+    checker = second.cache.checker(second.bound)
+    second.bound.scene.sync(phase.placed)
+
+    def pushed(depth: float) -> dict[str, np.ndarray]:
+        q = dict(phase.q1)
+        q[mobile.name] = q1.copy()
+        q[mobile.name][list(mobile.joint_names).index("x")] += depth * inward[0]
+        q[mobile.name][list(mobile.joint_names).index("y")] += depth * inward[1]
+        return q
+
+    assert checker.valid(phase, phase.q1)
+    assert checker.valid(phase, pushed(0.002))
+    assert not checker.valid(phase, pushed(0.06))

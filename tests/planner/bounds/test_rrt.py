@@ -43,9 +43,10 @@ def test_the_adapter_finds_the_gap_in_a_wall_and_asks_python_bools() -> None:
         np.array([0.1, 0.9]),
         np.array([0.9, 0.9]),
         valid,
-        RrtConfig(resolution=0.005, range=0.2),
+        RrtConfig(range=0.2),
         5.0,
         lambda: False,
+        0.005,
     )
     assert out.status == "exact"
     assert out.path is not None and out.checks > 0

@@ -92,3 +92,28 @@ def test_waypoints_within_phases_and_squared_accelerations() -> None:
     path = np.array([0.0] + [xs[f"q/a/{t}"][0, 0] for t in range(1, 7)])
     np.testing.assert_allclose(path[[3, 6]], [1.0, 2.0], atol=1e-6)
     assert np.all(np.diff(path) > 0)  # it moves forward between the switches
+
+
+def test_the_blas_under_mumps_runs_the_threads_it_is_given(monkeypatch) -> None:
+    """CasADi's bundled OpenBLAS is set to one thread before the first NLP (its fronts are
+    small; a second thread spins waiting); the count is read back from the library itself."""
+    import ctypes
+    from pathlib import Path
+
+    import casadi as ca
+
+    from planner.nlp.komo import BLAS_THREADS, set_blas_threads
+
+    lib = ctypes.CDLL(str(Path(ca.__file__).parent / "libcasadi-tp-openblas.so.0"))
+    try:
+        assert set_blas_threads(2) == 2
+        assert lib.openblas_get_num_threads() == 2
+        monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+        monkeypatch.delenv("MONTAGE_BLAS_THREADS", raising=False)
+        assert set_blas_threads() == BLAS_THREADS == 1
+        assert lib.openblas_get_num_threads() == 1
+        monkeypatch.setenv("OPENBLAS_NUM_THREADS", "2")
+        assert set_blas_threads() is None  # the user's own setting stands
+        assert lib.openblas_get_num_threads() == 1
+    finally:
+        set_blas_threads(BLAS_THREADS)
