@@ -272,8 +272,9 @@ class KomoBuilder:
 
         With ``compile_dir`` the NLP's functions are generated as C and compiled with the
         system's C compiler into a shared library there (named by the hash of the code, so
-        a later process with the same problem loads it without compiling): the evaluations
-        then run as machine code instead of CasADi's virtual machine.
+        a later process with the same problem loads it without compiling; a link file named
+        by the hash of the NLP's definition lets it skip generating the code too): the
+        evaluations then run as machine code instead of CasADi's virtual machine.
         """
         _blas_once()
         x, p = self._x.vector(), self._p.vector()
@@ -286,11 +287,20 @@ class KomoBuilder:
         }
         opts.update({f"ipopt.{k}": v for k, v in ipopt.items()})
         t0 = time.perf_counter()
-        solver = ca.nlpsol(name, "ipopt", {"x": x, "p": p, "f": self._f, "g": g}, opts)
+        library = None
         if compile_dir is not None:
-            library = _compiled(solver, name, compile_dir)
-            if library is not None:
-                solver = ca.nlpsol(name, "ipopt", str(library), opts)
+            # A library compiled before for this very NLP: load it without building the
+            # Hessian's expressions and generating the C code only to find its name.
+            key = _definition_key(name, x, p, self._f, g, opts)
+            library = _known_library(compile_dir, name, key)
+        if library is None:
+            solver = ca.nlpsol(name, "ipopt", {"x": x, "p": p, "f": self._f, "g": g}, opts)
+            if compile_dir is not None:
+                library = _compiled(solver, name, compile_dir)
+                if library is not None:
+                    _remember_library(compile_dir, name, key, library)
+        if library is not None:
+            solver = ca.nlpsol(name, "ipopt", str(library), opts)
         log.debug(
             "built %s: %d vars, %d rows, %d params in %.2f s",
             name,
@@ -321,6 +331,31 @@ def _blas_once() -> None:
     if not _blas_set:
         _blas_set = True
         log.debug("BLAS threads: %s", set_blas_threads())
+
+
+def _definition_key(name: str, x: Any, p: Any, f: Any, g: Any, opts: Mapping[str, Any]) -> str:
+    """A digest of what the compiled code depends on: the NLP's expressions (CasADi's own
+    serialisation of ``(x, p) -> (f, g)``, deterministic), the solver's options and CasADi's
+    version. Milliseconds, where generating the code takes seconds."""
+    text = ca.Function(name, [x, p], [f, g]).serialize()
+    extra = repr(sorted(opts.items())) + str(ca.CasadiMeta.version())
+    return hashlib.sha256(text.encode() + extra.encode()).hexdigest()[:16]
+
+
+def _known_library(directory: Path, name: str, key: str) -> Path | None:
+    """The library a ``{name}_{key}.link`` file there names, if both exist."""
+    link = directory / f"{name}_{key}.link"
+    if not link.exists():
+        return None
+    library = directory / link.read_text().strip()
+    return library if library.exists() else None
+
+
+def _remember_library(directory: Path, name: str, key: str, library: Path) -> None:
+    """Write the link from an NLP's definition key to its library (atomically)."""
+    partial = directory / f".{name}_{key}.link.{os.getpid()}"
+    partial.write_text(library.name + "\n")
+    partial.replace(directory / f"{name}_{key}.link")
 
 
 def _compiled(solver: ca.Function, name: str, directory: Path) -> Path | None:

@@ -117,3 +117,41 @@ def test_the_blas_under_mumps_runs_the_threads_it_is_given(monkeypatch) -> None:
         assert lib.openblas_get_num_threads() == 1
     finally:
         set_blas_threads(BLAS_THREADS)
+
+
+def test_a_compiled_nlp_is_found_again_by_its_definition(tmp_path, monkeypatch) -> None:
+    """The first build generates C, compiles it into ``compile_dir`` and links the NLP's
+    definition to the library; a second process's build of the same NLP loads the library
+    through the link, without generating the code again, and solves to the same answer."""
+    import shutil
+
+    import planner.nlp.komo as komo
+
+    if shutil.which("gcc") is None and shutil.which("cc") is None:
+        pytest.skip("no C compiler")
+
+    def build() -> komo.KomoNlp:
+        kb = KomoBuilder(_agents(), n_phases=2)
+        goal = kb.parameter("goal", (2, 1))
+        kb.equal("end", kb.q("a", kb.switch_step(2)) - goal)
+        kb.path_cost(1.0)
+        return kb.build("tiny", {"max_iter": 50}, tmp_path)
+
+    first = build()
+    assert len(list(tmp_path.glob("tiny_*.so"))) == 1
+    assert len(list(tmp_path.glob("tiny_*.link"))) == 1
+
+    def no_codegen(*args: object) -> None:
+        raise AssertionError("the code was generated again")
+
+    monkeypatch.setattr(komo, "_compiled", no_codegen)
+    second = build()
+    p = first.p.pack({"q0/a": [0.0, 0.0], "q0/b": [1.0], "goal": [2.0, 1.0]})
+    a, b = first.solve(first.x.pack({}), p), second.solve(second.x.pack({}), p)
+    assert a.converged and b.converged
+    np.testing.assert_allclose(a.x, b.x, atol=1e-9)
+    # Another NLP (a different goal row) is not taken for it.
+    kb = KomoBuilder(_agents(), n_phases=2)
+    kb.path_cost(1.0)
+    with pytest.raises(AssertionError, match="generated again"):
+        kb.build("tiny", {"max_iter": 50}, tmp_path)
