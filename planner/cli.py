@@ -7,7 +7,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
+import threading
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -169,7 +171,24 @@ def cmd_plan(args: argparse.Namespace) -> int:
         if kind == "subgoal_failed":
             print(f"subgoal {event['subgoal']} failed: {event['reason']}", file=sys.stderr)
 
-    plan = plan_design(design, params, on_event=on_event, resume=resume)
+    # Ctrl-C (or SIGTERM) stops the run within about a second through its cancel token, and
+    # the plan placed so far is written (and the checkpoint kept, for --resume); a second
+    # Ctrl-C aborts at once.
+    stop = threading.Event()
+
+    def on_signal(signum: int, frame: object) -> None:
+        if stop.is_set():
+            signal.signal(signal.SIGINT, signal.default_int_handler)
+            raise KeyboardInterrupt
+        stop.set()
+        print("\nstopping: writing the plan placed so far (Ctrl-C again to abort)", file=sys.stderr)
+
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        plan = plan_design(design, params, on_event=on_event, resume=resume, cancel=stop.is_set)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     Path(args.output).write_text(plan.to_json())
     s = plan.summary
     print(

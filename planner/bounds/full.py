@@ -126,9 +126,12 @@ class FullConfig:
     prefilter: float = 1.0
     """A pair enters a slot when its distance in the current iterate is below this (m)."""
 
-    contact_steps: int = 2
+    contact_steps: int = 4
     """Steps next to a fixed end in which a pair closer than ``margin`` at that end keeps only
-    the clearance it has there (a touch, neighbours at the target)."""
+    the clearance it has there (a touch, neighbours at the target). Four of ten: a part set
+    down into a gap between placed neighbours is beside them for more than the last fifth of
+    its descent (with two, the place phases of seg-026 and seg-093 of the pavilion's first 50
+    were infeasible, for P_full and then for RRT-Connect in its 10 s; with four both solve)."""
 
     check_step: float = 0.02
     """The exact check's spacing: no robot or element point moves more than this (m) between

@@ -79,3 +79,41 @@ def test_samples_bad_parameter(capsys: pytest.CaptureFixture[str], tmp_path: Pat
     err = capsys.readouterr().err
     assert "bad parameter for pavilion" in err and "segments" in err
     assert main(["samples", "castle", "-o", str(tmp_path / "c.zip")]) == 2
+
+
+@pytest.mark.slow
+def test_ctrl_c_stops_a_plan_and_writes_what_was_placed(tmp_path: Path) -> None:
+    """``montage plan`` interrupted (SIGINT, as Ctrl-C sends) once parts are placed: it stops
+    within seconds, not at the end of the run, writes the partial plan (status
+    ``cancelled``) and keeps the checkpoint for ``--resume``."""
+    import signal
+    import time
+
+    from helpers import REPO
+
+    from planner.plan import Plan
+
+    out = tmp_path / "plan.json"
+    wall = str(REPO / "samples" / "wall-40.zip")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "planner.cli", "plan", wall, "--no-paths", "-o", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    ckpt = Path(f"{out}.ckpt")
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 120:  # until the checkpoint holds a placed part
+        if ckpt.exists() and '"subgoal_solved"' in ckpt.read_text():
+            break
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    t_signal = time.monotonic()
+    stdout, stderr = proc.communicate(timeout=60)
+    assert time.monotonic() - t_signal < 15, "the run went on after Ctrl-C"
+    assert "Traceback" not in stderr and "stopping" in stderr
+    plan = Plan.from_json(out.read_bytes())
+    assert plan.status == "cancelled"
+    assert 1 <= len(plan.steps) < 40
+    assert ckpt.exists() and f"wrote {out}" in stdout
