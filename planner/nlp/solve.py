@@ -490,6 +490,10 @@ class ConstructionAttempt:
         poses = {eid: geo[f"element/{j}"] for j, eid in enumerate(self.task.elements)}
         grasps: dict[str, dict[str, Array]] = {}
         extra: list[str] = []
+
+        def reject(wp: Waypoint, words: str) -> AttemptReport:
+            return self._reject(sol, q, poses, grasps, wp, words)
+
         try:
             for wp in self.cnlp.waypoints:
                 t = wp.t
@@ -512,38 +516,20 @@ class ConstructionAttempt:
                         grasps.setdefault(eid, {}).setdefault(agent, G)
                         gap = self.ws.meshes.point_distance(eid, poses[eid][t - 1], T_tool[:3, 3])
                         if gap > cfg.nlp.touch_tolerance:
-                            retry = self._another_face(wp, p)
-                            return (
-                                self._reject(
-                                    sol,
-                                    q,
-                                    poses,
-                                    grasps,
-                                    wp,
-                                    f"{agent}'s tool is {gap * 1e3:.1f} mm from the surface of "
-                                    f"{eid!r} it should touch",
-                                ),
-                                {},
-                                retry,
+                            words = (
+                                f"{agent}'s tool is {gap * 1e3:.1f} mm from the surface of "
+                                f"{eid!r} it should touch"
                             )
+                            retry = self._another_face(wp, p)
+                            return reject(wp, words), {}, retry
                 state = State({n: q[n][t] for n in names}, held)
                 v = scene.check(state)
                 if wp.action == "place" and wp.element >= 0:
                     eid = self.task.elements[wp.element]
                     err = self._fit_error(poses[eid][t - 1], self.data[wp.element].T_target)
                     if self.shape.kind == "seq" and err > cfg.nlp.fit_tolerance:
-                        return (
-                            self._reject(
-                                sol,
-                                q,
-                                poses,
-                                grasps,
-                                wp,
-                                f"{eid!r} ends {err * 1e3:.2f} mm / mrad off its target",
-                            ),
-                            {},
-                            False,
-                        )
+                        words = f"{eid!r} ends {err * 1e3:.2f} mm / mrad off its target"
+                        return reject(wp, words), {}, False
                 if not v.valid:
                     missing = self._missing(t, v.collisions)
                     report = self._reject(
