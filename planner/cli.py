@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import signal
 import sys
 import threading
@@ -181,9 +182,14 @@ def cmd_plan(args: argparse.Namespace) -> int:
             signal.signal(signal.SIGINT, signal.default_int_handler)
             raise KeyboardInterrupt
         stop.set()
-        print("\nstopping: writing the plan placed so far (Ctrl-C again to abort)", file=sys.stderr)
+        # os.write, not print: the signal may arrive while the main thread writes to stderr.
+        os.write(2, b"\nstopping: writing the plan placed so far (Ctrl-C again to abort)\n")
 
-    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    previous = {
+        sig: signal.signal(sig, on_signal)
+        for sig in (signal.SIGINT, signal.SIGTERM)
+        if signal.getsignal(sig) is not signal.SIG_IGN  # started to ignore it (a script's &)
+    }
     try:
         plan = plan_design(design, params, on_event=on_event, resume=resume, cancel=stop.is_set)
     finally:

@@ -14,8 +14,9 @@ ended. Every violation is reported with its step, time, bodies and depth.
 
 Touch is not collision: overlaps up to the tolerances count as contact. A tool may overlap the
 element it takes or releases only while it is in contact with it around that instant (a hook
-resting on a sloping face sinks into it; :func:`contact_run`); once apart — farther than the
-touch band — it must stay clear.
+resting on a sloping face sinks into it; :func:`contact_run`), and no more than
+:data:`CONTACT_SLACK` deeper than at that instant; once apart — farther than the touch band — it
+must stay clear.
 
 Only this module's private adapter touches coal; :class:`ElementMeshes` and :func:`densify` are
 shared with the path bounds (:mod:`planner.bounds.full`), which re-check with exact meshes.
@@ -570,15 +571,13 @@ class _World:
                     out[(element_name, kname)] = d
         return out
 
-    def touching(
+    def tool_distance(
         self, state: Mapping[str, Array], robot: str, shape: str, element: str, T_e: Array
-    ) -> bool:
-        """Is a robot shape within the touch band (``robot_tolerance``) of an element?"""
+    ) -> float:
+        """Signed distance (m; ≤ 0 overlapping) of a robot shape from an element's mesh."""
+        geom = self.geoms[(robot, shape)]
         r = self.fleet.robot(robot)
-        s = next(s for s in r.shapes if s.name == shape)
-        T = r.kinematics.body_poses(state[robot])[s.link] @ s.T_link_shape
-        d = self.meshes.shape_distance(self.geoms[(robot, shape)], T, element, T_e)
-        return d <= self.config.robot_tolerance
+        return tool_distance(self.meshes, geom, r, shape, state[robot], element, T_e)
 
 
 def _primitive_pair(a: coal.CollisionObject, b: coal.CollisionObject, tol: float) -> float | None:
@@ -732,6 +731,29 @@ def _runs(idx: NDArray[np.int64]) -> list[NDArray[np.int64]]:
         return []
     cuts = np.flatnonzero(np.diff(idx) > 1) + 1
     return list(np.split(idx, cuts))
+
+
+#: Next to the instant a tool takes or lets go of something, it may sink into it this much (m)
+#: deeper than it does at that instant (an approach tilted within the grasp's approach angle);
+#: deeper is a collision, however contiguous the run. The replay's rule, which the path bounds'
+#: exact check (``planner.bounds.full``) and P_RRT's sampler share.
+CONTACT_SLACK = 0.01
+
+
+def tool_distance(
+    meshes: ElementMeshes,
+    geometry: coal.CollisionGeometry,
+    robot: Robot,
+    shape: str,
+    q: Array,
+    element: str,
+    T_element: Array,
+) -> float:
+    """Signed distance (m; ≤ 0 overlapping) between a robot shape at joint values ``q`` and an
+    element's mesh at ``T_element``."""
+    s = next(s for s in robot.shapes if s.name == shape)
+    T = robot.kinematics.body_poses(q)[s.link] @ s.T_link_shape
+    return meshes.shape_distance(geometry, T, element, T_element)
 
 
 def contact_run(
@@ -945,25 +967,32 @@ def _replay_motion(
     if released is not None:
         events.append((released[0], released[1], 0.0))
 
-    def in_contact(p: tuple[str, str], element: str, k: int) -> bool:
-        """Is the tool of pair ``p`` in contact with ``element`` at state ``k``?"""
-        if p in hits[k]:
-            return True
+    def distance(p: tuple[str, str], element: str, k: int) -> float:
+        """Signed distance (m) of the tool of pair ``p`` from ``element`` at state ``k``."""
         state = {a: qd[a][k] for a in qd}
         if element == eid:
             T_e = pose(float(td[k]), state)[0]
         else:  # the element the previous step let go of
             T_e = world.design.element(element).T_world_element
         robot, shape = p[0].split("/", 1)
-        return world.touching(state, robot, shape, element, T_e)
+        return world.tool_distance(state, robot, shape, element, T_e)
+
+    def in_contact(p: tuple[str, str], element: str, limit: float, k: int) -> bool:
+        """Is the tool of pair ``p`` in contact with ``element`` at state ``k``: within the
+        touch band, and overlapping it no deeper than ``limit``? (The signed distance, not
+        the collision's contact depth: coal reports a box 6 mm into a mesh as 26 mm deep.)"""
+        d = distance(p, element, k)
+        return d <= cfg.robot_tolerance and -d <= limit
 
     for agent, element, when in events:
         tools = {f"{agent}/{s}" for s in fleet.robot(agent).tool_shapes}
         k0 = int(np.argmin(np.abs(td - when)))
         pairs = {p for h in hits for p in h if p[0] in tools and p[1].split(":", 1)[-1] == element}
         for p in pairs:
+            limit = max(0.0, -distance(p, element, k0)) + CONTACT_SLACK
             for direction in (1, -1):
-                for k in contact_run(k0, direction, len(hits), partial(in_contact, p, element)):
+                touched = partial(in_contact, p, element, limit)
+                for k in contact_run(k0, direction, len(hits), touched):
                     hits[k].pop(p, None)
     runs: dict[tuple[str, str], list[int]] = {}
     for k, h in enumerate(hits):

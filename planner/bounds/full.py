@@ -65,12 +65,14 @@ from planner.robots.fk import SymbolicKinematics
 from planner.robots.fleet import GROUND_NAME, Fleet, Robot
 from planner.scene import Collision, Held, State
 from planner.verify import (
+    CONTACT_SLACK,
     ElementMeshes,
     contact_run,
     interpolate,
     primitive_geometry,
     robot_points,
     shape_box_corners,
+    tool_distance,
 )
 
 Array = NDArray[np.float64]
@@ -87,13 +89,6 @@ MOVING: dict[ActionName, tuple[str, ...]] = {
     "handover": ("crane", "mobile"),
     "place": ("mobile",),
 }
-
-
-#: Next to a phase's end, a tool in contact with what it takes or lets go may sink into it
-#: this much (m) deeper than it does at the end (an approach tilted within the grasp's approach
-#: angle); deeper is a collision, however contiguous the run. A property of the exact check,
-#: which P_full and P_RRT share.
-CONTACT_SLACK = 0.01
 
 
 @dataclass(frozen=True)
@@ -278,6 +273,11 @@ class PathHit:
     pairs: Mapping[tuple[str, str], float]
 
 
+def _state_bytes(q: Mapping[str, Array]) -> bytes:
+    """A configuration of all agents as bytes (a cache key)."""
+    return b"".join(np.asarray(q[a], dtype=float).tobytes() for a in sorted(q))
+
+
 class PathChecker:
     """Exact validity of states and paths of a phase: the collision world (:mod:`planner.scene`)
     plus the element's mesh where the scene's hulls are too coarse.
@@ -300,7 +300,7 @@ class PathChecker:
         self._geoms = {(n, s.name): primitive_geometry(s) for n, s in shapes}
         self._corners = {(n, s.name): shape_box_corners(s) for n, s in shapes}
         self._contacts: dict[
-            tuple[int, str],
+            tuple[int, str, bytes, bytes],
             tuple[dict[tuple[str, str], Literal["start", "end"]], dict[tuple[str, str], float]],
         ] = {}
         self._lever_cache: dict[str, dict[str, Array]] = {}
@@ -404,7 +404,7 @@ class PathChecker:
         self, phase: Phase
     ) -> tuple[dict[tuple[str, str], Literal["start", "end"]], dict[tuple[str, str], float]]:
         """:meth:`contacts`, and how deep (m) each pair overlaps at its end (0: touching)."""
-        key = (phase.k, phase.element)
+        key = (phase.k, phase.element, _state_bytes(phase.q0), _state_bytes(phase.q1))
         found = self._contacts.get(key)
         if found is None:
             at_start = self._tool_pairs_at(phase, phase.q0)
@@ -415,9 +415,9 @@ class PathChecker:
                 for s in self.fleet.robot(agent).tool_shapes:
                     for prefix in ("held", "stock", "element"):
                         ends[(f"{agent}/{s}", f"{prefix}:{eid}")] = end
-            depths = {
-                p: (at_start if e == "start" else at_end).get(p, 0.0) for p, e in ends.items()
-            }
+            # A pair in contact at both ends (a tool that touches the same thing throughout)
+            # takes the deeper of the two.
+            depths = {p: max(at_start.get(p, 0.0), at_end.get(p, 0.0)) for p in ends}
             found = self._contacts[key] = (ends, depths)
         return found
 
@@ -525,10 +525,8 @@ class PathChecker:
             T_e = self.problem.design.element(eid).T_world_element
         else:
             return False
-        r = self.fleet.robot(robot)
-        s = next(s for s in r.shapes if s.name == shape)
-        T = r.kinematics.body_poses(states[i][robot])[s.link] @ s.T_link_shape
-        d = self.meshes.shape_distance(self._geoms[(robot, shape)], T, eid, T_e)
+        geom, r = self._geoms[(robot, shape)], self.fleet.robot(robot)
+        d = tool_distance(self.meshes, geom, r, shape, states[i][robot], eid, T_e)
         return d <= self.scene.config.penetration_tolerance
 
 

@@ -137,7 +137,10 @@ def _ompl_connect(
         return s
 
     ss.setStartAndGoalStates(state(start), state(goal))
-    ptc = ob.timedPlannerTerminationCondition(max(budget, 1e-3))
+    # The budget, or the caller's stop (a cancel or deadline), whichever comes first.
+    timed = ob.timedPlannerTerminationCondition(max(budget, 1e-3))
+    asked = ob.PlannerTerminationCondition(lambda: bool(stop()))
+    ptc = ob.plannerOrTerminationCondition(timed, asked)
     status = ss.solve(ptc)
     kind = status.getStatus()
     if kind != ob.PlannerStatus.EXACT_SOLUTION:
@@ -233,6 +236,7 @@ def rrt_phase(
             )
     checks = 0
     hits: list[PathHit] = []
+    kept: tuple[dict[str, Array], list[PathHit]] = ({}, [])
     Q: dict[str, Array] = {}
     states = 0
     for resolution in (opt.resolution, opt.fine_resolution):
@@ -280,8 +284,11 @@ def rrt_phase(
         # The path's ends are the switching configurations exactly (the simplifier keeps them).
         for a in phase.q0:
             Q[a][0], Q[a][-1] = phase.q0[a], phase.q1[a]
-        hits, n_states = checker.check(phase, _arc_times(Q, scale), Q, opt.check_step)
+        new_hits, n_states = checker.check(phase, _arc_times(Q, scale), Q, opt.check_step)
         states += n_states
+        if hits and _worst(new_hits) >= _worst(hits):
+            Q, new_hits = kept  # the finer path grazes no less: keep the first
+        hits, kept = new_hits, (Q, new_hits)
         if not hits:
             break
     wall = time.perf_counter() - t0
@@ -306,6 +313,11 @@ def rrt_phase(
         ),
         checks,
     )
+
+
+def _worst(hits: Sequence[PathHit]) -> float:
+    """The deepest overlap (m) among a path's hits (0 for none)."""
+    return max((d for h in hits for d in h.pairs.values()), default=0.0)
 
 
 def _arc_times(Q: Mapping[str, Array], scale: Mapping[str, Array]) -> Array:

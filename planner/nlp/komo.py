@@ -384,6 +384,7 @@ def _compiled(solver: ca.Function, name: str, directory: Path) -> Path | None:
             [compiler, "-fPIC", "-shared", "-O1", str(source), "-o", str(partial)],
             check=True,
             capture_output=True,
+            start_new_session=True,  # a Ctrl-C meant for the planner (a cancel) spares gcc
         )
         partial.replace(library)  # atomic: a concurrent process sees all of it or none
         log.info("compiled %s in %.0f s", library.name, time.perf_counter() - t0)

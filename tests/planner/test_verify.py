@@ -160,19 +160,21 @@ def _approach(plan: Plan, design: Design, targets: dict[int, float]) -> Plan:
 
 
 @pytest.mark.parametrize(
-    ("between", "reported"),
-    [(0.0015, False), (0.02, True)],
-    ids=["stays-in-contact", "leaves-and-comes-back"],
+    ("deep", "between", "reported"),
+    [(0.006, 0.0015, False), (0.006, 0.02, True), (0.02, 0.0015, True)],
+    ids=["stays-in-contact", "leaves-and-comes-back", "cuts-in-too-deep"],
 )
 def test_a_tool_may_sink_into_what_it_takes_only_while_in_contact_with_it(
-    plan: Plan, design: Design, between: float, reported: bool
+    plan: Plan, design: Design, deep: float, between: float, reported: bool
 ) -> None:
-    """The mobile robot's gripper, on its way to take the block at the handover, sinks 6 mm
-    into it, then comes up to ``between`` (m from its surface; 1.5 mm is touching: within the
-    3 mm band) and takes it. Still in contact, the overlap belongs to the handover;
-    2 cm away in between, the gripper has let go of the block's surface, and the 6 mm are a
-    collision (contact_run: planner.verify and planner.bounds.full share the rule)."""
-    edited = _approach(plan, design, {3: 0.05, 2: -0.006, 1: between})
+    """The mobile robot's gripper, on its way to take the block at the handover, sinks
+    ``deep`` (m) into it, then comes up to ``between`` (m from its surface; 1.5 mm is
+    touching: within the 3 mm band) and takes it. Still in contact and 6 mm deep, the overlap
+    belongs to the handover; 2 cm away in between, the gripper has let go of the block's
+    surface, and the 6 mm are a collision; 2 cm deep is more than CONTACT_SLACK (1 cm) deeper
+    than at the handover, a collision however contiguous (contact_run: planner.verify and
+    planner.bounds.full share the rule)."""
+    edited = _approach(plan, design, {3: 0.05, 2: -deep, 1: between})
     report = verify_plan(edited, design)
     hits = [v for v in report.violations if v.bodies == ("mobile/gripper", f"held:{FIRST}")]
     assert bool(hits) is reported, report.summary()
