@@ -815,7 +815,7 @@ class PathCache:
         ws = problem.workspace
         cache = _CACHES.get(ws)
         if cache is None:
-            cache = _CACHES[ws] = cls(ws, ElementMeshes(problem.design))
+            cache = _CACHES[ws] = cls(ws, ws.meshes)
         return cache
 
     def nlp(self, fleet: Fleet, shape: PhaseShape, opt: FullConfig) -> PhaseNlp:
