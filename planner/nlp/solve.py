@@ -220,6 +220,7 @@ class ConstructionAttempt:
         # touch name → faces (plane indices) where the exact check found the tool above the
         # mesh: a face merged over a dished faceted surface stands clear of it in the middle.
         self._not_here: dict[str, set[int]] = {}
+        self._face_of: dict[str, int] = {}  # touch name → the face ``_touch_face`` put it on
 
     def _place_waypoints(self) -> list[int]:
         if self.shape.kind == "pose":
@@ -436,6 +437,7 @@ class ConstructionAttempt:
         if np.isfinite(np.delete(vals, not_here)).any():
             vals[not_here] = -np.inf
         i = int(np.argmax(vals)) if np.isfinite(vals).any() else int(np.argmax(d.widths))
+        self._face_of[name] = i
         mask = np.ones((len(d.planes), 1))
         mask[i] = 0.0
         values[f"{name}/face"] = d.planes[i].reshape(4, 1)
@@ -520,7 +522,7 @@ class ConstructionAttempt:
                                 f"{agent}'s tool is {gap * 1e3:.1f} mm from the surface of "
                                 f"{eid!r} it should touch"
                             )
-                            retry = self._another_face(wp, p)
+                            retry = self._another_face(wp)
                             return reject(wp, words), {}, retry
                 state = State({n: q[n][t] for n in names}, held)
                 v = scene.check(state)
@@ -591,16 +593,14 @@ class ConstructionAttempt:
                     out.setdefault(key, set()).add(pair)
         return out
 
-    def _another_face(self, wp: Waypoint, p: Array) -> bool:
+    def _another_face(self, wp: Waypoint) -> bool:
         """Rule out the face the touch at ``wp`` was made on; is another one left to try?"""
         name = f"touch/{wp.action}/{wp.element}"
-        if f"{name}/face" not in self._p_blocks:
+        if name not in self._face_of:
             return False
-        d = self.data[wp.element]
-        face = self.cnlp.komo.p.unpack(p)[f"{name}/face"].ravel()
         ruled_out = self._not_here.setdefault(name, set())
-        ruled_out.add(int(np.argmax(d.planes[:, :3] @ face[:3])))
-        wide = np.flatnonzero(d.widths >= self.config.nlp.touch_min_width)
+        ruled_out.add(self._face_of[name])
+        wide = np.flatnonzero(self.data[wp.element].widths >= self.config.nlp.touch_min_width)
         return any(int(i) not in ruled_out for i in wide)
 
     @staticmethod
