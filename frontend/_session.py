@@ -256,12 +256,12 @@ class ReviewSession:
         target = centre + PANEL_SHIFT * size * right
         client.camera.position = tuple(target + VIEW_DISTANCE * size * view)
         client.camera.look_at = tuple(target)
-        # The colours exist before the panel does: its callbacks may render at once.
+        # The colours and the position (the whole plan, as the step slider starts) exist before
+        # the panel does: its callbacks may render at once, and a reviewer who sees the panel
+        # sees the session's state.
         self._recolour()
+        self.k, self.u = self.n, 0.0
         self._build_panel()
-        n = self.n
-        self.k = n
-        self.u = 0.0
         self._render()
 
     def _build_panel(self) -> None:
