@@ -225,6 +225,8 @@ class ElementMeshes:
         self._local: dict[str, coal.CollisionObject] = {}
         self._probe = coal.CollisionObject(coal.Sphere(1e-6), coal.Transform3s())
         self._request = coal.DistanceRequest()
+        self._tris: dict[str, tuple[Array, Array, Array, Array, Array, Array]] = {}
+        self._cores: dict[tuple[float, float], coal.CollisionObject] = {}
 
     def object(self, element_id: str, T_world_element: Array) -> coal.CollisionObject:
         """The element's mesh as a collision object at a pose."""
@@ -320,7 +322,14 @@ class ElementMeshes:
         T_world_element: Array,
         tolerance: float,
     ) -> float | None:
-        """Penetration (m) of a primitive into an element's mesh deeper than ``tolerance``."""
+        """Penetration (m) of a primitive into an element's mesh deeper than ``tolerance``.
+
+        Capsules and spheres (every tool of the default fleet) by :meth:`round_distance`,
+        exact; other primitives by coal's contacts, as deep as the deepest one.
+        """
+        d = self.round_distance(geometry, T_world_shape, element_id, T_world_element)
+        if d is not None:
+            return -d if -d > tolerance else None
         oe = self.object(element_id, T_world_element)
         os_ = coal.CollisionObject(geometry, _tf(T_world_shape))
         req = coal.CollisionRequest()
@@ -341,12 +350,121 @@ class ElementMeshes:
         element_id: str,
         T_world_element: Array,
     ) -> float:
-        """Distance (m) between a primitive and an element's mesh; ≤ 0 where they meet."""
+        """Signed distance (m) between a primitive and an element's mesh; < 0 overlapping.
+
+        Exact for capsules and spheres (:meth:`round_distance`); for other primitives coal's
+        distance, whose negative values are one triangle's penetration, not the solid's.
+        """
+        d = self.round_distance(geometry, T_world_shape, element_id, T_world_element)
+        if d is not None:
+            return d
         oe = self.object(element_id, T_world_element)
         os_ = coal.CollisionObject(geometry, _tf(T_world_shape))
         res = coal.DistanceResult()
         coal.distance(os_, oe, self._request, res)
         return float(res.min_distance)
+
+    def round_distance(
+        self,
+        geometry: coal.CollisionGeometry,
+        T_world_shape: Array,
+        element_id: str,
+        T_world_element: Array,
+    ) -> float | None:
+        """Signed distance (m; < 0: how deep) of a capsule or sphere from an element's solid;
+        None for other primitives.
+
+        A capsule is the set of points within its radius of its axis, so its distance is the
+        axis's distance from the mesh minus the radius — exact, and continuous as the tool
+        sinks in. (coal's own answer for a primitive overlapping a triangle mesh is the
+        penetration of one triangle: a hook resting 26 mm deep in a sloping face reads
+        0.9 mm there and 24 mm a millimetre higher.) An axis inside the solid (the nearest
+        surface point faces away) is the radius plus that distance deep; an axis through
+        the surface, at least the radius.
+        """
+        if isinstance(geometry, coal.Capsule):
+            radius, length = float(geometry.radius), 2 * float(geometry.halfLength)
+        elif isinstance(geometry, coal.Sphere):
+            radius, length = float(geometry.radius), 0.0
+        else:
+            return None
+        core = self._cores.get((radius, length))
+        if core is None:
+            core = self._cores[(radius, length)] = coal.CollisionObject(
+                coal.Capsule(0.0, length), coal.Transform3s()
+            )
+        core.setTransform(_tf(T_world_shape))
+        oe = self.object(element_id, T_world_element)
+        res = coal.DistanceResult()
+        coal.distance(core, oe, self._request, res)
+        d = float(res.min_distance)
+        if d <= 0.0:
+            return -radius
+        R, o = T_world_element[:3, :3], T_world_element[:3, 3]
+        axis = R.T @ (np.asarray(res.getNearestPoint1()) - o)
+        surface = R.T @ (np.asarray(res.getNearestPoint2()) - o)
+        if self._inside(element_id, axis, surface):
+            return -(radius + d)
+        return d - radius
+
+    def _inside(self, element_id: str, point: Array, nearest: Array) -> bool:
+        """Is ``point`` inside the element's solid, given its nearest point of the surface
+        (both in the element's frame)? The sign of the offset along the angle-weighted
+        pseudo-normal at that surface point (Bærentzen and Aanæs, 2005): the face's normal
+        inside a face, the sum of both faces' on an edge, the corner-angle-weighted sum at a
+        vertex — right at edges and corners too, where one face's normal is not."""
+        v0, e1, e2, n, gram, corner = self._triangles(element_id)
+        w = nearest - v0
+        d20, d21 = np.einsum("ij,ij->i", w, e1), np.einsum("ij,ij->i", w, e2)
+        d00, d01, d11, det = gram.T
+        with np.errstate(divide="ignore", invalid="ignore"):
+            b1 = (d11 * d20 - d01 * d21) / det
+            b2 = (d00 * d21 - d01 * d20) / det
+        bary = np.stack([1.0 - b1 - b2, b1, b2], axis=1)
+        eps = 1e-6
+        on = (np.abs(np.einsum("ij,ij->i", w, n)) < eps) & np.all(bary > -eps, axis=1)
+        if not np.any(on):
+            return False
+        zero = bary[on] < eps
+        count = zero.sum(axis=1)
+        weight = np.where(count == 0, 2 * np.pi, np.pi)
+        at_vertex = count >= 2
+        if np.any(at_vertex):
+            vertex = np.argmax(bary[on][at_vertex], axis=1)
+            weight[at_vertex] = corner[on][at_vertex][np.arange(len(vertex)), vertex]
+        pseudo = weight @ n[on]
+        return float((point - nearest) @ pseudo) < 0.0
+
+    def _triangles(self, element_id: str) -> tuple[Array, Array, Array, Array, Array, Array]:
+        """The element's triangles for :meth:`_inside`, in its own frame: first corners,
+        both edges from it, outward unit normals, the edges' Gram entries and determinant,
+        and the interior angle at each corner."""
+        found = self._tris.get(element_id)
+        if found is None:
+            e = self.design.element(element_id)
+            V, F = np.asarray(e.vertices, dtype=float), np.asarray(e.faces, dtype=np.int64)
+            a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+            # Outward whichever way the file winds its triangles: the signed volume says.
+            if float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum()) < 0:
+                b, c = c, b
+            e1, e2 = b - a, c - a
+            n = np.cross(e1, e2)
+            n /= np.maximum(np.linalg.norm(n, axis=1), 1e-300)[:, None]
+            d00 = np.einsum("ij,ij->i", e1, e1)
+            d01 = np.einsum("ij,ij->i", e1, e2)
+            d11 = np.einsum("ij,ij->i", e2, e2)
+            gram = np.stack([d00, d01, d11, d00 * d11 - d01 * d01], axis=1)
+
+            def angle(p: Array, q: Array, r: Array) -> Array:
+                u, v = q - p, r - p
+                cos = np.einsum("ij,ij->i", u, v) / np.maximum(
+                    np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1), 1e-300
+                )
+                return np.arccos(np.clip(cos, -1.0, 1.0))
+
+            corner = np.stack([angle(a, b, c), angle(b, c, a), angle(c, a, b)], axis=1)
+            found = self._tris[element_id] = (a, e1, e2, n, gram, corner)
+        return found
 
     def point_distance(self, element_id: str, T_world_element: Array, point: Array) -> float:
         """Distance (m) from a world point to the element's mesh surface."""
@@ -979,8 +1097,8 @@ def _replay_motion(
 
     def in_contact(p: tuple[str, str], element: str, limit: float, k: int) -> bool:
         """Is the tool of pair ``p`` in contact with ``element`` at state ``k``: within the
-        touch band, and overlapping it no deeper than ``limit``? (The signed distance, not
-        the collision's contact depth: coal reports a box 6 mm into a mesh as 26 mm deep.)"""
+        touch band, and overlapping it no deeper than ``limit``? (The signed distance of
+        :meth:`ElementMeshes.shape_distance`: exact for the round tools.)"""
         d = distance(p, element, k)
         return d <= cfg.robot_tolerance and -d <= limit
 

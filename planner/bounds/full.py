@@ -482,8 +482,9 @@ class PathChecker:
                     for p in hits[i]:
                         end = contacts.get(p)
                         if end == "start" and p not in start_runs:
+                            limit = self._contact_limit(phase, states[0], p)
                             start_runs[p] = contact_run(
-                                0, 1, m, partial(self._in_contact, phase, states, hits, p, 0)
+                                0, 1, m, partial(self._in_contact, phase, states, p, limit)
                             )[-1]
                         held_on = end == "start" and i <= start_runs[p]
                         if end != "end" and not held_on:
@@ -493,7 +494,8 @@ class PathChecker:
         contacts = self.contacts(phase)
         for end, origin, direction in (("start", 0, 1), ("end", len(td) - 1, -1)):
             for p in [p for p, e in contacts.items() if e == end]:
-                in_contact = partial(self._in_contact, phase, states, hits, p, origin)
+                limit = self._contact_limit(phase, states[origin], p)
+                in_contact = partial(self._in_contact, phase, states, p, limit)
                 for i in contact_run(origin, direction, m, in_contact):
                     hits[i].pop(p, None)
         out = [PathHit(i, float(td[i]), h) for i, h in enumerate(hits) if h]
@@ -503,31 +505,42 @@ class PathChecker:
         self,
         phase: Phase,
         states: Sequence[Mapping[str, Array]],
-        hits: Sequence[Hits],
         p: tuple[str, str],
-        origin: int,
+        limit: float,
         i: int,
     ) -> bool:
-        """Is the tool of pair ``p``, in contact at the phase's end ``origin``, still in
-        contact at state ``i`` (``planner.verify.contact_run``'s rule)? Overlapping, no more
-        than ``CONTACT_SLACK`` deeper than at the end — a gripper that cuts through the element
-        on its way to the face it takes it by is colliding, however contiguous the run — or
-        within the touch band of an element."""
-        if p in hits[i]:
-            return hits[i][p] <= hits[origin].get(p, 0.0) + CONTACT_SLACK
+        """Is the tool of pair ``p``, in contact at one of the phase's ends, still in contact
+        at state ``i``? The replay's rule (``planner.verify``) on the same measure, the exact
+        signed distance of the tool from the element's mesh: within the touch band, and
+        overlapping no deeper than ``limit`` (:meth:`_contact_limit`) — a gripper that cuts
+        through the element on its way to the face it takes it by is colliding, however
+        contiguous the run."""
+        d = self._tool_gap(phase, states[i], p)
+        return d is not None and d <= self.scene.config.penetration_tolerance and -d <= limit
+
+    def _contact_limit(self, phase: Phase, q: Mapping[str, Array], p: tuple[str, str]) -> float:
+        """How deep (m) the tool of pair ``p`` may overlap its element on a contact run from
+        the end state ``q``: as deep as there, and half of ``CONTACT_SLACK`` more."""
+        d0 = self._tool_gap(phase, q, p)
+        return max(0.0, -(d0 if d0 is not None else 0.0)) + CONTACT_SLACK / 2
+
+    def _tool_gap(self, phase: Phase, q: Mapping[str, Array], p: tuple[str, str]) -> float | None:
+        """Signed distance (m) of pair ``p``'s tool from its element's mesh at ``q``; None
+        for a pair that is no tool against an element."""
         robot, _, shape = p[0].partition("/")
         kind, _, eid = p[1].partition(":")
         if kind == "held":
-            T_e = phase.element_pose(states[i], self.fleet)
+            T_e = phase.element_pose(q, self.fleet)
         elif kind == "stock" and phase.T_static is not None:
             T_e = phase.T_static
         elif kind == "element":
             T_e = self.problem.design.element(eid).T_world_element
         else:
-            return False
-        geom, r = self._geoms[(robot, shape)], self.fleet.robot(robot)
-        d = tool_distance(self.meshes, geom, r, shape, states[i][robot], eid, T_e)
-        return d <= self.scene.config.penetration_tolerance
+            return None
+        geom, r = self._geoms.get((robot, shape)), self.fleet.robot(robot)
+        if geom is None:
+            return None
+        return tool_distance(self.meshes, geom, r, shape, q[robot], eid, T_e)
 
 
 # ---- the phase NLP ---------------------------------------------------------------------------
