@@ -325,13 +325,20 @@ class ElementMeshes:
         """Penetration (m) of a primitive into an element's mesh deeper than ``tolerance``.
 
         Capsules and spheres (every tool of the default fleet) by :meth:`round_distance`,
-        exact; other primitives by coal's contacts, as deep as the deepest one.
+        exact; other primitives by coal's contacts, as deep as the deepest one. Either only
+        where the primitive meets the mesh's triangles (one primitive wholly inside an
+        element passed through its surface on the way there, where the motion's previous
+        states find it).
         """
-        d = self.round_distance(geometry, T_world_shape, element_id, T_world_element)
-        if d is not None:
-            return -d if -d > tolerance else None
         oe = self.object(element_id, T_world_element)
         os_ = coal.CollisionObject(geometry, _tf(T_world_shape))
+        if isinstance(geometry, (coal.Capsule, coal.Sphere)):
+            met = coal.CollisionResult()
+            if not coal.collide(os_, oe, coal.CollisionRequest(), met):
+                return None
+            d = self.round_distance(geometry, T_world_shape, element_id, T_world_element)
+            assert d is not None
+            return -d if -d > tolerance else None
         req = coal.CollisionRequest()
         # coal has no negative security margin for meshes: collide at zero and measure.
         req.enable_contact = True

@@ -787,9 +787,17 @@ def build_phase_nlp(fleet: Fleet, shape: PhaseShape, opt: FullConfig) -> PhaseNl
             "acceptable_constr_viol_tol": opt.ipopt_tol,
             "max_cpu_time": opt.ipopt_max_time,
             "max_wall_time": 4 * opt.ipopt_max_time,
-            # The adaptive barrier update takes a third of the iterations of the monotone one
-            # here: the straight-line guesses start far from feasible.
-            "mu_strategy": "adaptive",
+            # A warm start: the guess (the line, a detour, an RRT path, the last iterate of a
+            # refinement) is close to the path, with fixed ends, so the barrier starts small
+            # and the point is not pushed off its bounds. On 31 phase NLPs of the pavilion's
+            # first 14 parts, side by side: median CPU 0.22 s against 0.53 s from a cold
+            # start with the adaptive barrier update (what this was), 20 iterations against
+            # 40, the same 25 feasible.
+            "warm_start_init_point": "yes",
+            "warm_start_bound_push": 1e-6,
+            "warm_start_mult_bound_push": 1e-6,
+            "mu_strategy": "monotone",
+            "mu_init": 1e-4,
             "print_level": 0,
             **dict(opt.ipopt_options),
         },
