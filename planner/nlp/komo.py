@@ -19,7 +19,7 @@ import subprocess
 import tempfile
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -319,6 +319,8 @@ class KomoBuilder:
             ubx=np.concatenate(self._ubx) if self._ubx else np.zeros(0),
             lbg=np.concatenate(self._lbg) if self._lbg else np.zeros(0),
             ubg=np.concatenate(self._ubg) if self._ubg else np.zeros(0),
+            library=library,
+            options=opts,
         )
 
 
@@ -434,6 +436,19 @@ class KomoNlp:
     ubx: Array
     lbg: Array
     ubg: Array
+    library: Path | None = None
+    """The compiled library of the NLP's functions (None: CasADi's virtual machine)."""
+    options: Mapping[str, Any] | None = None
+    """The solver's options (CasADi's, ``ipopt.``-prefixed for IPOPT's)."""
+
+    def with_options(self, ipopt: Mapping[str, Any]) -> KomoNlp:
+        """The same compiled NLP under other IPOPT options (added to its own), e.g. to
+        compare them side by side; only for an NLP compiled to a library."""
+        if self.library is None:
+            raise ValueError(f"{self.name} runs in CasADi's virtual machine: build it compiled")
+        opts = dict(self.options or {}) | {f"ipopt.{k}": v for k, v in ipopt.items()}
+        solver = ca.nlpsol(self.name, "ipopt", str(self.library), opts)
+        return replace(self, solver=solver, options=opts)
 
     def solve(
         self,

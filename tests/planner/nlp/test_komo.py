@@ -155,3 +155,30 @@ def test_a_compiled_nlp_is_found_again_by_its_definition(tmp_path, monkeypatch) 
     kb.path_cost(1.0)
     with pytest.raises(AssertionError, match="generated again"):
         kb.build("tiny", {"max_iter": 50}, tmp_path)
+
+
+def test_a_compiled_nlp_solves_again_under_other_options(tmp_path) -> None:
+    """``with_options`` loads the same library under other IPOPT options (the benchmarks'
+    side-by-side comparisons); an NLP in CasADi's virtual machine cannot."""
+    import shutil
+
+    if shutil.which("gcc") is None and shutil.which("cc") is None:
+        pytest.skip("no C compiler")
+    kb = KomoBuilder(_agents(), n_phases=2)
+    goal = kb.parameter("goal", (2, 1))
+    kb.equal("end", kb.q("a", kb.switch_step(2)) - goal)
+    kb.path_cost(1.0)
+    nlp = kb.build("opts", {"max_iter": 50}, tmp_path)
+    assert nlp.library is not None and nlp.library.parent == tmp_path
+    p = nlp.p.pack({"q0/a": [0.0, 0.0], "q0/b": [1.0], "goal": [2.0, 1.0]})
+    capped = nlp.with_options({"max_iter": 0})
+    assert capped.library == nlp.library
+    assert capped.options is not None and capped.options["ipopt.max_iter"] == 0
+    assert not capped.solve(nlp.x.pack({}), p).converged  # no iteration allowed
+    warm = nlp.with_options({"warm_start_init_point": "yes", "mu_init": 1e-4})
+    a, b = nlp.solve(nlp.x.pack({}), p), warm.solve(nlp.x.pack({}), p)
+    assert a.converged and b.converged
+    np.testing.assert_allclose(a.x, b.x, atol=1e-6)
+    vm = KomoBuilder(_agents(), n_phases=1).build("vm", {"max_iter": 5})
+    with pytest.raises(ValueError, match="virtual machine"):
+        vm.with_options({"max_iter": 1})
