@@ -164,6 +164,11 @@ class RestartConfig:
     seed: int = 0
     """Seed of the restart sampler (a bound with the same inputs gives the same answer)."""
 
+    sample_first: bool = False
+    """Sample the mobile robot's base from the first attempt on, instead of starting from the
+    hint: another solution than the hinted one (a path restart, when the hinted handover
+    admits no path)."""
+
 
 @dataclass(frozen=True)
 class PlannerConfig:

@@ -52,6 +52,9 @@ class SearchConfig:
         epsilon: ε₀ of the ε rule, in units of ψ.
         expansion_nodes: node budget of the breadth-first expansion.
         max_attempts: orders tried on the geometric bounds before the subgoal fails.
+        path_restarts: when no path is found for an order's P_seq solution, P_seq solved this
+            many times more from a sampled mobile base (another handover and approach,
+            §IV-E's restarts one level up) and the paths tried again, before the next order.
     """
 
     stab: StabConfig = field(default_factory=StabConfig)
@@ -60,6 +63,7 @@ class SearchConfig:
     epsilon: float = 0.5
     expansion_nodes: int = 20_000
     max_attempts: int = 4
+    path_restarts: int = 1
 
 
 @dataclass(frozen=True)
@@ -237,21 +241,45 @@ def solve_subgoal(
             continue
         path_result = None
         if paths is not None:
-            t0 = time.perf_counter()
-            path_result = paths(problem, seq, cfg, deadline)
-            status = getattr(path_result, "status", BoundStatus.FEASIBLE)
-            calls.append(
-                BoundCall(
-                    "paths",
-                    order,
-                    status,
-                    time.perf_counter() - t0,
-                    reason=getattr(path_result, "reason", ""),
+            found_paths = False
+            for restart in range(search.path_restarts + 1):
+                if restart:
+                    # Another P_seq solution: the hinted one's handover or approach admits no
+                    # path (a gripper under the hook, an arm through the rope's side), one from
+                    # a sampled base often does (seg-020 and seg-153 of the pavilion).
+                    if deadline.expired():
+                        break
+                    resampled = replace(
+                        cfg,
+                        seq=replace(cfg.seq, seed=cfg.seq.seed + 7919 * restart, sample_first=True),
+                    )
+                    again = seq_bound(
+                        problem.with_hint(pose.final_configuration()), resampled, deadline
+                    )
+                    calls.append(_call("seq", order, again))
+                    if not again.feasible:
+                        continue
+                    seq = again
+                t0 = time.perf_counter()
+                path_result = paths(problem, seq, cfg, deadline)
+                status = getattr(path_result, "status", BoundStatus.FEASIBLE)
+                calls.append(
+                    BoundCall(
+                        "paths",
+                        order,
+                        status,
+                        time.perf_counter() - t0,
+                        restarts=restart,
+                        reason=getattr(path_result, "reason", ""),
+                    )
                 )
-            )
-            if status is not BoundStatus.FEASIBLE:
+                if status is BoundStatus.FEASIBLE:
+                    found_paths = True
+                    break
                 failed[order[0]] = ("paths", getattr(path_result, "reason", ""))
+            if not found_paths:
                 continue
+            failed.pop(order[0], None)
         return SubgoalResult(
             BoundStatus.FEASIBLE,
             order,

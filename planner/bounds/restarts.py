@@ -81,8 +81,9 @@ def construction_bound(
             )
         if time.process_time() >= budget_end:
             break
+        sampled = n > 0 or restarts.sample_first
         sample = (
-            None if n == 0 else targets[-1] + rng.uniform(-1, 1, 2) * restarts.sample_half_width
+            targets[-1] + rng.uniform(-1, 1, 2) * restarts.sample_half_width if sampled else None
         )
         stop: Callable[[], bool] = lambda: deadline.expired() or time.process_time() >= budget_end  # noqa: E731
         report = attempt.run(sample, stop)

@@ -7,7 +7,7 @@ from __future__ import annotations
 import pytest
 
 from planner import Design
-from planner.bounds.base import Deadline
+from planner.bounds.base import BoundStatus, Deadline
 from planner.config import PlannerConfig
 from planner.horizon import DEMOTE_SUBGOALS, demoted
 from planner.logic import domain_of
@@ -64,3 +64,59 @@ def test_demoted_are_the_candidates_whose_paths_failed_lately() -> None:
 def test_other_bounds_demote_nothing(bound: str) -> None:
     t = BoundTiming(bound=bound, seconds=1.0, outcome="infeasible", candidate=["x"])
     assert demoted([_step(0, t)], 1) == set()
+
+
+def test_a_part_whose_handover_admits_no_path_gets_another_p_seq_solution(tower: Design) -> None:
+    """The real path planner behind a gate that turns down the first P_seq solution it is
+    given for each order (as if its handover had no collision-free path): the search solves
+    P_seq again from a sampled mobile base — another solution, not the hinted one again —
+    plans its paths and places the part, the restart on the record; with no path restarts
+    every candidate order fails at the gate."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    from planner.paths import plan_paths
+
+    problem = make_problem(tower, ())
+    ctx = SearchContext(tower, domain_of(tower), problem.workspace, None)
+    seen: dict[tuple[str, ...], list[object]] = {}
+
+    def gated(prob, seq, cfg, deadline):  # type: ignore[no-untyped-def]
+        given = seen.setdefault(prob.skeleton.elements, [])
+        given.append(seq)
+        out = plan_paths(prob, seq, cfg, deadline)
+        if len(given) == 1:  # the hinted solution: turned down
+            return replace(out, status=BoundStatus.INFEASIBLE, reason="gate: no path")
+        return out
+
+    def solve(restarts: int):  # type: ignore[no-untyped-def]
+        seen.clear()
+        return solve_subgoal(
+            ctx,
+            frozenset(),
+            frozenset(),
+            problem.workspace.fleet.home(),
+            1,
+            PlannerConfig(),
+            SearchConfig(path_restarts=restarts),
+            Deadline.after(300),
+            paths=gated,
+        )
+
+    result = solve(1)
+    assert result.feasible, result.reason
+    (order,) = [o for o, s in seen.items() if len(s) == 2]
+    assert result.order == order  # the first order tried is placed, on its second solution
+    first, second = seen[order]
+    mobile = problem.workspace.fleet.mobile.name
+    q1 = np.asarray(first.configurations[mobile])  # type: ignore[attr-defined]
+    q2 = np.asarray(second.configurations[mobile])  # type: ignore[attr-defined]
+    assert np.abs(q1 - q2).max() > 1e-3
+    assert result.seq is second
+    paths_calls = [c for c in result.calls if c.bound == "paths"]
+    assert [c.status.value for c in paths_calls] == ["infeasible", "feasible"]
+    assert paths_calls[-1].restarts == 1
+    without = solve(0)  # every order's first solution turned down, and no other asked for
+    assert not without.feasible
+    assert without.failed and all(r == ("paths", "gate: no path") for r in without.failed.values())
