@@ -124,6 +124,8 @@ class ReviewSession:
         self._lock = threading.RLock()
         self._closed = threading.Event()
         self._wake = threading.Event()
+        self.ready = threading.Event()
+        """Set once the panel exists and shows the first position (tests wait for it)."""
         self._threads: list[threading.Thread] = []
         self._gui: dict[str, Any] = {}
         self._colours: list[dict[str, C.RGB]] = []
@@ -263,6 +265,7 @@ class ReviewSession:
         self.k, self.u = self.n, 0.0
         self._build_panel()
         self._render()
+        self.ready.set()
 
     def _build_panel(self) -> None:
         gui = self.client.gui

@@ -86,7 +86,7 @@ def _connect(app: LiveApp, path: str) -> tuple[FakeViewer, ReviewSession]:
 
 def _open(app: LiveApp, path: str) -> tuple[FakeViewer, ReviewSession]:
     ws, session = _connect(app, path)
-    wait_for(lambda: "stepinfo" in session._gui, 60)
+    wait_for(session.ready.is_set, 60)
     return ws, session
 
 
