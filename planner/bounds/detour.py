@@ -56,9 +56,9 @@ def detour_vertices(
     held: Mapping[str, Array],
     boxes: Array,
 ) -> dict[str, Array] | None:
-    """agent → (4, n_dof) vertices of a lift-over (and back-off) path from ``q0`` to ``q1``,
-    or None when no moving agent needs one (the line passes high enough, nothing to back
-    away from).
+    """agent → (m, n_dof) vertices of a lift-over (and back-off) path from ``q0`` to ``q1``,
+    the same m for every agent (they move in step), or None when no moving agent needs one
+    (the line passes high enough, nothing to back away from).
 
     Args:
         fleet: the agents.
@@ -68,9 +68,7 @@ def detour_vertices(
             element hangs rigidly from the hook, so its depth below the tool is constant).
         boxes: (m, 2, 3) bounding boxes of the placed elements.
     """
-    out = {a: np.stack([q0[a], q0[a], q1[a], q1[a]]).astype(float) for a in q0}
-    detoured: set[str] = set()  # agents given a lift-over or a back-off
-    fractions = None
+    legs: dict[str, tuple[Array, Array]] = {}  # agent → (vertices, their fractions)
     for a in moving:
         r = fleet.robot(a)
         iz = lift_joint(r)
@@ -99,37 +97,64 @@ def detour_vertices(
         if z <= min(z0, z1):
             continue  # both ends already clear the structure: the line stays above it
         z = min(max(z, z0, z1), float(r.upper[iz]))
-        out[a][1, iz] = out[a][2, iz] = z
-        detoured.add(a)
-        legs = np.array([abs(z - z0), float(np.linalg.norm(t1[:2, 3] - t0[:2, 3])), abs(z - z1)])
-        fractions = np.concatenate([[0.0], np.cumsum(legs)]) / max(float(legs.sum()), 1e-9)
-        fractions[-1] = 1.0
+        V = np.stack([q0[a], q0[a], q1[a], q1[a]]).astype(float)
+        V[1, iz] = V[2, iz] = z
+        lengths = [abs(z - z0), float(np.linalg.norm(t1[:2, 3] - t0[:2, 3])), abs(z - z1)]
+        legs[a] = (V, _fractions(lengths))
     for a in moving:
         r = fleet.robot(a)
         base = r.base_joints()
-        if a in detoured or lift_joint(r) is not None or base is None or a in held:
+        if a in legs or lift_joint(r) is not None or base is None or a in held:
             continue
         # A mobile robot with empty hands backs away from where its tool is before it
-        # drives, and comes back in at the end: its arm leaves the face it let go of.
+        # drives, and comes back in at the end: its arm leaves the face it let go of. With a
+        # travel posture in its robot file it folds into it once clear, drives folded, and
+        # unfolds before it comes back in.
         ix, iy = base
-        for k, q in ((1, q0[a]), (2, q1[a])):
-            tool = r.tool_pose(q)[:2, 3]
-            away = np.asarray(q, dtype=float)[[ix, iy]] - tool
+        ends = []
+        for q in (q0[a], q1[a]):
+            q = np.asarray(q, dtype=float)
+            away = q[[ix, iy]] - r.tool_pose(q)[:2, 3]
             norm = float(np.linalg.norm(away))
-            if norm < 1e-6:
-                continue
-            out[a][k] = np.asarray(q, dtype=float)
-            out[a][k, [ix, iy]] += BACK_OFF * away / norm
-            out[a][k] = np.clip(out[a][k], r.lower, r.upper)
-            detoured.add(a)
-    if not detoured:
+            back = q.copy()
+            if norm > 1e-6:
+                back[[ix, iy]] += BACK_OFF * away / norm
+            ends.append((q, np.clip(back, r.lower, r.upper)))
+        (s0, b0), (s1, b1) = ends
+        folded = [r.travel_posture(b0), r.travel_posture(b1)]
+        if folded[0] is not None and folded[1] is not None:
+            f0, f1 = folded[0], folded[1]
+            f0[[ix, iy]], f1[[ix, iy]] = b0[[ix, iy]], b1[[ix, iy]]
+            V = np.stack([s0, b0, f0, f1, b1, s1])
+        else:
+            V = np.stack([s0, b0, b1, s1])
+        lengths = list(np.linalg.norm(np.diff(V, axis=0), axis=1))
+        if sum(lengths[:1] + lengths[-1:]) < 1e-9 and len(V) == 4:
+            continue  # nothing to back away from
+        legs[a] = (V, _fractions(lengths))
+    if not legs:
         return None
-    if fractions is None:
-        fractions = np.array([0.0, 0.2, 0.8, 1.0])
-    # The other agents move straight, in step with the legs of the hoist (or the back-off).
+    # The agents move in step: every agent's vertices at the union of the fractions at which
+    # any agent turns (the others move straight, as on the line).
+    F = np.unique(np.concatenate([f for _, f in legs.values()]))
+    F = F[np.concatenate([[True], np.diff(F) > 1e-9])]
+    out = {}
     for a in q0:
-        if a in detoured:
-            continue
-        d = np.asarray(q1[a], dtype=float) - np.asarray(q0[a], dtype=float)
-        out[a] = np.asarray(q0[a], dtype=float) + fractions[:, None] * d
+        if a in legs:
+            V, f = legs[a]
+        else:
+            V = np.stack([q0[a], q1[a]]).astype(float)
+            f = np.array([0.0, 1.0])
+        out[a] = np.stack([np.interp(F, f, V[:, j]) for j in range(V.shape[1])], axis=1)
     return out
+
+
+def _fractions(lengths: list[float]) -> Array:
+    """(m + 1,) where each of m legs ends, as fractions of their total length (equal shares
+    when all are zero)."""
+    L = np.asarray(lengths, dtype=float)
+    if L.sum() <= 1e-9:
+        L = np.ones_like(L)
+    f = np.concatenate([[0.0], np.cumsum(L)]) / L.sum()
+    f[-1] = 1.0
+    return f

@@ -99,17 +99,23 @@ robots:
         origin: {xyz: [0.5, 0, 0.55]}
         limits: {lower: 0.0, upper: {ref: height, plus: 0.5}}
         home: 0.5
+        # Driving with empty hands between tasks (`travel` of lift, shoulder, wrist): lift
+        # down, arm up, gripper folded back over the base; 2.3 m high, 0.9 m from the base
+        # centre. A start for the path bounds, which optimise it.
+        travel: 0.0
       # Positive angles raise the arm; it bends no further than 90° up or down (§V-B).
       - name: shoulder
         type: revolute
         axis: [0, -1, 0]
         origin: {xyz: [0.2, 0, 0]}
         limits: {lower: -1.5708, upper: 1.5708}
+        travel: 1.5
       - name: wrist
         type: revolute
         axis: [0, -1, 0]
         origin: {xyz: [1.6, 0, 0]}
         limits: {lower: -1.5708, upper: 1.5708}
+        travel: 1.5
     shapes:
       # The chassis is a rounded slab: two capsules side by side (1.2 m long, 1.0 m wide, 0.5 m
       # high, 2 cm above the ground). Capsules are what the NLP keeps clear exactly.

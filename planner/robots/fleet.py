@@ -72,6 +72,8 @@ class Robot:
         tool_shapes: names of the shapes that belong to the tool (may touch the held element).
         allowed: pairs of shape names (or with ``@ground``) exempt from collision checks.
         model: the pinocchio model (used by the adapters only).
+        travel: (n_dof,) the posture for driving with empty hands (robot file ``travel``),
+            NaN for the joints that have none.
     """
 
     name: str
@@ -90,6 +92,15 @@ class Robot:
     tool_shapes: frozenset[str]
     allowed: frozenset[frozenset[str]]
     model: pin.Model
+    travel: Array | None = None
+
+    def travel_posture(self, q: Array) -> Array | None:
+        """``q`` with the joints that have a travel value set to it (within the limits), or
+        None when the robot file gives none."""
+        if self.travel is None or not np.any(np.isfinite(self.travel)):
+            return None
+        out = np.where(np.isfinite(self.travel), self.travel, np.asarray(q, dtype=float))
+        return np.clip(out, self.lower, self.upper)
 
     @property
     def n_dof(self) -> int:
@@ -236,6 +247,9 @@ def _robot(spec: RobotSpec, extent: DesignExtent) -> Robot:
     lower = np.array([j.lower for j in joints])
     upper = np.array([j.upper for j in joints])
     home = np.clip(home, lower, upper)
+    travel = np.array(
+        [np.nan if j.travel is None else res(j.travel, f"{j.name}.travel") for j in spec.joints]
+    )
     shapes = []
     for s in spec.shapes:
         if s.type == "box":
@@ -287,6 +301,7 @@ def _robot(spec: RobotSpec, extent: DesignExtent) -> Robot:
         tool_shapes=frozenset(spec.tool.shapes),
         allowed=frozenset(frozenset(p) for p in spec.allowed_collisions),
         model=model,
+        travel=travel,
     )
 
 

@@ -112,6 +112,13 @@ class JointSpec(_Model):
     )
     limits: LimitsSpec = Field(description="Range of the joint.")
     home: Scalar = Field(default=0.0, description="Value in the home configuration.")
+    travel: Scalar | None = Field(
+        default=None,
+        description="Value while the robot drives with empty hands between two tasks: a "
+        "compact, low posture (arm folded, lift down) that passes under and between placed "
+        "elements; the joints without one move straight. Used for the start of a path, which "
+        "the path bounds then optimise.",
+    )
     weight: float = Field(
         default=1.0, gt=0, description="Weight of this joint's motion in the path cost f_path."
     )

@@ -4,6 +4,8 @@ forward kinematics, and a real phase solved by it."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from helpers import REPO
@@ -11,6 +13,7 @@ from helpers import REPO
 from planner import load_design
 from planner.bounds.detour import BACK_OFF, CLEARANCE, detour_vertices, lift_joint
 from planner.robots import load_fleet
+from planner.verify import shape_box_corners
 
 
 @pytest.fixture(scope="module")
@@ -64,11 +67,36 @@ def test_a_mobile_robot_with_empty_hands_backs_away_from_its_tool(fleet) -> None
     qe = {crane.name: crane.home, mobile.name: q1}
     V = detour_vertices(fleet, q, qe, (mobile.name,), {}, np.zeros((0, 2, 3)))
     assert V is not None
-    for k, end in ((1, q0), (2, q1)):
+    path = V[mobile.name]
+    assert len(path) == 6 and len(V[crane.name]) == 6
+    np.testing.assert_allclose(path[[0, -1]], [q0, q1])
+    for k, end in ((1, q0), (-2, q1)):
         tool = mobile.tool_pose(end)[:2, 3]
         before = np.linalg.norm(end[[ix, iy]] - tool)
-        after = np.linalg.norm(V[mobile.name][k][[ix, iy]] - tool)
+        after = np.linalg.norm(path[k][[ix, iy]] - tool)
         assert after == pytest.approx(before + BACK_OFF)
+        np.testing.assert_allclose(path[k][2:], end[2:])  # backs off first, then folds
+    # Between, it drives folded in its travel posture (the robot file's), backed off.
+    folded = np.isfinite(mobile.travel)
+    assert folded.any() and not folded[[ix, iy]].any()
+    for k, back in ((2, 1), (3, -2)):
+        np.testing.assert_allclose(path[k][folded], mobile.travel[folded])
+        np.testing.assert_allclose(path[k][[ix, iy]], path[back][[ix, iy]])
+    # Folded, it is low and compact: nothing above 2.4 m, or farther than 1 m from its base.
+    bodies = mobile.kinematics.body_poses(path[2])
+    pts = np.concatenate(
+        [
+            shape_box_corners(s) @ bodies[s.link][:3, :3].T + bodies[s.link][:3, 3]
+            for s in mobile.shapes
+            if s.name != "mast"
+        ]
+    )
+    assert pts[:, 2].max() < 2.4
+    assert np.linalg.norm(pts[:, :2] - path[2][[ix, iy]], axis=1).max() < 1.0
+    # Without a travel posture it only backs off and comes back in.
+    plain = replace(mobile, travel=None)
+    V = detour_vertices(_with(fleet, plain), q, qe, (mobile.name,), {}, np.zeros((0, 2, 3)))
+    assert V is not None and len(V[mobile.name]) == 4
     # Holding the element it drives as it is (the grasp must not be dragged).
     held = {mobile.name: np.zeros((8, 3))}
     assert detour_vertices(fleet, q, qe, (mobile.name,), held, np.zeros((0, 2, 3))) is None
@@ -98,3 +126,31 @@ def test_resampled_legs_keep_every_corner_as_a_waypoint(fleet) -> None:
     travel = path[(path[:, 0] > 1e-9) & (path[:, 0] < 10.0 - 1e-9)]
     assert len(travel) and np.allclose(travel[:, 2], 4.0)
     np.testing.assert_allclose(Q[mobile.name], np.repeat(mobile.home[None], 11, 0))
+
+
+def _with(fleet, robot):
+    """The fleet with one robot replaced."""
+    return replace(fleet, robots=tuple(robot if r.name == robot.name else r for r in fleet.robots))
+
+
+def test_a_lift_over_and_a_fold_in_one_phase_move_in_step(fleet) -> None:
+    """Both agents detour (the handover: the crane lifts its load over a wall while the
+    mobile robot folds and drives): each keeps every vertex of its own path, at the union of
+    the fractions where either turns."""
+    crane, mobile = fleet.crane, fleet.mobile
+    ix, iy = mobile.base_joints()
+    c0, c1 = crane.home.copy(), crane.home.copy()
+    c0[:3], c1[:3] = [0.0, 0.0, 1.0], [6.0, 0.0, 0.8]
+    m0, m1 = mobile.home.copy(), mobile.home.copy()
+    m1[ix] += 3.0
+    wall = np.array([[[2.5, -1.0, 0.0], [3.5, 1.0, 2.0]]])
+    q, qe = {crane.name: c0, mobile.name: m0}, {crane.name: c1, mobile.name: m1}
+    V = detour_vertices(fleet, q, qe, (crane.name, mobile.name), {}, wall)
+    assert V is not None
+    alone_c = detour_vertices(fleet, q, qe, (crane.name,), {}, wall)
+    alone_m = detour_vertices(fleet, q, qe, (mobile.name,), {}, np.zeros((0, 2, 3)))
+    assert alone_c is not None and alone_m is not None
+    assert len(V[crane.name]) == len(V[mobile.name]) > 6
+    for name, alone in ((crane.name, alone_c), (mobile.name, alone_m)):
+        for vertex in alone[name]:
+            assert np.min(np.linalg.norm(V[name] - vertex, axis=1)) < 1e-12
