@@ -17,12 +17,14 @@ and uses it as it is when it passes, or as the NLP's start when it does not.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
+from planner.bounds.route import base_route
 from planner.robots.fleet import Fleet, Robot
+from planner.verify import shape_box_corners
 
 Array = NDArray[np.float64]
 
@@ -33,6 +35,10 @@ CLEARANCE = 0.3
 #: How far (m) a mobile robot with empty hands backs its base away from its tool before it
 #: drives to the next configuration (and comes back in by at the end).
 BACK_OFF = 0.6
+
+#: Room (m) a folded mobile robot keeps above the ground under it and beside what stands
+#: there, on a route round the foot of the structure (:mod:`planner.bounds.route`).
+ROUTE_CLEARANCE = 0.2
 
 #: The corridor searched for elements under the way: the boxes the hook and load sweep, grown
 #: by this much (m) on every side.
@@ -55,6 +61,7 @@ def detour_vertices(
     moving: tuple[str, ...],
     held: Mapping[str, Array],
     boxes: Array,
+    outlines: Callable[[float], Sequence[Array]] | None = None,
 ) -> dict[str, Array] | None:
     """agent → (m, n_dof) vertices of a lift-over (and back-off) path from ``q0`` to ``q1``,
     the same m for every agent (they move in step), or None when no moving agent needs one
@@ -67,6 +74,8 @@ def detour_vertices(
         held: agent → (8, 3) world corners of the box around what it holds at ``q0`` (the
             element hangs rigidly from the hook, so its depth below the tool is constant).
         boxes: (m, 2, 3) bounding boxes of the placed elements.
+        outlines: height → the floor outlines ((k, 2) each) of the placed elements' parts
+            below it; a folded mobile robot drives round those below its own height.
     """
     legs: dict[str, tuple[Array, Array]] = {}  # agent → (vertices, their fractions)
     for a in moving:
@@ -125,7 +134,27 @@ def detour_vertices(
         if folded[0] is not None and folded[1] is not None:
             f0, f1 = folded[0], folded[1]
             f0[[ix, iy]], f1[[ix, iy]] = b0[[ix, iy]], b1[[ix, iy]]
-            V = np.stack([s0, b0, f0, f1, b1, s1])
+            way = [f0, f1]
+            if outlines is not None:
+                top, radius = travel_extent(r, f0)
+                corners = base_route(
+                    f0[[ix, iy]],
+                    f1[[ix, iy]],
+                    outlines(top + ROUTE_CLEARANCE),
+                    radius + ROUTE_CLEARANCE,
+                )
+                if corners is not None and len(corners) > 2:
+                    # Round the foot: the posture stays folded, the heading turns with the
+                    # distance driven.
+                    d = np.concatenate(
+                        [[0.0], np.cumsum(np.linalg.norm(np.diff(corners, axis=0), axis=1))]
+                    )
+                    way = []
+                    for c, u in zip(corners, d / max(float(d[-1]), 1e-9), strict=True):
+                        v = f0 + u * (f1 - f0)
+                        v[[ix, iy]] = c
+                        way.append(v)
+            V = np.stack([s0, b0, *way, b1, s1])
         else:
             V = np.stack([s0, b0, b1, s1])
         lengths = list(np.linalg.norm(np.diff(V, axis=0), axis=1))
@@ -158,3 +187,18 @@ def _fractions(lengths: list[float]) -> Array:
     f = np.concatenate([[0.0], np.cumsum(L)]) / L.sum()
     f[-1] = 1.0
     return f
+
+
+def travel_extent(robot: Robot, q: Array) -> tuple[float, float]:
+    """(height of the robot's highest point, its farthest from the base axis) (m) at ``q``,
+    from the boxes around its shapes (the base's x and y joints are its axis)."""
+    base = robot.base_joints()
+    centre = np.zeros(2) if base is None else np.asarray(q, dtype=float)[list(base)]
+    bodies = robot.kinematics.body_poses(np.asarray(q, dtype=float))
+    P = np.concatenate(
+        [
+            shape_box_corners(s) @ bodies[s.link][:3, :3].T + bodies[s.link][:3, 3]
+            for s in robot.shapes
+        ]
+    )
+    return float(P[:, 2].max()), float(np.max(np.linalg.norm(P[:, :2] - centre, axis=1)))

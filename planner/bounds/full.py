@@ -54,7 +54,9 @@ from numpy.typing import NDArray
 
 from planner.bounds.base import BoundResult, BoundStatus, Deadline, Failure
 from planner.bounds.detour import detour_vertices
+from planner.bounds.route import footprint
 from planner.config import PlannerConfig
+from planner.design import Design
 from planner.nlp import features as ft
 from planner.nlp.construction import CapsuleDef, robot_capsules
 from planner.nlp.instance import Polytope, pad_vertices
@@ -824,6 +826,17 @@ class PathCache:
     _nlps: dict[tuple[PhaseShape, FullConfig], PhaseNlp] = field(default_factory=dict)
     _checkers: dict[int, PathChecker] = field(default_factory=dict)
     _dist: _Distances | None = None
+    _outlines: dict[tuple[str, float], Array | None] = field(default_factory=dict)
+
+    def outline(self, design: Design, eid: str, below: float) -> Array | None:
+        """The floor outline of an element's part below a height (computed once)."""
+        key = (eid, round(below, 3))
+        if key not in self._outlines:
+            e = design.element(eid)
+            self._outlines[key] = footprint(
+                np.asarray(e.vertices_world), np.asarray(e.faces), below
+            )
+        return self._outlines[key]
 
     @classmethod
     def of(cls, problem: BoundProblem) -> PathCache:
@@ -1493,7 +1506,14 @@ def _detour(
         T = phase.element_pose(phase.q0, problem.fleet)
         held[phase.holder] = checker.meshes.corners(phase.element) @ T[:3, :3].T + T[:3, 3]
     boxes = np.array([problem.scene.element_box(e) for e in sorted(phase.placed)]).reshape(-1, 2, 3)
-    V = detour_vertices(problem.fleet, phase.q0, phase.q1, phase.moving, held, boxes)
+    placed = sorted(phase.placed)
+    cache = PathCache.of(problem)
+
+    def outlines(below: float) -> list[Array]:
+        found = (cache.outline(problem.design, e, below) for e in placed)
+        return [P for P in found if P is not None]
+
+    V = detour_vertices(problem.fleet, phase.q0, phase.q1, phase.moving, held, boxes, outlines)
     return None if V is None else resample_legs(V, n, joint_scale(problem.fleet))
 
 

@@ -138,7 +138,7 @@ def test_a_lift_over_and_a_fold_in_one_phase_move_in_step(fleet) -> None:
     mobile robot folds and drives): each keeps every vertex of its own path, at the union of
     the fractions where either turns."""
     crane, mobile = fleet.crane, fleet.mobile
-    ix, iy = mobile.base_joints()
+    ix, _ = mobile.base_joints()
     c0, c1 = crane.home.copy(), crane.home.copy()
     c0[:3], c1[:3] = [0.0, 0.0, 1.0], [6.0, 0.0, 0.8]
     m0, m1 = mobile.home.copy(), mobile.home.copy()
@@ -154,3 +154,39 @@ def test_a_lift_over_and_a_fold_in_one_phase_move_in_step(fleet) -> None:
     for name, alone in ((crane.name, alone_c), (mobile.name, alone_m)):
         for vertex in alone[name]:
             assert np.min(np.linalg.norm(V[name] - vertex, axis=1)) < 1e-12
+
+
+def test_a_folded_mobile_robot_drives_round_what_stands_low(fleet) -> None:
+    """A wall on the floor between its base's start and goal: folded, the robot passes
+    round its end, its heading turning with the distance driven; walls higher up than the
+    folded robot are passed under (their outline at its height is empty)."""
+    from planner.bounds.detour import ROUTE_CLEARANCE, travel_extent
+
+    crane, mobile = fleet.crane, fleet.mobile
+    ix, iy = mobile.base_joints()
+    it = mobile.joint_names.index("theta")
+    q0, q1 = mobile.home.copy(), mobile.home.copy()
+    q0[[ix, iy]], q1[[ix, iy]] = [0.0, 0.0], [6.0, 0.0]
+    q1[it] = q0[it] + 1.0
+    wall = np.array([[3.0, -2.0], [3.4, -2.0], [3.4, 2.0], [3.0, 2.0]])
+    asked: list[float] = []
+
+    def outlines(below: float) -> list[np.ndarray]:
+        asked.append(below)
+        return [wall]
+
+    q, qe = {crane.name: crane.home, mobile.name: q0}, {crane.name: crane.home, mobile.name: q1}
+    V = detour_vertices(fleet, q, qe, (mobile.name,), {}, np.zeros((0, 2, 3)), outlines)
+    assert V is not None
+    path = V[mobile.name]
+    top, radius = travel_extent(mobile, path[2])
+    assert asked == [pytest.approx(top + ROUTE_CLEARANCE)]
+    assert len(path) > 6
+    drive = path[2:-2]  # folded, from the back-off at the start to the one at the end
+    folded = np.isfinite(mobile.travel)
+    np.testing.assert_allclose(
+        drive[:, folded], np.repeat(mobile.travel[None, folded], len(drive), 0)
+    )
+    xy = drive[:, [ix, iy]]
+    assert np.abs(xy[:, 1]).max() > 2.0 + radius  # round an end of the wall
+    assert np.all(np.diff(drive[:, it]) * np.sign(q1[it] - q0[it]) >= -1e-12)
