@@ -189,7 +189,9 @@ def main(argv: list[str] | None = None) -> int:
         rec["seq"] = _bound(seq)
         if seq.feasible:
             sp = plan_paths(problem, seq, config, Deadline.never(), options)
-            by = {b.bound: b for b in sp.records}
+            by: dict[str, list[Any]] = {}
+            for b in sp.records:  # P_RRT and its smoothing may run once per tree grown
+                by.setdefault(b.bound, []).append(b)
             rec["paths"] = {
                 "status": sp.status.value,
                 "branch": sp.branch,
@@ -198,14 +200,15 @@ def main(argv: list[str] | None = None) -> int:
                 "methods": [p.method for p in sp.phases],
                 **{
                     name: {
-                        "status": b.status.value,
-                        "wall_s": b.wall_time,
-                        "cpu_s": b.cpu_time,
-                        "iterations": b.iterations,
-                        "phases": list(b.phases),
-                        "reason": b.reason,
+                        "status": calls[-1].status.value,
+                        "wall_s": sum(b.wall_time for b in calls),
+                        "cpu_s": sum(b.cpu_time for b in calls),
+                        "iterations": sum(b.iterations for b in calls),
+                        "phases": list(calls[0].phases),
+                        "reason": calls[-1].reason,
+                        "calls": len(calls),
                     }
-                    for name, b in by.items()
+                    for name, calls in by.items()
                 },
             }
             if sp.feasible:

@@ -69,6 +69,13 @@ class PathsConfig:
     rrt: RrtConfig = field(default_factory=RrtConfig)
     """P_RRT."""
 
+    rrt_trees: int = 2
+    """Trees RRT-Connect may grow for a phase whose found path grazes something (the exact
+    check's finer sampling) and whose smoothing then fails: each new tree is another random
+    path (OMPL's generator moves on). Phases where RRT-Connect found nothing in its budget
+    are not tried again. On the pavilion's first 50 parts the place of seg-125 failed so in
+    one run and not in another, by the generator's state alone."""
+
 
 @dataclass(frozen=True)
 class BoundRecord:
@@ -229,11 +236,14 @@ def plan_paths(
     }
     branch: Branch = "full"
     failed = [p.phase.k for p in full.paths if not p.feasible]
-    if failed and not deadline.expired():
+    tree = 0
+    while failed and not deadline.expired() and tree < opt.rrt_trees:
+        tree += 1
         branch = "rrt"
         rrt = solve_rrt(paths_problem, config, deadline, opt.rrt, only=failed)
         records.append(_record("rrt", rrt.paths, rrt.wall_time, rrt.cpu_time))
         found = rrt.initial()
+        failed = []
         if found:
             smooth = solve_full(
                 paths_problem,
@@ -251,6 +261,8 @@ def plan_paths(
             for k, p in rrt.usable().items():
                 if k not in chosen:
                     chosen[k] = (p, "rrt")
+            # A grazing path whose smoothing failed: another tree may find a better one.
+            failed = [k for k in sorted(found) if k not in chosen]
     phases = paths_problem.phases
     missing = [ph.k for ph in phases if ph.k not in chosen]
     wall = time.perf_counter() - t0

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 import trimesh
@@ -34,7 +36,7 @@ def test_a_route_goes_round_a_wall_in_a_few_straight_legs() -> None:
     assert route is not None
     np.testing.assert_allclose(route[[0, -1]], [start, goal])
     assert 3 <= len(route) <= 5
-    for a, b in zip(route[:-1], route[1:], strict=True):
+    for a, b in itertools.pairwise(route):
         assert _segment_polygon_distance(a, b, WALL) >= 0.9 - 1.5 * CELL
     # It goes round the near end of the wall (y = +3), not the far one.
     assert route[:, 1].max() < 3.0 + 0.9 + 2 * CELL
@@ -51,7 +53,7 @@ def test_a_start_inside_a_grown_footprint_leaves_it_the_short_way() -> None:
     route = base_route(start, goal, [WALL], 0.9)
     assert route is not None
     np.testing.assert_allclose(route[[0, -1]], [start, goal])
-    for a, b in zip(route[1:-2], route[2:-1], strict=True):
+    for a, b in itertools.pairwise(route[1:-1]):
         assert _segment_polygon_distance(a, b, WALL) >= 0.9 - 1.5 * CELL
 
 
