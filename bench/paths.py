@@ -14,8 +14,9 @@ bottom, to 10 cm; then nearest to that first support) of the elements that touch
 taken. One element per subgoal (skeleton pick → liftUp → handover → place), the elements
 before it placed (obstacles), the agents starting where the previous subgoal ended. Per
 subgoal: P_pose (its final configuration warm-starts P_seq, as in the hierarchy (5)), P_seq,
-then the paths in the order of §IV-F (:func:`planner.paths.plan_paths`), and the subgoal's plan
-step replayed by :func:`planner.verify.verify_plan` with the exact meshes.
+then the paths in the order of §IV-F (:func:`planner.paths.plan_paths`) — when they fail, one
+path restart as in the planner (P_seq again from a sampled mobile base, and its paths) — and
+the subgoal's plan step replayed by :func:`planner.verify.verify_plan` with the exact meshes.
 
 Reported per element: the branch that produced the path (``full``/``rrt``), wall and CPU time of
 each bound, IPOPT iterations, P_seq's restarts, how each phase was solved, and the replay's
@@ -47,6 +48,7 @@ from planner.config import NlpConfig, PlannerConfig  # noqa: E402
 from planner.design import Design  # noqa: E402
 from planner.paths import PathsConfig, make_plan, plan_paths, to_plan_steps  # noqa: E402
 from planner.problem import make_problem  # noqa: E402
+from planner.search import path_restart_config  # noqa: E402
 from planner.verify import verify_plan  # noqa: E402
 
 log = logging.getLogger("bench.paths")
@@ -109,6 +111,7 @@ def summary(records: list[dict[str, Any]]) -> dict[str, Any]:
         "seq_feasible": sum(1 for r in records if r["seq"]["status"] == "feasible"),
         "paths_feasible": len(solved),
         "verified_zero_violations": len(verified),
+        "path_restarts": sum(r.get("path_restarts", 0) for r in records),
         "rrt_percent": 100.0 * len(rrt) / len(solved) if solved else None,
         "restart_percent": 100.0 * sum(1 for r in solved if r["seq"]["restarts"] > 0) / len(solved)
         if solved
@@ -189,6 +192,23 @@ def main(argv: list[str] | None = None) -> int:
         rec["seq"] = _bound(seq)
         if seq.feasible:
             sp = plan_paths(problem, seq, config, Deadline.never(), options)
+            # As the planner does (SearchConfig.path_restarts): when the hinted P_seq
+            # solution admits no path, one more from a sampled mobile base, and its paths.
+            rec["path_restarts"] = 0
+            if not sp.feasible:
+                again = seq_bound(
+                    problem.with_hint(hint), path_restart_config(config, 1), Deadline.never()
+                )
+                rec["path_restarts"] = 1
+                rec["seq_restart"] = _bound(again)
+                if again.feasible:
+                    first = sp
+                    sp = plan_paths(problem, again, config, Deadline.never(), options)
+                    rec["paths_before_restart"] = {
+                        "status": first.status.value,
+                        "reason": first.reason,
+                    }
+                    seq = again
             by: dict[str, list[Any]] = {}
             for b in sp.records:  # P_RRT and its smoothing may run once per tree grown
                 by.setdefault(b.bound, []).append(b)

@@ -249,12 +249,10 @@ def solve_subgoal(
                     # a sampled base often does (seg-020 and seg-153 of the pavilion).
                     if deadline.expired():
                         break
-                    resampled = replace(
-                        cfg,
-                        seq=replace(cfg.seq, seed=cfg.seq.seed + 7919 * restart, sample_first=True),
-                    )
                     again = seq_bound(
-                        problem.with_hint(pose.final_configuration()), resampled, deadline
+                        problem.with_hint(pose.final_configuration()),
+                        path_restart_config(cfg, restart),
+                        deadline,
                     )
                     calls.append(_call("seq", order, again))
                     if not again.feasible:
@@ -295,6 +293,13 @@ def solve_subgoal(
     return SubgoalResult(
         status, (), None, None, None, tuple(calls), len(found), words, failed=failed
     )
+
+
+def path_restart_config(config: PlannerConfig, restart: int) -> PlannerConfig:
+    """P_seq's settings for the ``restart``-th path restart: a sampled mobile base first, from
+    a seed of its own (:attr:`SearchConfig.path_restarts`)."""
+    seq = replace(config.seq, seed=config.seq.seed + 7919 * restart, sample_first=True)
+    return replace(config, seq=seq)
 
 
 def _skeleton(order: tuple[str, ...]) -> Any:
