@@ -327,15 +327,19 @@ def _steps(ctx: SearchContext, run: _Run, result: SubgoalResult, ws: Workspace) 
     )
 
 
-#: For how many subgoals an element whose motions failed stays behind the other candidates.
+#: For how many subgoals an element a geometric bound failed on stays behind the other
+#: candidates.
 DEMOTE_SUBGOALS = 10
 
-#: The bounds whose failure demotes a candidate: the paths (P_full, P_RRT and its smoothing).
-_PATH_BOUNDS = frozenset({"full", "rrt"})
+#: The bounds whose failure demotes a candidate: the geometric ones — P_pose, P_seq (each
+#: spends its t_max of restarts before it says infeasible) and the paths (P_full, P_RRT and its
+#: smoothing). On the pavilion, P_pose failed on seg-093 as the best-ranked candidate of 123
+#: subgoals in a row, 2 s each, 4.3 of the run's first 18 minutes, before this counted P_pose.
+_DEMOTING_BOUNDS = frozenset({"pose", "seq", "full", "rrt"})
 
 
 def demoted(steps: Sequence[PlanStep], subgoal: int) -> frozenset[str]:
-    """Elements whose paths failed as candidates of the last :data:`DEMOTE_SUBGOALS`
+    """Elements a geometric bound failed on as candidates of the last :data:`DEMOTE_SUBGOALS`
     subgoals before ``subgoal`` (read from the steps' timings, so a resumed run demotes the
     same ones as an uninterrupted run)."""
     out: set[str] = set()
@@ -343,7 +347,7 @@ def demoted(steps: Sequence[PlanStep], subgoal: int) -> frozenset[str]:
         if step.subgoal < subgoal - DEMOTE_SUBGOALS:
             break
         for t in step.timings:
-            if t.bound in _PATH_BOUNDS and t.outcome != "feasible":
+            if t.bound in _DEMOTING_BOUNDS and t.outcome != "feasible":
                 out.update(t.candidate)
     return frozenset(out)
 

@@ -4,8 +4,6 @@ of tests/planner/conftest.py, and the demotion of candidates whose motions faile
 
 from __future__ import annotations
 
-import pytest
-
 from planner import Design
 from planner.bounds.base import BoundStatus, Deadline
 from planner.config import PlannerConfig
@@ -47,22 +45,24 @@ def _step(subgoal: int, *timings: BoundTiming) -> PlanStep:
     return PlanStep(order=subgoal, subgoal=subgoal, element=f"e{subgoal}", timings=list(timings))
 
 
-def test_demoted_are_the_candidates_whose_paths_failed_lately() -> None:
+def test_demoted_are_the_candidates_a_geometric_bound_failed_on_lately() -> None:
     fail = BoundTiming(bound="full", seconds=1.0, outcome="infeasible", candidate=["x"])
     rrt = BoundTiming(bound="rrt", seconds=1.0, outcome="timeout", candidate=["y"])
-    pose = BoundTiming(bound="pose", seconds=1.0, outcome="infeasible", candidate=["z"])
+    pose = BoundTiming(bound="pose", seconds=2.0, outcome="infeasible", candidate=["z"])
+    seq = BoundTiming(bound="seq", seconds=2.0, outcome="infeasible", candidate=["w"])
     ok = BoundTiming(bound="full", seconds=1.0, outcome="feasible", candidate=["e3"])
-    steps = [_step(0, fail), _step(1, rrt, pose), _step(2), _step(3, ok)]
-    # Only path failures count (P_pose's say nothing about motions), and only recent ones.
-    assert demoted(steps, 4) == {"x", "y"}
-    assert demoted(steps, 1 + DEMOTE_SUBGOALS) == {"y"}
-    assert demoted(steps, 2 + DEMOTE_SUBGOALS) == set()
+    steps = [_step(0, fail), _step(1, rrt, pose), _step(2, seq), _step(3, ok)]
+    # Failed motions, grasps and poses count (each bound spent its budget), recent ones only.
+    assert demoted(steps, 4) == {"x", "y", "z", "w"}
+    assert demoted(steps, 1 + DEMOTE_SUBGOALS) == {"y", "z", "w"}
+    assert demoted(steps, 2 + DEMOTE_SUBGOALS) == {"w"}
+    assert demoted(steps, 3 + DEMOTE_SUBGOALS) == set()
     assert demoted([], 0) == set()
 
 
-@pytest.mark.parametrize("bound", ["stab", "seq"])
-def test_other_bounds_demote_nothing(bound: str) -> None:
-    t = BoundTiming(bound=bound, seconds=1.0, outcome="infeasible", candidate=["x"])
+def test_p_stab_demotes_nothing() -> None:
+    """P_stab's verdict is milliseconds and changes with every part placed."""
+    t = BoundTiming(bound="stab", seconds=0.01, outcome="infeasible", candidate=["x"])
     assert demoted([_step(0, t)], 1) == set()
 
 
