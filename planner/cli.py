@@ -90,13 +90,15 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def cmd_schema(args: argparse.Namespace) -> int:
-    """``montage schema design|plan``: print a published JSON Schema."""
+    """``montage schema design|plan|robots``: print a published JSON Schema."""
     from planner.formats.schema import design_json_schema
     from planner.plan import plan_json_schema
+    from planner.robots.schema import fleet_json_schema
 
     schemas: dict[str, Callable[[], dict[str, Any]]] = {
         "design": design_json_schema,
         "plan": plan_json_schema,
+        "robots": fleet_json_schema,
     }
     print(json.dumps(schemas[args.name](), indent=1))
     return 0
@@ -286,7 +288,7 @@ def add_commands(sub: Any) -> None:
     p.set_defaults(func=cmd_verify)
 
     p = sub.add_parser("schema", help="print a JSON Schema")
-    p.add_argument("name", choices=["design", "plan"])
+    p.add_argument("name", choices=["design", "plan", "robots"])
     p.set_defaults(func=cmd_schema)
 
     p = sub.add_parser("samples", help="generate a sample design bundle")

@@ -54,6 +54,9 @@ def test_schema_is_a_json_schema(capsys: pytest.CaptureFixture[str]) -> None:
     assert schema["title"] == "montage.design/1"
     assert "elements" in schema["required"]
     assert "ElementSpec" in schema["$defs"]
+    assert main(["schema", "robots"]) == 0
+    robots = json.loads(capsys.readouterr().out)
+    assert "travel" in robots["$defs"]["JointSpec"]["properties"]
 
 
 def test_console_script_runs_without_a_traceback(tmp_path: Path) -> None:
