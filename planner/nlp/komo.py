@@ -470,8 +470,9 @@ class KomoNlp:
         lbx, ubx = self.lbx, self.ubx
         x0 = np.clip(x0, lbx, ubx)
         if fixed is not None and fixed.any():
+            held = np.asarray(fixed, dtype=bool)
             lbx, ubx = lbx.copy(), ubx.copy()
-            lbx[fixed] = ubx[fixed] = x0[fixed]
+            lbx[held] = ubx[held] = x0[held]
         sol = self.solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=self.lbg, ubg=self.ubg)
         wall = time.perf_counter() - t0
         try:
