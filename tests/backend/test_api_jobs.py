@@ -272,11 +272,13 @@ def test_the_real_engine_plans_a_stack_with_either_stability(
 
 
 def _big_designs() -> list[tuple[str, str, bytes, dict[str, str]]]:
-    real = [d for d in shared_designs() if d[0].endswith("/folder")]
+    """Every sample (the pavilion first: its upload is the longest) and each real design
+    from both its layouts."""
     samples: list[tuple[str, str, bytes, dict[str, str]]] = [
-        (p.name, p.name, p.read_bytes(), {}) for p in sample_files() if "pavilion" not in p.name
+        (p.name, p.name, p.read_bytes(), {})
+        for p in sorted(sample_files(), key=lambda p: "pavilion" not in p.name)
     ]
-    return [*real, *samples]
+    return [*samples, *shared_designs()]
 
 
 #: Budget of each run of :func:`test_every_sample_and_shared_design_plans_within_a_budget`, s.
@@ -287,8 +289,11 @@ def _plan_big(
     client: httpx.Client, key: str, filename: str, data: bytes, form: dict[str, str]
 ) -> str:
     design = _design(client, data, filename, **form)
-    job = _job(client, design["id"], time_limit_s=BIG_BUDGET)
-    events = read_events(client, job["id"], timeout=JOB_TIMEOUT + BIG_BUDGET)
+    # The pavilion's first subgoal comes after loading 376 meshes and building P_seq's NLP.
+    budget = 3 * BIG_BUDGET if design["elements"] > 200 else BIG_BUDGET
+    job = _job(client, design["id"], time_limit_s=budget)
+    # Eleven jobs share three workers: one may wait for three rounds of the others.
+    events = read_events(client, job["id"], timeout=JOB_TIMEOUT + 4 * BIG_BUDGET)
     assert [e[0] for e in events] == list(range(1, len(events) + 1)), key
     assert events[-1][1] == "job_finished" and events[-1][2]["status"] == "succeeded", key
     plan = client.get(f"/api/jobs/{job['id']}/plan").json()
@@ -299,13 +304,15 @@ def _plan_big(
     for st in steps:
         assert {tr["agent"] for tr in st["trajectories"]} == {"crane", "mobile"}, key
     assert plan["summary"]["parts_total"] == design["elements"], key
+    assert plan["summary"]["parts_placed"] == len(steps) >= 1, (key, plan["summary"])
     return key
 
 
-@pytest.mark.slow  # seven designs of 15 to 184 elements, each run stopped at its budget
+@pytest.mark.slow  # eleven designs of 15 to 376 elements, each run stopped at its budget
 def test_every_sample_and_shared_design_plans_within_a_budget(client: httpx.Client) -> None:
-    """Each real design and each sample but the pavilion: upload, create a job with a time
-    limit, follow its stream to the end, fetch the (possibly partial) plan."""
+    """Each sample, the 376-part pavilion among them, and each real design from its folder
+    and from its GLB: upload, create a job with a time limit, follow its stream to the end,
+    fetch the (possibly partial) plan, which places at least one part."""
     designs = _big_designs()
     with ThreadPoolExecutor(len(designs)) as pool:
         done = list(pool.map(lambda d: _plan_big(client, *d), designs))

@@ -88,11 +88,19 @@ async def _run(url: str) -> dict[str, Any]:
         uploads = await asyncio.gather(*(one_upload(i) for i in range(UPLOADS)))
         upload_wall = time.monotonic() - t0
         listed = (await c.get("/api/designs", params={"limit": 500})).json()
-        assert listed["count"] == UPLOADS
-        assert {d["id"] for d in listed["data"]} == {u[1]["id"] for u in uploads}
-        for _, design, data in uploads[:: max(UPLOADS // 10, 1)]:
-            assert (await c.get(f"/api/designs/{design['id']}/file")).content == data
+        missing = {u[1]["id"] for u in uploads} - {d["id"] for d in listed["data"]}
+        altered = [
+            design["id"]
+            for _, design, data in uploads
+            if (await c.get(f"/api/designs/{design['id']}/file")).content != data
+        ]
 
+        if missing or altered or listed["count"] != UPLOADS:
+            return {
+                "uploads_listed": listed["count"],
+                "missing": sorted(missing),
+                "altered": altered,
+            }
         picked = [u[1] for u in uploads if u[1]["elements"] <= TINY][:JOBS]
         assert len(picked) == JOBS
 
@@ -128,7 +136,9 @@ async def _run(url: str) -> dict[str, Any]:
         "job_seconds": _quantiles([j[0] for j in jobs]),
         "jobs_wall_seconds": round(jobs_wall, 3),
         "steps_stored": sum(j[1]["progress"]["placed"] for j in jobs),
-        "lost": 0,
+        "uploads_listed": listed["count"],
+        "missing": [],
+        "altered": [],
     }
 
 
@@ -155,3 +165,6 @@ def test_fifty_uploads_and_ten_jobs_at_once_lose_nothing(tmp_path: Path) -> None
         proc.stop()
     (tmp_path / "load.json").write_text(json.dumps(figures, indent=1))
     print("\nload figures:", json.dumps(figures, indent=1))
+    # Every upload listed, and every stored original byte for byte what was sent.
+    assert figures["uploads_listed"] == UPLOADS, figures
+    assert figures["missing"] == [] and figures["altered"] == [], figures

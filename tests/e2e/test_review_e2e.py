@@ -178,24 +178,30 @@ def test_live_review_grows_and_two_reviewers_compare_side_by_side(
 ) -> None:
     wall = _upload(server, SAMPLES / "wall-40.zip")
     # With paths, each subgoal takes seconds on any machine (without, a fast one plans the wall
-    # before the page has connected); the time limit ends the run whatever the machine.
-    job = _start(server, wall, paths=True, time_limit_s=45)
+    # before the page has connected). The job is cancelled once the page has shown the
+    # structure at three sizes (on a loaded machine that takes longer than on an idle one);
+    # the time limit ends it if that never happens.
+    job = _start(server, wall, paths=True, time_limit_s=240)
     page.goto(f"{server.url}/viser/jobs/{job}/")
     page.get_by_text(re.compile(r"40 elements · \d+ steps")).wait_for()
     counts: set[int] = set()
-    deadline = time.monotonic() + 150
-    shot = False
+    deadline = time.monotonic() + 300
+    shot = cancelled = False
     while time.monotonic() < deadline:
         k = _placed(page)[0]
         counts.add(k)
-        if not shot and k >= 10:
+        if not shot and k >= 4:
             page.screenshot(path=str(shots / "review-live.png"))
             shot = True
-        if page.get_by_text(re.compile(r"^(succeeded|failed)")).count():
+        if len(counts) >= 3 and not cancelled:
+            with server.client() as c:
+                assert c.post(f"/api/jobs/{job}/cancel").status_code in (200, 202, 409)
+            cancelled = True
+        if page.get_by_text(re.compile(r"^(succeeded|failed|cancelled)")).count():
             break
         time.sleep(0.3)
     with server.client() as c:
-        assert wait_job(c, job)["status"] in ("succeeded", "failed")
+        assert wait_job(c, job)["status"] in ("succeeded", "failed", "cancelled")
         placed = int(c.get(f"/api/jobs/{job}/plan/steps", params={"limit": 1}).json()["count"])
     assert placed >= 3
     wait_for(lambda: _placed(page)[0] == placed, 20)
