@@ -30,6 +30,10 @@ CONTACT_ANGLE_TOLERANCE = 0.035
 #: 1 cm² is far below any real joint yet above numerical slivers.
 CONTACT_MIN_AREA = 1e-4
 
+#: Grid (m) of the contact polygons' overlay: snapping to it makes the intersection of
+#: two coincident faces robust; a nanometre is far below every tolerance here.
+CONTACT_GRID = 1e-9
+
 #: Elements whose solids overlap deeper than this (m) interpenetrate: 5 mm is more than
 #: fabrication tolerance and less than any lap or notch a designer would leave unmodelled.
 PENETRATION_TOLERANCE = 5e-3

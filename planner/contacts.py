@@ -143,7 +143,9 @@ def face_interfaces(fa: Facets, fb: Facets) -> list[Interface]:
         b_in_a = shapely.affinity.affine_transform(
             fb.outline(j), [M[0, 0], M[0, 1], M[1, 0], M[1, 1], 0, 0]
         )
-        overlap = shapely.intersection(fa.outline(i), b_in_a).buffer(0)
+        # On a fixed grid far below any tolerance: GEOS 3.14's floating overlay returns an
+        # empty intersection for two equal faces whose vertices differ by 1e-17 (vault-49).
+        overlap = shapely.intersection(fa.outline(i), b_in_a, grid_size=K.CONTACT_GRID).buffer(0)
         for part in _polygons(overlap):
             if part.area < K.CONTACT_MIN_AREA:
                 continue

@@ -103,6 +103,9 @@ def test_ctrl_c_stops_a_plan_and_writes_what_was_placed(tmp_path: Path) -> None:
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        # A shell's background job (`.ci/run &`) starts with SIGINT ignored, which the child
+        # would inherit: Ctrl-C is what this test sends, so it is the terminal's default here.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     ckpt = Path(f"{out}.ckpt")
     t0 = time.monotonic()
