@@ -213,7 +213,7 @@ def shoring(
     Parts already held stay held; when the support LP names none (or fails), the element
     just placed is held until the structure closes.
     """
-    need = model.needed_support(sorted(set(standing) - set(held)), ())
+    need = model.needed_support(sorted(standing), (), held=sorted(set(held) & set(standing)))
     parts = tuple(p for p in need.parts if p not in held) or (element,)
     by_part: dict[str, list[str]] = {}
     for s in need.supports:

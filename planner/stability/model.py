@@ -304,10 +304,15 @@ class StaticsModel:
         placed: Collection[str],
         candidates: Sequence[str] = (),
         *,
+        held: Collection[str] = (),
         deadline: float | None = None,
     ) -> SupportResult:
-        """The parts that must be held or shored for U ∪ W to stand, and where."""
-        return needed_support(self, placed, candidates, deadline)
+        """The parts that must be held or shored for U ∪ W to stand, and where.
+
+        Parts in ``held`` are already held (by a robot, a shore or falsework): they stay in the
+        structure, fixed, and the result names only the parts to hold besides them.
+        """
+        return needed_support(self, placed, candidates, deadline, held)
 
     def floating_candidates(
         self, placed: Collection[str], candidates: Sequence[str]

@@ -71,30 +71,32 @@ def needed_support(
     placed: Collection[str],
     candidates: Sequence[str],
     deadline: float | None,
+    held: Collection[str] = (),
 ) -> SupportResult:
     """See :meth:`planner.stability.StaticsModel.needed_support`."""
     t0 = time.perf_counter()
     cfg = model.config
-    verdict = model.evaluate(placed, candidates, deadline=deadline)
+    held = tuple(sorted(set(held)))
+    verdict = model.evaluate(placed, candidates, held=held, deadline=deadline)
     if verdict.status == "stable":
         return SupportResult(False, "stable", reason=verdict.reason, seconds=verdict.seconds)
     if verdict.status == "floating":
         index = model.design.index
-        held = []
+        lifts = []
         for p in verdict.floating:
             i = index[p]
             lift = np.array([0.0, 0.0, model.geom.mass[i] * cfg.gravity])  # carry its weight
-            held.append(SupportPoint(p, model.geom.com[i].copy(), lift, "hold"))
+            lifts.append(SupportPoint(p, model.geom.com[i].copy(), lift, "hold"))
         return SupportResult(
-            True, "floating", tuple(held), verdict.floating, True, 0,
+            True, "floating", tuple(lifts), verdict.floating, True, 0,
             time.perf_counter() - t0, "parts touch nothing: they must be held",
         )  # fmt: skip
     if verdict.status != "unstable":
         status: Literal["timeout", "error"] = "timeout" if verdict.status == "timeout" else "error"
         return SupportResult(True, status, reason=verdict.reason)
-    st = model.state(set(placed) | set(candidates))
+    st = model.state(set(placed) | set(candidates), held)
     if verdict.measure == "torque" and not cfg.plastic_redistribution:
-        return _elastic_support(model, placed, candidates, verdict.failing, deadline, t0)
+        return _elastic_support(model, placed, candidates, verdict.failing, deadline, t0, held)
     tol = cfg.support_tolerance * _weight(model, st)
     n = model.geom.n_elements
     solves = 0
@@ -147,6 +149,7 @@ def _elastic_support(
     failing: tuple[str, ...],
     deadline: float | None,
     t0: float,
+    already: tuple[str, ...] = (),
 ) -> SupportResult:
     """Support for connected states judged elastically (brittle joints).
 
@@ -154,6 +157,7 @@ def _elastic_support(
     verdict, though, is the elastic distribution's. So the set grows by the free ends of the
     joints still overloaded when the current set is held fixed, until the state stands, and is
     then pruned greedily against the same elastic check. Each check is one factorisation.
+    Parts ``already`` held stay fixed throughout and are neither pruned nor reported.
     """
     held: list[str] = []
     solves = 0
@@ -161,8 +165,14 @@ def _elastic_support(
     while failing:
         if model.time_left(deadline) <= 0:
             return SupportResult(True, "timeout", lp_solves=solves, reason="deadline passed")
-        held += [p for p in failing if p not in held]
-        result = model.evaluate(placed, candidates, held=held, deadline=deadline)
+        new = [p for p in failing if p not in held and p not in already]
+        if not new:  # the overloaded joints' free ends are all held: holding more cannot help
+            return SupportResult(
+                True, "error", lp_solves=solves,
+                reason="joints overloaded between parts that are already held",
+            )  # fmt: skip
+        held += new
+        result = model.evaluate(placed, candidates, held=[*already, *held], deadline=deadline)
         solves += 1
         if result.status not in ("stable", "unstable"):
             return SupportResult(True, "error", lp_solves=solves, reason=result.reason)
@@ -176,9 +186,9 @@ def _elastic_support(
             break
         trial = [q for q in held if q != p]
         solves += 1
-        if model.evaluate(placed, candidates, held=trial, deadline=deadline).stable:
+        if model.evaluate(placed, candidates, held=[*already, *trial], deadline=deadline).stable:
             held = trial
-    st = model.state(set(placed) | set(candidates), held)
+    st = model.state(set(placed) | set(candidates), [*already, *held])
     sol = model.elastic_solve(st)
     reactions = model.reactions(st, sol) if sol is not None else {}
     supports = tuple(

@@ -91,6 +91,11 @@ def test_crossvault_lower_states_need_support(crossvault_184, shapes) -> None:
     assert set(s.parts) <= state - set(crossvault_184.supports)
     assert all(p.part in s.parts for p in s.supports)
     assert model.evaluate(state, held=s.parts).stable
+    # One part already shored stays in the structure, fixed: the rest is found around it.
+    first, *_ = s.parts
+    around = model.needed_support(state, held=(first,))
+    assert around.status in ("supported", "stable") and first not in around.parts
+    assert model.evaluate(state, held=(first, *around.parts)).stable
 
 
 def test_crossvault_backends_agree(crossvault_184, shapes) -> None:
@@ -163,3 +168,10 @@ def test_pavilion_connected_states(pavilion) -> None:
     assert s.status == "supported" and s.parts and s.minimal
     assert model.evaluate(half, held=s.parts).stable
     assert all(np.linalg.norm(p.force) > 0 for p in s.supports)
+    # Building on with those parts still shored: the new supports are found with them in the
+    # structure, fixed (as the planner keeps them), and together they hold the larger state.
+    more = frozenset(order[: len(order) * 3 // 5])
+    grown = model.needed_support(more, held=s.parts)
+    assert grown.status in ("supported", "stable")
+    assert not set(grown.parts) & set(s.parts)
+    assert model.evaluate(more, held=(*s.parts, *grown.parts)).stable
