@@ -313,6 +313,9 @@ class _ShapeTable:
             if self.rows
             else np.zeros((0, 8, 3))
         )
+        boxes = [_shape_box(s) for _, s, *_ in self.rows]
+        self._box_centre = np.array([(lo + hi) / 2 for lo, hi in boxes]).reshape(-1, 3, 1)
+        self._box_half = np.array([(hi - lo) / 2 for lo, hi in boxes]).reshape(-1, 3, 1)
         self.touches_ground = np.array(
             [not _allowed(r, s.name, GROUND_NAME) for r, s, *_ in self.rows], dtype=bool
         )
@@ -339,9 +342,26 @@ class _ShapeTable:
         C = np.einsum("sij,skj->ski", links[:, :3, :3], self._corners) + links[:, None, :3, 3]
         return poses, C.min(axis=1), C.max(axis=1)
 
+    def poses_many(self, bodies: Mapping[str, Array]) -> tuple[Array, Array, Array]:
+        """:meth:`poses` for M states at once: bodies (M, n_bodies, 4, 4) per robot give the
+        shapes' poses (M, S, 4, 4) and their boxes' corners lo, hi (M, S, 3).
 
-def _local_corners(s: Shape) -> Array:
-    """(8, 3) corners of a box around a shape, in its body's frame."""
+        The same boxes as :meth:`poses`, from each shape's box centre c and half extents h in
+        its own frame: the world box of the turned box is c_w ± |R| h.
+        """
+        m = len(next(iter(bodies.values())))
+        links = np.empty((m, len(self.rows), 4, 4))
+        for name, sl in self._slices.items():
+            links[:, sl] = bodies[name][:, self._link[sl]]
+        poses = links @ self._T
+        R = poses[:, :, :3, :3]
+        centre = (R @ self._box_centre)[..., 0] + poses[:, :, :3, 3]
+        half = (np.abs(R) @ self._box_half)[..., 0]
+        return poses, centre - half, centre + half
+
+
+def _shape_box(s: Shape) -> tuple[Array, Array]:
+    """Lower and upper corner (3,) of a box around a shape, in the shape's own frame."""
     if s.kind == "box":
         lo, hi = -s.dims / 2, s.dims / 2
     elif s.kind == "sphere":
@@ -351,6 +371,12 @@ def _local_corners(s: Shape) -> Array:
     else:  # capsule and cylinder: along the shape's z
         h = np.array([s.dims[0], s.dims[0], s.dims[1] / 2 + s.dims[0]])
         lo, hi = -h, h
+    return np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+
+
+def _local_corners(s: Shape) -> Array:
+    """(8, 3) corners of a box around a shape, in its body's frame."""
+    lo, hi = _shape_box(s)
     c = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], dtype=float)
     local = lo + c * (hi - lo)
     return local @ s.T_link_shape[:3, :3].T + s.T_link_shape[:3, 3]
@@ -567,6 +593,130 @@ class Scene:
                     break
                 hits += self._pair_hit(m, o)
         return Validity(not hits and not limits, tuple(hits), tuple(limits))
+
+    def first_invalid(self, q: Mapping[str, Array], held: Mapping[str, Held]) -> int:
+        """The first of M states that :meth:`check` calls invalid (stopping at the first
+        collision), or -1 when all are valid; ``q`` maps agents to (M, n_dof) configurations
+        and every state holds ``held``.
+
+        This is the check of a whole motion (the sampler's motion validator): the forward
+        kinematics, the shapes' and the held element's boxes and every box test run for all M
+        states in a few numpy operations; coal's exact query then runs state by state, in
+        order, only on the pairs whose boxes meet.
+        """
+        m = len(next(iter(q.values())))
+        fleet = self.fleet
+        bad = np.zeros(m, dtype=bool)
+        bodies = {}
+        for r in fleet.robots:
+            if r.name in q:
+                Q = np.asarray(q[r.name], dtype=float)
+                outside = (np.asarray(r.lower) - 1e-6 > Q) | (np.asarray(r.upper) + 1e-6 < Q)
+                bad |= np.any(outside, axis=1)
+                bodies[r.name] = r.kinematics.body_poses_many(Q)
+            else:
+                one = r.kinematics.body_poses(np.asarray(r.home, dtype=float))
+                bodies[r.name] = np.broadcast_to(one, (m, *one.shape))
+        by_element: dict[str, list[tuple[Robot, Held]]] = {}
+        for name, h in held.items():
+            by_element.setdefault(h.element, []).append((fleet.robot(name), h))
+        if len(by_element) > 1:  # two elements in hand (never in a plan's phases): one by one
+            for i in range(m):
+                qi = {a: np.asarray(v)[i] for a, v in q.items()}
+                if not self.check(State(qi, held), stop_at_first=True).valid:
+                    return i
+            return -1
+        table = self._shapes
+        poses, lo, hi = table.poses_many(bodies)
+        tol_r = self.config.penetration_tolerance
+        idx, plo, phi = self._placed_boxes()
+        near = (plo[0] <= hi[:, :, 0:1]) & (phi[0] >= lo[:, :, 0:1])  # (M, S, P)
+        for ax in (1, 2):
+            near &= (plo[ax] <= hi[:, :, ax : ax + 1]) & (phi[ax] >= lo[:, :, ax : ax + 1])
+        keep_names = list(self.keep_out_boxes)
+        if keep_names:
+            klo = np.stack([self.keep_out_boxes[k][0] for k in keep_names])  # (K, 3)
+            khi = np.stack([self.keep_out_boxes[k][1] for k in keep_names])
+            keep = np.all(klo <= hi[:, :, None], axis=3) & np.all(khi >= lo[:, :, None], axis=3)
+        else:
+            keep = np.zeros((m, len(table.rows), 0), dtype=bool)
+        ground = (lo[:, :, 2] <= self.ground_z - tol_r) & table.touches_ground
+        pa, pb = table.pair_a, table.pair_b
+        meet = np.all(lo[:, pa] <= hi[:, pb] + 1e-9, axis=2)
+        meet &= np.all(lo[:, pb] <= hi[:, pa] + 1e-9, axis=2)
+        candidates = bad | near.any(axis=(1, 2)) | keep.any(axis=(1, 2)) | ground.any(axis=1)
+        candidates |= meet.any(axis=1)
+        element = None
+        if by_element:
+            (eid, holders), *_ = by_element.items()
+            r0, h0 = holders[0]
+            T_e = bodies[r0.name][:, r0.tool_link] @ r0.T_link_tool @ h0.T_tool_element
+            V = T_e[:, :3, :3] @ self.hulls[eid].vertices.T + T_e[:, :3, 3:]  # (M, 3, n_v)
+            elo, ehi = V.min(axis=2), V.max(axis=2)  # (M, 3)
+            T_target = self.design.element(eid).T_world_element
+            at_target = (
+                np.abs(T_e[:, :3, 3] - T_target[:3, 3]).max(axis=1) <= TARGET_TOLERANCE
+            ) & (np.abs(T_e[:, :3, :3] - T_target[:3, :3]).max(axis=(1, 2)) <= TARGET_TOLERANCE)
+            own = self._index[eid]
+            e_near = np.all(self._boxes[idx, 0] <= ehi[:, None], axis=2)
+            e_near &= np.all(self._boxes[idx, 1] >= elo[:, None], axis=2)
+            e_near &= (idx != own) & ~at_target[:, None]  # (M, P); at its target: keep-outs only
+            e_keep = (
+                np.all(klo <= ehi[:, None], axis=2) & np.all(khi >= elo[:, None], axis=2)
+                if keep_names
+                else np.zeros((m, 0), dtype=bool)
+            )
+            tol_e = self.config.element_tolerance
+            e_ground = elo[:, 2] <= self.ground_z - tol_e
+            exempt = np.array([_holds_with(r, sh, tuple(x for x, _ in holders))
+                               for r, sh, *_ in table.rows], dtype=bool)  # fmt: skip
+            e_shape = np.all(lo <= ehi[:, None] + 1e-9, axis=2)
+            e_shape &= np.all(hi >= elo[:, None] - 1e-9, axis=2) & ~exempt  # (M, S)
+            candidates |= e_near.any(axis=1) | e_keep.any(axis=1) | e_ground | e_shape.any(axis=1)
+            element = (eid, self._held_objs[eid], min(tol_r, tol_e), tol_e)
+        rows = table.rows
+        req_r = self._request(tol_r)
+        used = near.any(axis=2) | keep.any(axis=2) | ground  # (M, S): shapes with a pair
+        ends = np.zeros((len(pa), len(rows)))
+        ends[np.arange(len(pa)), pa] = ends[np.arange(len(pa)), pb] = 1.0
+        used |= (meet @ ends) > 0  # both shapes of every pair whose boxes meet
+        if element is not None:
+            used |= e_shape
+        for i in map(int, np.flatnonzero(candidates)):
+            if bad[i]:
+                return i
+            for s in np.flatnonzero(used[i]):
+                rows[s][3].setTransform(_tf(poses[i, s]))
+            for s, k in zip(*np.nonzero(near[i]), strict=True):
+                if _hit(rows[s][3], self._static_obj(int(idx[k])), req_r):
+                    return i
+            for s, k in zip(*np.nonzero(keep[i]), strict=True):
+                if _hit(rows[s][3], self._static[keep_names[k]], req_r):
+                    return i
+            for s in np.flatnonzero(ground[i]):
+                if _hit(rows[s][3], self._ground, req_r):
+                    return i
+            for j in np.flatnonzero(meet[i]):
+                if _hit(rows[pa[j]][3], rows[pb[j]][3], req_r):
+                    return i
+            if element is None:
+                continue
+            eid, eobj, tol_shape, tol_e = element
+            eobj.setTransform(_tf(T_e[i]))
+            req_e = self._request(tol_e)
+            for k in np.flatnonzero(e_near[i]):
+                if _hit(eobj, self._static_obj(int(idx[k])), req_e):
+                    return i
+            for k in np.flatnonzero(e_keep[i]):
+                if _hit(eobj, self._static[keep_names[k]], req_e):
+                    return i
+            if e_ground[i] and _hit(eobj, self._ground, req_e):
+                return i
+            req_s = self._request(tol_shape)
+            for s in np.flatnonzero(e_shape[i]):
+                if _hit(rows[s][3], eobj, req_s):
+                    return i
+        return -1
 
     def _placed_boxes(self) -> tuple[NDArray[np.int64], Array, Array]:
         """Indices of the placed elements and their boxes' lower and upper corners (3, P)."""
@@ -816,6 +966,12 @@ class Scene:
             if d is not None and (best is None or d.distance < best.distance):
                 best = d
         return best
+
+
+def _hit(a: coal.CollisionObject, b: coal.CollisionObject, req: coal.CollisionRequest) -> bool:
+    res = coal.CollisionResult()
+    coal.collide(a, b, req, res)
+    return bool(res.isCollision())
 
 
 def _allowed(robot: Robot, a: str, b: str) -> bool:

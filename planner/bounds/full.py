@@ -280,6 +280,10 @@ def _state_bytes(q: Mapping[str, Array]) -> bytes:
     return b"".join(np.asarray(q[a], dtype=float).tobytes() for a in sorted(q))
 
 
+#: States of a motion the scene checks in one batch (:meth:`PathChecker.valid_motion`).
+MOTION_CHUNK = 10
+
+
 class PathChecker:
     """Exact validity of states and paths of a phase: the collision world (:mod:`planner.scene`)
     plus the element's mesh where the scene's hulls are too coarse.
@@ -438,6 +442,28 @@ class PathChecker:
         # CONTACT_SLACK), as in the exact check: not a gripper through the element it takes.
         contacts, depths = self._contacts_and_depths(phase)
         return all(p in contacts and d <= depths[p] + CONTACT_SLACK for p, d in hits.items())
+
+    def valid_motion(self, phase: Phase, q: Mapping[str, Array]) -> bool:
+        """Are all M states ``q`` (agent → (M, n_dof), every agent of the phase) valid, as
+        :meth:`valid` one by one? The scene checks them at once; a state it rejects is asked
+        again alone (a contact at the phase's ends may be exempt), and the rest after it."""
+        m = len(next(iter(q.values())))
+        if phase.T_static is not None:  # the element at the stock: every state the full way
+            return all(self.valid(phase, {a: v[i] for a, v in q.items()}) for i in range(m))
+        held = {}
+        if phase.holder is not None and phase.grasp is not None:
+            held[phase.holder] = Held(phase.element, phase.grasp)
+        start = 0
+        while start < m:  # in chunks: a motion that fails early is not checked to its end
+            stop = min(m, start + MOTION_CHUNK)
+            i = self.scene.first_invalid({a: v[start:stop] for a, v in q.items()}, held)
+            if i < 0:
+                start = stop
+                continue
+            if not self.valid(phase, {a: v[start + i] for a, v in q.items()}):
+                return False
+            start += i + 1
+        return True
 
     def check(
         self, phase: Phase, t: Array, q: Mapping[str, Array], step: float, *, first: bool = False

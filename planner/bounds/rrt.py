@@ -20,6 +20,7 @@ from its start, not call by call.
 from __future__ import annotations
 
 import logging
+import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -93,12 +94,19 @@ def _ompl_connect(
     start: Array,
     goal: Array,
     valid: Callable[[Array], bool],
+    valid_motion: Callable[[Array], bool],
     opt: RrtConfig,
     budget: float,
     stop: Callable[[], bool],
     resolution: float,
 ) -> _Outcome:
-    """Adapter: RRT-Connect from ``start`` to ``goal`` (n,) in the box [lower, upper]."""
+    """Adapter: RRT-Connect from ``start`` to ``goal`` (n,) in the box [lower, upper].
+
+    ``valid`` answers for one state (n,), ``valid_motion`` for all states (m, n) of a motion at
+    once: OMPL's motion checks go through a motion validator that hands the states it would
+    check one by one (``resolution`` apart, the end included, the start not: as OMPL's
+    discrete validator) to ``valid_motion`` in one call.
+    """
     import ompl.base as ob
     import ompl.geometric as og
     import ompl.util as ou
@@ -122,10 +130,20 @@ def _ompl_connect(
         x = np.array([s[i] for i in range(n)])  # type: ignore[index]
         return bool(valid(x))  # OMPL needs a Python bool, not numpy.bool_
 
+    class Motions(ob.MotionValidator):
+        def checkMotion(self, s1: object, s2: object, *last: object) -> bool:
+            a = np.array([s1[i] for i in range(n)])  # type: ignore[index]
+            b = np.array([s2[i] for i in range(n)])  # type: ignore[index]
+            m = max(1, math.ceil(float(np.linalg.norm(b - a)) / resolution))
+            checks[0] += m
+            return bool(valid_motion(a + (b - a) * (np.arange(1, m + 1) / m)[:, None]))
+
     ss = og.SimpleSetup(space)
     ss.setStateValidityChecker(is_valid)
     si = ss.getSpaceInformation()
     si.setStateValidityCheckingResolution(resolution / max(space.getMaximumExtent(), 1e-9))
+    motions = Motions(si)
+    si.setMotionValidator(motions)
     planner = og.RRTConnect(si)
     planner.setRange(opt.range)
     ss.setPlanner(planner)
@@ -211,6 +229,12 @@ def rrt_phase(
             q[r.name] = x[cuts[i] : cuts[i + 1]] / scale[r.name]
         return q
 
+    def configs(X: Array) -> dict[str, Array]:
+        q = {a: np.repeat(np.asarray(v, dtype=float)[None], len(X), 0) for a, v in phase.q0.items()}
+        for i, r in enumerate(moving):
+            q[r.name] = X[:, cuts[i] : cuts[i + 1]] / scale[r.name]
+        return q
+
     def scaled(q: Mapping[str, Array]) -> Array:
         return np.concatenate([np.asarray(q[r.name]) * scale[r.name] for r in moving])
 
@@ -249,6 +273,7 @@ def rrt_phase(
             scaled(phase.q0),
             scaled(phase.q1),
             lambda x: checker.valid(phase, config(x)),
+            lambda X: checker.valid_motion(phase, configs(X)),
             opt,
             left,
             stop,

@@ -95,11 +95,39 @@ class Kinematics:
         self.model = model
         self.data = model.createData()
         self.tool_frame = model.getFrameId("tool")
+        self._chain = _chain_of(model)
 
     def body_poses(self, q: Array) -> Array:
         """(n_bodies, 4, 4) world poses of the bodies (0 = base) at ``q`` (n_dof,)."""
         pin.forwardKinematics(self.model, self.data, np.asarray(q, dtype=float))
         return np.stack([M.homogeneous for M in self.data.oMi])
+
+    def body_poses_many(self, Q: Array) -> Array:
+        """(M, n_bodies, 4, 4) world poses of the bodies at M configurations ``Q`` (M, n_dof).
+
+        The same as :meth:`body_poses` row by row, computed for all rows at once with numpy
+        (a validity check of a whole motion; pinocchio's loop would cost a call per state).
+        """
+        Q = np.asarray(Q, dtype=float)
+        m = len(Q)
+        out = np.empty((m, len(self._chain) + 1, 4, 4))
+        out[:, 0] = np.eye(4)
+        for k, (parent, placement, kind, axis, iq) in enumerate(self._chain, start=1):
+            T = out[:, parent] @ placement
+            v = Q[:, iq]
+            if kind == "prismatic":
+                out[:, k] = T
+                out[:, k, :3, 3] += (T[:, :3, :3] @ axis) * v[:, None]
+            else:  # Rodrigues: R = I + sin v K + (1 - cos v) K²
+                K = _skew(axis)
+                R = (
+                    np.eye(3)
+                    + np.sin(v)[:, None, None] * K
+                    + (1 - np.cos(v))[:, None, None] * (K @ K)
+                )
+                out[:, k] = T
+                out[:, k, :3, :3] = T[:, :3, :3] @ R
+        return out
 
     def tool_pose(self, q: Array) -> Array:
         """(4, 4) world pose of the tool frame at ``q`` (n_dof,)."""
@@ -129,6 +157,24 @@ class Kinematics:
         r = M.rotation @ np.asarray(point_link, dtype=float)
         # Velocity of the point = v_origin + ω × r, with r from the joint origin in world axes.
         return np.asarray(J[:3] - _skew(r) @ J[3:])
+
+
+def _chain_of(model: pin.Model) -> tuple[tuple[int, Array, str, Array, int], ...]:
+    """Per joint: parent body, (4, 4) placement, ``prismatic``/``revolute``, (3,) axis, q index."""
+    out = []
+    for i in range(1, model.njoints):
+        jm = model.joints[i]
+        name = jm.shortname()
+        if name in ("JointModelPrismaticUnaligned", "JointModelRevoluteUnaligned"):
+            axis = np.asarray(jm.extract().axis, dtype=float)
+        elif name[-1] in "XYZ" and name[:-1] in ("JointModelP", "JointModelR"):
+            axis = np.eye(3)[{"X": 0, "Y": 1, "Z": 2}[name[-1]]]
+        else:
+            raise NotImplementedError(f"joint type {name} has no batched model")
+        kind = "prismatic" if name.startswith("JointModelP") else "revolute"
+        placement = np.asarray(model.jointPlacements[i].homogeneous, dtype=float)
+        out.append((int(model.parents[i]), placement, kind, axis, int(model.idx_qs[i])))
+    return tuple(out)
 
 
 def _skew(v: Array) -> Array:

@@ -199,6 +199,33 @@ def test_answers_agree_with_brute_force_coal(blocks) -> None:
     assert n_hits > 20 and n_valid >= 5  # the random scenes exercised both answers
 
 
+def test_a_whole_motion_is_checked_as_its_states_one_by_one(blocks) -> None:
+    """``Scene.first_invalid`` (all states of a motion at once, the sampler's motion
+    validator) names the same first invalid state as :meth:`Scene.check` state by state, and
+    gives each single state the same answer."""
+    fleet = load_fleet(blocks)
+    scene = Scene(blocks, fleet, SceneConfig())
+    rng = np.random.default_rng(3)
+    ids = sorted(scene.hulls)
+    seen = {"valid": 0, "invalid": 0, "one element held": 0}
+    for trial in range(120):
+        scene.sync(rng.choice(ids, size=int(rng.integers(0, len(ids))), replace=False))
+        a, b = _random_state(scene, rng), _random_state(scene, rng)
+        t = np.linspace(0.0, 1.0, 15)[:, None] * (1.0 if trial % 2 else 0.05)  # long, short
+        moving = [r.name for r in fleet.robots if rng.random() < 0.8] or ["crane"]
+        q = {n: (1 - t) * a.q[n] + t * b.q[n] for n in moving}
+        states = [State({n: q[n][i] for n in moving}, a.held) for i in range(len(t))]
+        valid = [scene.check(st, stop_at_first=True).valid for st in states]
+        want = valid.index(False) if False in valid else -1
+        assert scene.first_invalid(q, a.held) == want, f"trial {trial}"
+        for i in rng.choice(len(t), size=3, replace=False):
+            one = {n: q[n][i : i + 1] for n in moving}
+            assert (scene.first_invalid(one, a.held) == -1) == valid[i], f"trial {trial}, {i}"
+        seen["valid" if want == -1 else "invalid"] += 1
+        seen["one element held"] += len({h.element for h in a.held.values()}) == 1
+    assert min(seen.values()) >= 10, seen
+
+
 def test_distance_agrees_with_brute_force(blocks) -> None:
     fleet = load_fleet(blocks)
     scene = Scene(blocks, fleet)

@@ -37,12 +37,19 @@ def test_the_adapter_finds_the_gap_in_a_wall_and_asks_python_bools() -> None:
         kinds.add(type(result))
         return result
 
+    motions = []
+
+    def valid_motion(X: np.ndarray) -> bool:
+        motions.append(float(np.linalg.norm(np.diff(X, axis=0), axis=1).max(initial=0.0)))
+        return all(valid(x) for x in X)
+
     out = _ompl_connect(
         np.zeros(2),
         np.ones(2),
         np.array([0.1, 0.9]),
         np.array([0.9, 0.9]),
         valid,
+        valid_motion,
         RrtConfig(range=0.2),
         5.0,
         lambda: False,
@@ -50,6 +57,8 @@ def test_the_adapter_finds_the_gap_in_a_wall_and_asks_python_bools() -> None:
     )
     assert out.status == "exact"
     assert out.path is not None and out.checks > 0
+    # OMPL's motion checks came as whole motions, their states no more than 0.005 apart
+    assert motions and 0 < max(motions) <= 0.005 + 1e-12
     np.testing.assert_allclose(out.path[0], [0.1, 0.9])
     np.testing.assert_allclose(out.path[-1], [0.9, 0.9])
     # every vertex is valid and the wall is crossed through the gap

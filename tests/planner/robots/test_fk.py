@@ -118,3 +118,27 @@ def test_planar_and_continuous_joints_positions() -> None:
             p.ravel(), data.oMf[model.getFrameId("tool")].translation, atol=TOL
         )
         np.testing.assert_allclose(R, data.oMf[model.getFrameId("tool")].rotation, atol=TOL)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_batched_body_poses_match_pinocchio(seed: int) -> None:
+    """``Kinematics.body_poses_many`` (numpy, all states at once) equals pinocchio row by row."""
+    from planner.robots._pinocchio import Kinematics
+
+    rng = np.random.default_rng(100 + seed)
+    model = _random_chain(rng, 7)
+    kin = Kinematics(model)
+    Q = rng.uniform(-3, 3, size=(25, model.nq))
+    many = kin.body_poses_many(Q)
+    for i, q in enumerate(Q):
+        np.testing.assert_allclose(many[i], kin.body_poses(q), atol=TOL)
+
+
+def test_batched_body_poses_of_the_fleet(fleet) -> None:
+    rng = np.random.default_rng(7)
+    for r in fleet.robots:
+        Q = rng.uniform(r.lower, r.upper, size=(30, r.n_dof))
+        many = r.kinematics.body_poses_many(Q)
+        assert many.shape == (30, r.model.njoints, 4, 4)
+        for i, q in enumerate(Q):
+            np.testing.assert_allclose(many[i], r.kinematics.body_poses(q), atol=TOL)
