@@ -658,9 +658,10 @@ class Scene:
                 np.abs(T_e[:, :3, 3] - T_target[:3, 3]).max(axis=1) <= TARGET_TOLERANCE
             ) & (np.abs(T_e[:, :3, :3] - T_target[:3, :3]).max(axis=(1, 2)) <= TARGET_TOLERANCE)
             own = self._index[eid]
-            e_near = np.all(self._boxes[idx, 0] <= ehi[:, None], axis=2)
-            e_near &= np.all(self._boxes[idx, 1] >= elo[:, None], axis=2)
-            e_near &= (idx != own) & ~at_target[:, None]  # (M, P); at its target: keep-outs only
+            e_near = (plo[0] <= ehi[:, 0:1]) & (phi[0] >= elo[:, 0:1])  # (M, P)
+            for ax in (1, 2):
+                e_near &= (plo[ax] <= ehi[:, ax : ax + 1]) & (phi[ax] >= elo[:, ax : ax + 1])
+            e_near &= (idx != own) & ~at_target[:, None]  # at its target: keep-outs only
             e_keep = (
                 np.all(klo <= ehi[:, None], axis=2) & np.all(khi >= elo[:, None], axis=2)
                 if keep_names

@@ -112,21 +112,16 @@ class Kinematics:
         m = len(Q)
         out = np.empty((m, len(self._chain) + 1, 4, 4))
         out[:, 0] = np.eye(4)
-        for k, (parent, placement, kind, axis, iq) in enumerate(self._chain, start=1):
-            T = out[:, parent] @ placement
+        for k, (parent, placement, kind, axis, iq, K, K2) in enumerate(self._chain, start=1):
+            T = out[:, k]
+            np.matmul(out[:, parent], placement, out=T)
             v = Q[:, iq]
             if kind == "prismatic":
-                out[:, k] = T
-                out[:, k, :3, 3] += (T[:, :3, :3] @ axis) * v[:, None]
+                T[:, :3, 3] += (T[:, :3, :3] @ axis) * v[:, None]
             else:  # Rodrigues: R = I + sin v K + (1 - cos v) K²
-                K = _skew(axis)
-                R = (
-                    np.eye(3)
-                    + np.sin(v)[:, None, None] * K
-                    + (1 - np.cos(v))[:, None, None] * (K @ K)
-                )
-                out[:, k] = T
-                out[:, k, :3, :3] = T[:, :3, :3] @ R
+                R = np.sin(v)[:, None, None] * K + (1 - np.cos(v))[:, None, None] * K2
+                R += np.eye(3)
+                T[:, :3, :3] = T[:, :3, :3] @ R
         return out
 
     def tool_pose(self, q: Array) -> Array:
@@ -159,8 +154,9 @@ class Kinematics:
         return np.asarray(J[:3] - _skew(r) @ J[3:])
 
 
-def _chain_of(model: pin.Model) -> tuple[tuple[int, Array, str, Array, int], ...]:
-    """Per joint: parent body, (4, 4) placement, ``prismatic``/``revolute``, (3,) axis, q index."""
+def _chain_of(model: pin.Model) -> tuple[tuple[int, Array, str, Array, int, Array, Array], ...]:
+    """Per joint: parent body, (4, 4) placement, ``prismatic``/``revolute``, (3,) axis, q index,
+    and the axis's cross-product matrix K and K² (3, 3)."""
     out = []
     for i in range(1, model.njoints):
         jm = model.joints[i]
@@ -173,7 +169,8 @@ def _chain_of(model: pin.Model) -> tuple[tuple[int, Array, str, Array, int], ...
             raise NotImplementedError(f"joint type {name} has no batched model")
         kind = "prismatic" if name.startswith("JointModelP") else "revolute"
         placement = np.asarray(model.jointPlacements[i].homogeneous, dtype=float)
-        out.append((int(model.parents[i]), placement, kind, axis, int(model.idx_qs[i])))
+        K = _skew(axis)
+        out.append((int(model.parents[i]), placement, kind, axis, int(model.idx_qs[i]), K, K @ K))
     return tuple(out)
 
 
