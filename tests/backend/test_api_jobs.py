@@ -288,7 +288,13 @@ BIG_BUDGET = 20
 def _plan_big(
     client: httpx.Client, key: str, filename: str, data: bytes, form: dict[str, str]
 ) -> str:
-    design = _design(client, data, filename, **form)
+    # Eleven uploads at once: the server reads each (meshes, contact search) on its CPU, so on a
+    # loaded machine the last answers after minutes, not within the client's default 60 s.
+    r = client.post(
+        "/api/designs", files={"file": (filename, data)}, data=form, timeout=JOB_TIMEOUT
+    )
+    assert r.status_code == 201, (key, r.text)
+    design: dict[str, Any] = r.json()
     # The pavilion's first subgoal comes after loading 376 meshes and building P_seq's NLP.
     budget = 3 * BIG_BUDGET if design["elements"] > 200 else BIG_BUDGET
     job = _job(client, design["id"], time_limit_s=budget)
