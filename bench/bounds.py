@@ -104,6 +104,13 @@ def replay(problem: BoundProblem, result: BoundResult) -> str:
     return ""
 
 
+def pose_hint(problem: BoundProblem, pose: BoundResult) -> dict[str, Any] | None:
+    """P_pose's final mobile configuration as P_seq's hint (the hierarchy (5)), or None."""
+    if not pose.feasible or pose.configurations is None:
+        return None
+    return {problem.fleet.mobile.name: pose.configurations[problem.fleet.mobile.name][-1]}
+
+
 def stats(values: list[float]) -> dict[str, float | None]:
     """Median, p95, max and mean of a list (None when empty), in seconds."""
     if not values:
@@ -191,9 +198,7 @@ def main(argv: list[str] | None = None) -> int:
         pose = pose_bound(problem, config, Deadline.never())
         rec["pose"] = _record(pose, "pose" not in seen_shapes)
         seen_shapes.add("pose")
-        hint = None
-        if pose.feasible and pose.configurations is not None:
-            hint = {problem.fleet.mobile.name: pose.configurations[problem.fleet.mobile.name][-1]}
+        hint = pose_hint(problem, pose)
         seq = seq_bound(problem.with_hint(hint), config, Deadline.never())
         rec["seq"] = _record(seq, "seq" not in seen_shapes)
         seen_shapes.add("seq")

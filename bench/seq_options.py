@@ -27,7 +27,7 @@ from typing import Any
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from bounds import PAVILION, build_order, element_problem, replay, stats
+from bounds import PAVILION, build_order, element_problem, pose_hint, replay, stats
 
 from planner import load_design
 from planner.bounds import Deadline, pose_bound, seq_bound
@@ -80,9 +80,7 @@ def main() -> int:
         problem, _reset = element_problem(design, order, i, problem.workspace, start)
         start = dict(problem.start)
         pose = pose_bound(problem, base, Deadline.never())
-        hint = None
-        if pose.feasible and pose.configurations is not None:
-            hint = {problem.fleet.mobile.name: pose.configurations[problem.fleet.mobile.name][-1]}
+        hint = pose_hint(problem, pose)
         rotated = names[i % len(names) :] + names[: i % len(names)]
         ends: dict[str, Any] = {}
         for v in rotated:

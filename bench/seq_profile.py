@@ -32,7 +32,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from _common import machine, write
-from bounds import PAVILION, build_order, element_problem
+from bounds import PAVILION, build_order, element_problem, pose_hint
 
 import planner.nlp.komo as komo
 from planner import load_design
@@ -88,9 +88,7 @@ def main() -> int:
         problem, _reset = element_problem(design, order, i, problem.workspace, start)
         start = dict(problem.start)
         pose = pose_bound(problem, config, Deadline.never())
-        hint = None
-        if pose.feasible and pose.configurations is not None:
-            hint = {problem.fleet.mobile.name: pose.configurations[problem.fleet.mobile.name][-1]}
+        hint = pose_hint(problem, pose)
         first = len(solves)
         r = seq_bound(problem.with_hint(hint), config, Deadline.never())
         if r.feasible:
