@@ -131,6 +131,8 @@ def _ompl_connect(
         return bool(valid(x))  # OMPL needs a Python bool, not numpy.bool_
 
     class Motions(ob.MotionValidator):
+        # RRT-Connect and the path simplifier ask the two-argument form; the form that also
+        # reports the last valid state (``*last``) is answered without filling it in.
         def checkMotion(self, s1: object, s2: object, *last: object) -> bool:
             a = np.array([s1[i] for i in range(n)])  # type: ignore[index]
             b = np.array([s2[i] for i in range(n)])  # type: ignore[index]
@@ -223,17 +225,14 @@ def rrt_phase(
     upper = np.concatenate([(r.upper + 1e-6) * scale[r.name] for r in moving])
     cuts = np.cumsum([0] + [r.n_dof for r in moving])
 
-    def config(x: Array) -> dict[str, Array]:
-        q = {a: np.asarray(v, dtype=float) for a, v in phase.q0.items()}
-        for i, r in enumerate(moving):
-            q[r.name] = x[cuts[i] : cuts[i + 1]] / scale[r.name]
-        return q
-
     def configs(X: Array) -> dict[str, Array]:
         q = {a: np.repeat(np.asarray(v, dtype=float)[None], len(X), 0) for a, v in phase.q0.items()}
         for i, r in enumerate(moving):
             q[r.name] = X[:, cuts[i] : cuts[i + 1]] / scale[r.name]
         return q
+
+    def config(x: Array) -> dict[str, Array]:
+        return {a: v[0] for a, v in configs(x[None]).items()}
 
     def scaled(q: Mapping[str, Array]) -> Array:
         return np.concatenate([np.asarray(q[r.name]) * scale[r.name] for r in moving])
