@@ -308,11 +308,6 @@ class _ShapeTable:
             if self.rows
             else np.zeros((0, 4, 4))
         )
-        self._corners = (
-            np.stack([_local_corners(s) for _, s, *_ in self.rows])
-            if self.rows
-            else np.zeros((0, 8, 3))
-        )
         boxes = [_shape_box(s) for _, s, *_ in self.rows]
         self._box_centre = np.array([(lo + hi) / 2 for lo, hi in boxes]).reshape(-1, 3, 1)
         self._box_half = np.array([(hi - lo) / 2 for lo, hi in boxes]).reshape(-1, 3, 1)
@@ -335,12 +330,8 @@ class _ShapeTable:
 
     def poses(self, bodies: Mapping[str, Array]) -> tuple[Array, Array, Array]:
         """World poses (S, 4, 4) of the shapes and their boxes' corners lo, hi (S, 3)."""
-        links = np.empty((len(self.rows), 4, 4))
-        for name, sl in self._slices.items():
-            links[sl] = bodies[name][self._link[sl]]
-        poses = links @ self._T
-        C = np.einsum("sij,skj->ski", links[:, :3, :3], self._corners) + links[:, None, :3, 3]
-        return poses, C.min(axis=1), C.max(axis=1)
+        poses, lo, hi = self.poses_many({name: b[None] for name, b in bodies.items()})
+        return poses[0], lo[0], hi[0]
 
     def poses_many(self, bodies: Mapping[str, Array]) -> tuple[Array, Array, Array]:
         """:meth:`poses` for M states at once: bodies (M, n_bodies, 4, 4) per robot give the
@@ -372,14 +363,6 @@ def _shape_box(s: Shape) -> tuple[Array, Array]:
         h = np.array([s.dims[0], s.dims[0], s.dims[1] / 2 + s.dims[0]])
         lo, hi = -h, h
     return np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
-
-
-def _local_corners(s: Shape) -> Array:
-    """(8, 3) corners of a box around a shape, in its body's frame."""
-    lo, hi = _shape_box(s)
-    c = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], dtype=float)
-    local = lo + c * (hi - lo)
-    return local @ s.T_link_shape[:3, :3].T + s.T_link_shape[:3, 3]
 
 
 class Scene:
