@@ -435,6 +435,11 @@ class PathChecker:
         quick = self.scene.check(State(q, held), stop_at_first=True)
         if quick.valid and phase.T_static is None:
             return True  # the common case, at a fraction of the full query's cost
+        return self._valid_exactly(phase, q)
+
+    def _valid_exactly(self, phase: Phase, q: Mapping[str, Array]) -> bool:
+        """:meth:`valid` by the full query, for a state the quick one rejected (or any state
+        of a phase with the element at the stock)."""
         hits = self.state_hits(phase, q)
         if not hits:
             return True
@@ -460,7 +465,7 @@ class PathChecker:
             if i < 0:
                 start = stop
                 continue
-            if not self.valid(phase, {a: v[start + i] for a, v in q.items()}):
+            if not self._valid_exactly(phase, {a: v[start + i] for a, v in q.items()}):
                 return False
             start += i + 1
         return True

@@ -15,7 +15,7 @@ from helpers import box, obj_bytes
 
 from planner import load_design
 from planner.bounds import BoundStatus, Deadline, seq_bound
-from planner.bounds.full import FullConfig, PathProblem, solve_full
+from planner.bounds.full import FullConfig, PathProblem, phases_of, solve_full
 from planner.bounds.rrt import RrtConfig, _ompl_connect, rrt_bound, solve_rrt
 from planner.config import PlannerConfig
 from planner.design import Design
@@ -168,3 +168,32 @@ def test_rrt_bound_answers_for_every_phase(trapped: tuple[Design, BoundProblem])
     assert smooth.feasible and smooth.paths[0].method == "nlp"
     result = rrt_bound(pp, config, Deadline.after(-1.0))
     assert result.status is BoundStatus.TIMEOUT
+
+
+def test_a_motion_is_valid_as_its_states_one_by_one(trapped: tuple[Design, BoundProblem]) -> None:
+    """``PathChecker.valid_motion`` (the motion validator's query: the scene checks all states
+    at once, a state it rejects is asked again alone) agrees with ``PathChecker.valid`` state
+    by state, in every phase of the subgoal — contacts at the phase's ends exempt as there."""
+    _, problem = trapped
+    seq = seq_bound(problem, PlannerConfig(), Deadline.never())
+    assert seq.feasible, seq.reason
+    pp = PathProblem(problem, seq)
+    checker = pp.cache.checker(problem)
+    rng = np.random.default_rng(5)
+    answers = set()
+    for phase in phases_of(problem, seq):
+        problem.scene.sync(phase.placed)
+        for trial in range(12):
+            # From the phase's start toward its end (touching what it touches there), or
+            # toward a random nearby configuration.
+            t = np.linspace(0.0, 1.0, 25)[:, None]
+            q = {}
+            for a, q0 in phase.q0.items():
+                q1 = phase.q1[a] if trial % 2 else q0 + rng.normal(scale=0.6, size=q0.shape)
+                q[a] = (1 - t) * q0 + t * q1
+            one_by_one = all(
+                checker.valid(phase, {a: v[i] for a, v in q.items()}) for i in range(len(t))
+            )
+            assert checker.valid_motion(phase, q) == one_by_one, (phase.label, trial)
+            answers.add(one_by_one)
+    assert answers == {True, False}
