@@ -193,7 +193,8 @@ def test_live_review_grows_and_two_reviewers_compare_side_by_side(
         if not shot and k >= 4:
             page.screenshot(path=str(shots / "review-live.png"))
             shot = True
-        if len(counts) >= 3 and not cancelled:
+        # Three sizes with parts in them: the first reading may be the empty structure.
+        if len(counts - {0}) >= 3 and not cancelled:
             with server.client() as c:
                 assert c.post(f"/api/jobs/{job}/cancel").status_code in (200, 202, 409)
             cancelled = True
