@@ -5,8 +5,9 @@ the configuration space of the agents that move in that phase (the others wait w
 are), with the element attached to its holder by the grasp P_seq found. Validity is the
 collision world of :mod:`planner.scene` through :class:`planner.bounds.full.PathChecker` (held
 elements near placed ones re-checked with their meshes); as in eq. (4) only x is constrained,
-not its derivatives. The path is shortcut and smoothed by OMPL's simplifier within the budget,
-then re-checked exactly: it initialises the smoothing solve of P_full (§IV-F).
+not its derivatives. The path is shortcut greedily (:func:`shortcut`: from each vertex straight
+to the farthest one it sees) within a budget, then re-checked exactly: it initialises the
+smoothing solve of P_full (§IV-F), which does the smoothing.
 
 Joint coordinates are scaled so that a unit of any joint moves a point about a metre
 (:func:`planner.bounds.full.joint_scale`): OMPL's metric and its motion-checking resolution are
@@ -68,8 +69,10 @@ class RrtConfig:
     by 5–10 mm, and its smoothing then failed)."""
 
     simplify_time: float = 0.3
-    """Budget (s) of OMPL's path simplifier (shortcuts): short, since the smoothing solve of
-    P_full does the smoothing (§IV-F); shortcuts only give it a straighter start."""
+    """Budget (s) of the greedy shortcuts (:func:`shortcut`): short, since the smoothing solve
+    of P_full does the smoothing (§IV-F); shortcuts only give it a straighter start. (OMPL's own
+    simplifier — random shortcuts, then B-spline smoothing — spent its whole budget in every
+    phase and more than half of P_RRT's time on the pavilion's first 50 elements.)"""
 
     check_step: float = 0.02
     """The exact check of the found path (see :class:`planner.bounds.full.PathChecker`)."""
@@ -131,14 +134,17 @@ def _ompl_connect(
         return bool(valid(x))  # OMPL needs a Python bool, not numpy.bool_
 
     class Motions(ob.MotionValidator):
-        # RRT-Connect and the path simplifier ask the two-argument form; the form that also
-        # reports the last valid state (``*last``) is answered without filling it in.
+        # RRT-Connect asks the two-argument form; the form that also reports the last valid
+        # state (``*last``) is answered without filling it in.
         def checkMotion(self, s1: object, s2: object, *last: object) -> bool:
             a = np.array([s1[i] for i in range(n)])  # type: ignore[index]
             b = np.array([s2[i] for i in range(n)])  # type: ignore[index]
-            m = max(1, math.ceil(float(np.linalg.norm(b - a)) / resolution))
-            checks[0] += m
-            return bool(valid_motion(a + (b - a) * (np.arange(1, m + 1) / m)[:, None]))
+            return motion(a, b)
+
+    def motion(a: Array, b: Array) -> bool:
+        m = max(1, math.ceil(float(np.linalg.norm(b - a)) / resolution))
+        checks[0] += m
+        return bool(valid_motion(a + (b - a) * (np.arange(1, m + 1) / m)[:, None]))
 
     ss = og.SimpleSetup(space)
     ss.setStateValidityChecker(is_valid)
@@ -171,11 +177,31 @@ def _ompl_connect(
             ob.PlannerStatus.INVALID_GOAL: "invalid goal",
         }.get(kind, str(status))
         return _Outcome(words, None, checks[0])
-    if opt.simplify_time > 0 and not stop():
-        ss.simplifySolution(opt.simplify_time)
     path = og.PathGeometric(ss.getSolutionPath())
     X = np.array([[s[i] for i in range(n)] for s in path.getStates()])
+    if opt.simplify_time > 0 and not stop():
+        X = shortcut(X, motion, time.monotonic() + opt.simplify_time)
     return _Outcome("exact", X, checks[0])
+
+
+def shortcut(X: Array, motion: Callable[[Array, Array], bool], until: float) -> Array:
+    """The path ``X`` (m, n) shortcut greedily: from its start straight to the farthest vertex
+    the straight motion to which is valid, and on from there (the next vertex is always
+    reachable: the path's own edge). Deterministic, and at most m(m-1)/2 motions, each
+    checked until its first invalid state; after ``until`` (``time.monotonic()``) the rest
+    of the path is kept as it is. The ends are kept."""
+    out = [X[0]]
+    i, last = 0, len(X) - 1
+    while i < last:
+        j = i + 1
+        if time.monotonic() < until:
+            for k in range(last, i + 1, -1):
+                if motion(X[i], X[k]):
+                    j = k
+                    break
+        out.append(X[j])
+        i = j
+    return np.array(out)
 
 
 @dataclass(frozen=True)
@@ -305,7 +331,7 @@ def rrt_phase(
         }
         for i, r in enumerate(moving):
             Q[r.name] = out.path[:, cuts[i] : cuts[i + 1]] / scale[r.name]
-        # The path's ends are the switching configurations exactly (the simplifier keeps them).
+        # The path's ends are the switching configurations exactly (the shortcuts keep them).
         for a in phase.q0:
             Q[a][0], Q[a][-1] = phase.q0[a], phase.q1[a]
         new_hits, n_states = checker.check(phase, _arc_times(Q, scale), Q, opt.check_step)

@@ -16,7 +16,7 @@ from helpers import box, obj_bytes
 from planner import load_design
 from planner.bounds import BoundStatus, Deadline, seq_bound
 from planner.bounds.full import FullConfig, PathProblem, phases_of, solve_full
-from planner.bounds.rrt import RrtConfig, _ompl_connect, rrt_bound, solve_rrt
+from planner.bounds.rrt import RrtConfig, _ompl_connect, rrt_bound, shortcut, solve_rrt
 from planner.config import PlannerConfig
 from planner.design import Design
 from planner.paths import PathsConfig, make_plan, plan_paths, to_plan_steps
@@ -70,6 +70,34 @@ def test_the_adapter_finds_the_gap_in_a_wall_and_asks_python_bools() -> None:
     ]
     assert crossing and all(0.45 <= c[1] <= 0.55 for c in crossing)
     assert kinds == {bool}
+
+
+def test_shortcuts_go_straight_to_the_farthest_vertex_in_sight() -> None:
+    """Greedy shortcuts in the unit square around the obstacle [0.4, 0.6]²: a zigzag in free
+    space becomes its chord; a path over the obstacle keeps the one vertex the chord from the
+    start cannot skip; with the time budget gone the path is kept as it is."""
+
+    def free(x: np.ndarray) -> bool:
+        return not (0.4 < x[0] < 0.6 and 0.4 < x[1] < 0.6)
+
+    asked: list[tuple[float, ...]] = []
+
+    def motion(a: np.ndarray, b: np.ndarray) -> bool:
+        asked.append((*a, *b))
+        return all(free(a + (b - a) * t) for t in np.linspace(0.0, 1.0, 201)[1:])
+
+    zigzag = np.array([[0.0, 0.0], [0.1, 0.3], [0.2, 0.0], [0.3, 0.3], [0.35, 0.1]])
+    np.testing.assert_array_equal(shortcut(zigzag, motion, float("inf")), zigzag[[0, -1]])
+
+    over = np.array([[0.0, 0.5], [0.2, 0.9], [0.5, 0.9], [0.8, 0.9], [1.0, 0.5]])
+    assert not motion(over[0], over[-1])
+    out = shortcut(over, motion, float("inf"))
+    np.testing.assert_array_equal(out, over[[0, 3, 4]])
+    assert all(motion(a, b) for a, b in itertools.pairwise(out))
+
+    asked.clear()
+    np.testing.assert_array_equal(shortcut(over, motion, 0.0), over)
+    assert not asked  # no motion checked once the budget is gone
 
 
 def _door(root: Path) -> Design:
