@@ -23,6 +23,7 @@ and the first solve of each shape separately (it includes compiling the NLP).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import logging
 import os
@@ -171,6 +172,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--nlp", default="{}", help="NlpConfig fields as JSON, e.g. '{\"margin\": 0.03}'"
     )
+    parser.add_argument(
+        "--restarts",
+        default="{}",
+        help="RestartConfig fields for P_pose and P_seq as JSON, e.g. "
+        '\'{"sample_region": "square"}\'',
+    )
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
     if args.verbose:
@@ -180,7 +187,13 @@ def main(argv: list[str] | None = None) -> int:
     design = load_design(args.design)
     load_s = time.perf_counter() - t_load
     nlp = NlpConfig(compile_dir=args.compile_dir or None, **json.loads(args.nlp))
-    config = PlannerConfig(nlp=nlp)
+    restarts = json.loads(args.restarts)
+    base = PlannerConfig()
+    config = PlannerConfig(
+        nlp=nlp,
+        pose=dataclasses.replace(base.pose, **restarts),
+        seq=dataclasses.replace(base.seq, **restarts),
+    )
     order = build_order(design)
     if args.limit:
         order = order[: args.limit]
@@ -276,6 +289,7 @@ def _write(
             "element_slots": config.nlp.element_slots,
             "smooth_k": config.nlp.smooth_k,
             "margin_m": config.nlp.margin,
+            "sample_region": config.seq.sample_region,
         },
         "load_s": load_s,
         "run_s": run_s,

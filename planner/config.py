@@ -8,6 +8,7 @@ times in seconds.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Literal
 
 from planner import constants as K
 from planner.stability.config import StabilityConfig
@@ -157,9 +158,19 @@ class RestartConfig:
     max_attempts: int = 200
     """Upper bound on attempts even within t_max."""
 
+    sample_region: Literal["ring", "square"] = "ring"
+    """Where the mobile robot's base translation is sampled, uniformly (§V-D.4; the crane is
+    not randomised): ``ring`` — the annulus around the target at the horizontal distances the
+    robot's tool reaches from its base (:func:`planner.bounds.restarts.tool_ring`), positions
+    whose chassis would stand on a placed element or keep-out zone drawn again; ``square`` —
+    the square of half width ``sample_half_width`` around the target, as in the paper."""
+
     sample_half_width: float = 3.0
-    """The mobile robot's base translation is sampled uniformly in a square of this half width
-    (m) around the target (§V-D.4); the crane is not randomised."""
+    """Half width (m) of the ``square`` sample region."""
+
+    base_radius: float = 0.8
+    """Radius (m) of the mobile robot's chassis on the floor, for the ``ring``'s redraws (the
+    default fleet's 1.2 × 1.0 m chassis: half its diagonal)."""
 
     seed: int = 0
     """Seed of the restart sampler (a bound with the same inputs gives the same answer)."""

@@ -1,9 +1,11 @@
 """Stochastic restarts under a time budget (paper §IV-E, §V-D.4), shared by P_pose and P_seq.
 
 The first attempt is warm-started from the previous subgoal. Each further attempt samples the
-mobile robot's base translation uniformly in a square around the target and derives the rest
-(the crane is not randomised). A bound that has no solution after ``t_max`` seconds is
-infeasible; one stopped by the caller's deadline or cancel token first is a timeout.
+mobile robot's base translation uniformly around the target — in the ring of distances its
+tool reaches from its base (:func:`tool_ring`), away from placed elements, or in the paper's
+square — and derives the rest (the crane is not randomised). A bound that has no solution
+after ``t_max`` seconds is infeasible; one stopped by the caller's deadline or cancel token
+first is a timeout.
 
 Before any NLP, necessary conditions give crisp answers that name the element: a target out
 of every robot's reach, a target that overlaps a placed element, a start that collides.
@@ -12,7 +14,9 @@ of every robot's reach, a target that overlaps a placed element, a start that co
 from __future__ import annotations
 
 import logging
+import math
 import time
+import weakref
 from collections.abc import Callable
 
 import numpy as np
@@ -24,6 +28,7 @@ from planner.nlp.construction import BoundKind
 from planner.nlp.skeleton import ELEMENT_ACTIONS
 from planner.nlp.solve import AttemptReport, ConstructionAttempt, ConstructionTask
 from planner.problem import BoundProblem
+from planner.robots.fleet import Robot
 from planner.scene import State
 
 Array = NDArray[np.float64]
@@ -68,6 +73,7 @@ def construction_bound(
     attempt = ConstructionAttempt(problem.workspace, task, config)
     targets = [problem.design.element(e).com_world[:2] for e in problem.skeleton.elements]
     rng = np.random.default_rng(restarts.seed)
+    sampler = BaseSampler(problem, restarts, targets[-1])
     # t_max is a computational budget (§IV-E): seconds of this process's CPU, so a bound
     # answers the same on a busy machine; the caller's deadline is wall-clock time.
     budget_end = time.process_time() + restarts.t_max
@@ -82,9 +88,7 @@ def construction_bound(
         if time.process_time() >= budget_end:
             break
         sampled = n > 0 or restarts.sample_first
-        sample = (
-            targets[-1] + rng.uniform(-1, 1, 2) * restarts.sample_half_width if sampled else None
-        )
+        sample = sampler.draw(rng) if sampled else None
         stop: Callable[[], bool] = lambda: deadline.expired() or time.process_time() >= budget_end  # noqa: E731
         report = attempt.run(sample, stop)
         n += 1
@@ -112,6 +116,81 @@ def construction_bound(
     return _failed(
         result, bound, problem, BoundStatus.INFEASIBLE, f"no solution within {why}", n, last
     )
+
+
+#: Tool rings already computed, per robot (the robots of a fleet live as long as the fleet).
+_RINGS: weakref.WeakKeyDictionary[Robot, tuple[float, float]] = weakref.WeakKeyDictionary()
+
+
+def tool_ring(robot: Robot, samples: int = 2000, seed: int = 0) -> tuple[float, float]:
+    """(r_min, r_max): the horizontal distances (m) from a mobile robot's base to its tool
+    over its joint limits — the 5th percentile and the largest of ``samples`` uniformly drawn
+    configurations (below r_min the arm must fold back over the chassis; r_max is within a few
+    millimetres of the true extreme, which is all a sample region needs).
+    """
+    found = _RINGS.get(robot)
+    if found is None:
+        ix, iy = _base_joints(robot)
+        rng = np.random.default_rng(seed)
+        Q = rng.uniform(robot.lower, robot.upper, size=(samples, robot.n_dof))
+        Q[:, [ix, iy]] = 0.0
+        P = np.stack([robot.tool_pose(q)[:2, 3] for q in Q])
+        # the base's own position: the body after both translation joints, at x = y = 0
+        centre = robot.kinematics.body_poses(Q[0])[max(ix, iy) + 1][:2, 3]
+        r = np.linalg.norm(P - centre, axis=1)
+        found = _RINGS[robot] = (float(np.percentile(r, 5)), float(r.max()))
+    return found
+
+
+def _base_joints(robot: Robot) -> tuple[int, int]:
+    found = robot.base_joints()
+    if found is None:
+        raise ValueError(f"robot {robot.name!r} has no base translation joints along x and y")
+    return found
+
+
+class BaseSampler:
+    """The restart samples of the mobile robot's base translation for one bound call.
+
+    ``ring``: uniform over the annulus around the target's centre of mass at the distances of
+    :func:`tool_ring` (uniform in area, not in radius); a position whose chassis disc (radius
+    ``base_radius``) meets the floor outline box of a placed element standing lower than the
+    chassis top, or a keep-out zone, is drawn again (up to 50 times: then the last is kept).
+    ``square``: uniform in the square of half width ``sample_half_width`` (§V-D.4).
+    """
+
+    #: Height (m) above the ground below which a placed element's box blocks the chassis.
+    CHASSIS_TOP = 0.6
+
+    def __init__(self, problem: BoundProblem, restarts: RestartConfig, target: Array) -> None:
+        self.target = np.asarray(target, dtype=float)
+        self.config = restarts
+        self.ring = tool_ring(problem.fleet.mobile) if restarts.sample_region == "ring" else None
+        boxes = [problem.scene.element_box(e) for e in sorted(problem.placed)]
+        boxes += list(problem.scene.keep_out_boxes.values())
+        B = np.stack(boxes) if boxes else np.zeros((0, 2, 3))
+        low = B[:, 0, 2] < problem.scene.ground_z + self.CHASSIS_TOP
+        self.blocked = B[low][:, :, :2]  # (k, 2, 2) floor boxes lo, hi
+
+    def draw(self, rng: np.random.Generator) -> Array:
+        """One sample (2,)."""
+        if self.ring is None:
+            return self.target + rng.uniform(-1, 1, 2) * self.config.sample_half_width
+        r0, r1 = self.ring
+        xy = self.target
+        for _ in range(50):
+            r = math.sqrt(rng.uniform(r0 * r0, r1 * r1))
+            phi = rng.uniform(0.0, 2.0 * math.pi)
+            xy = self.target + r * np.array([math.cos(phi), math.sin(phi)])
+            if not self._blocked(xy):
+                break
+        return xy
+
+    def _blocked(self, xy: Array) -> bool:
+        if not len(self.blocked):
+            return False
+        gap = np.maximum(0.0, np.maximum(self.blocked[:, 0] - xy, xy - self.blocked[:, 1]))
+        return bool(np.any(np.hypot(gap[:, 0], gap[:, 1]) < self.config.base_radius))
 
 
 def _failed(

@@ -9,6 +9,7 @@ never randomised: its pick (hook over the centre of mass, on the top face), lift
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
@@ -228,10 +229,18 @@ def _place_mobile(
         if np.linalg.norm(out) < 0.3:  # a top or bottom face: come from the robot's side
             out = near - centre[:2]
         out = out / max(float(np.linalg.norm(out)), 1e-9)
-        bases = [near] if sample is not None else [face.center[:2] + out * r for r in (1.8, 2.4)]
+        if sample is None:
+            bases = [face.center[:2] + out * r for r in (1.8, 2.4)]
+        else:
+            # The sample itself, then the point at its distance (within the arm's comfortable
+            # reach) straight out from the face: a restart may land where the tool cannot
+            # come square to the face, and the face's own normal is where it can.
+            r = float(np.clip(np.linalg.norm(near - face.center[:2]), 1.6, 2.6))
+            bases = [near, face.center[:2] + out * r]
         for xy in bases:
             ref = previous.copy()
             ref[[ix, iy]] = xy
+            ref = face_towards(mobile, ref, face.center[:2], base)
             q = ik.solve(face.center, ref, approach=-face.normal, approach_weight=1.0, weights=w)
             T = mobile.tool_pose(q)
             miss = float(np.linalg.norm(T[:3, 3] - face.center))
@@ -244,6 +253,45 @@ def _place_mobile(
                 best = (score, q)
     assert best is not None
     return best[1]
+
+
+def face_towards(robot: Robot, q: Array, xy: Array, base: tuple[int, int]) -> Array:
+    """``q`` with the robot's base yaw turned so that its tool points at ``xy`` (2,) seen from
+    above, by the smallest turn the yaw joint's limits allow (a turn of 2π less when the
+    smallest would pass a limit). The IK then starts facing the element: from a yaw wound up
+    next to its limit (a run of placements all turning one way) it cannot turn through the
+    limit, and every attempt failed (seg-278 of the pavilion, built in build order).
+
+    The yaw joint is the first revolute joint about the vertical after the base's
+    translations; ``q`` is returned unchanged when there is none, or when the tool is over
+    the base (no direction to turn).
+    """
+    ix, iy = base
+    kinds, axes = robot.joint_kinds, np.asarray(robot.axes, dtype=float)
+    yaw = next(
+        (
+            j
+            for j in range(max(ix, iy) + 1, robot.n_dof)
+            if kinds[j] == "revolute" and abs(abs(axes[j][2]) - 1.0) < 1e-9
+        ),
+        None,
+    )
+    if yaw is None:
+        return q
+    centre = robot.kinematics.body_poses(q)[max(ix, iy) + 1][:2, 3]
+    arm = robot.tool_pose(q)[:2, 3] - centre
+    want = np.asarray(xy, dtype=float) - centre
+    if np.linalg.norm(arm) < 0.1 or np.linalg.norm(want) < 1e-6:
+        return q
+    turn = math.atan2(want[1], want[0]) - math.atan2(arm[1], arm[0])
+    turn = (turn + math.pi) % (2 * math.pi) - math.pi
+    value = q[yaw] + turn * float(np.sign(axes[yaw][2]))
+    for v in (value, value - 2 * math.pi, value + 2 * math.pi):
+        if robot.lower[yaw] <= v <= robot.upper[yaw]:
+            out = q.copy()
+            out[yaw] = v
+            return out
+    return q
 
 
 def _face_score(f: Face, base_xy: Array) -> float:
