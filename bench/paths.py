@@ -158,6 +158,9 @@ def main(argv: list[str] | None = None) -> int:
         default="",
         help="compile the phase NLPs of P_full to C there ('' = CasADi's VM; minutes per shape)",
     )
+    parser.add_argument(
+        "--full", default="{}", help="FullConfig fields as JSON, e.g. '{\"ipopt_max_time\": 1.5}'"
+    )
     parser.add_argument("--verbose", action="store_true")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
@@ -169,7 +172,7 @@ def main(argv: list[str] | None = None) -> int:
     design = load_design(args.design)
     load_s = time.perf_counter() - t_load
     config = PlannerConfig(nlp=NlpConfig(compile_dir=args.compile_dir or None))
-    full = FullConfig(compile_dir=args.paths_compile_dir or None)
+    full = FullConfig(compile_dir=args.paths_compile_dir or None, **json.loads(args.full))
     options = PathsConfig(full=full)
     order = growth_order(design)[: args.count]
     problem = make_problem(design, [order[0]], [])
