@@ -168,9 +168,10 @@ class RestartConfig:
     sample_half_width: float = 3.0
     """Half width (m) of the ``square`` sample region."""
 
-    base_radius: float = 0.8
-    """Radius (m) of the mobile robot's chassis on the floor, for the ``ring``'s redraws (the
-    default fleet's 1.2 × 1.0 m chassis: half its diagonal)."""
+    base_radius: float | None = None
+    """Radius (m) of the mobile robot's chassis on the floor, for the ``ring``'s redraws; None:
+    from the robot's shapes (:func:`planner.bounds.restarts.chassis_radius`; 0.78 m for the
+    default fleet's 1.2 × 1.0 m chassis)."""
 
     seed: int = 0
     """Seed of the restart sampler (a bound with the same inputs gives the same answer)."""

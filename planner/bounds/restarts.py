@@ -30,6 +30,7 @@ from planner.nlp.solve import AttemptReport, ConstructionAttempt, ConstructionTa
 from planner.problem import BoundProblem
 from planner.robots.fleet import Robot
 from planner.scene import State
+from planner.verify import shape_box_corners
 
 Array = NDArray[np.float64]
 log = logging.getLogger(__name__)
@@ -120,6 +121,7 @@ def construction_bound(
 
 #: Tool rings already computed, per robot (the robots of a fleet live as long as the fleet).
 _RINGS: weakref.WeakKeyDictionary[Robot, tuple[float, float]] = weakref.WeakKeyDictionary()
+_CHASSIS: weakref.WeakKeyDictionary[Robot, float] = weakref.WeakKeyDictionary()
 
 
 def tool_ring(robot: Robot, samples: int = 2000, seed: int = 0) -> tuple[float, float]:
@@ -142,6 +144,25 @@ def tool_ring(robot: Robot, samples: int = 2000, seed: int = 0) -> tuple[float, 
     return found
 
 
+def chassis_radius(robot: Robot, below: float) -> float:
+    """The farthest (m) from a mobile robot's base axis that a shape reaching lower than
+    ``below`` above its base comes, at its home configuration (the boxes around the shapes;
+    the chassis, not the arm held above it)."""
+    found = _CHASSIS.get(robot)
+    if found is None:
+        ix, iy = _base_joints(robot)
+        q = robot.home
+        bodies = robot.kinematics.body_poses(q)
+        floor = float(bodies[max(ix, iy) + 1][2, 3])
+        reach = 0.0
+        for s in robot.shapes:
+            P = shape_box_corners(s) @ bodies[s.link][:3, :3].T + bodies[s.link][:3, 3]
+            if P[:, 2].min() < floor + below:
+                reach = max(reach, float(np.max(np.linalg.norm(P[:, :2] - q[[ix, iy]], axis=1))))
+        found = _CHASSIS[robot] = reach
+    return found
+
+
 def _base_joints(robot: Robot) -> tuple[int, int]:
     found = robot.base_joints()
     if found is None:
@@ -154,8 +175,9 @@ class BaseSampler:
 
     ``ring``: uniform over the annulus around the target's centre of mass at the distances of
     :func:`tool_ring` (uniform in area, not in radius); a position whose chassis disc (radius
-    ``base_radius``) meets the floor outline box of a placed element standing lower than the
-    chassis top, or a keep-out zone, is drawn again (up to 50 times: then the last is kept).
+    ``base_radius``, or :func:`chassis_radius`) meets the floor box of a placed element
+    standing lower than the chassis top, or a keep-out zone, is drawn again (up to 50 times:
+    then the last is kept).
     ``square``: uniform in the square of half width ``sample_half_width`` (§V-D.4).
     """
 
@@ -171,6 +193,11 @@ class BaseSampler:
         B = np.stack(boxes) if boxes else np.zeros((0, 2, 3))
         low = B[:, 0, 2] < problem.scene.ground_z + self.CHASSIS_TOP
         self.blocked = B[low][:, :, :2]  # (k, 2, 2) floor boxes lo, hi
+        self.radius = (
+            restarts.base_radius
+            if restarts.base_radius is not None
+            else chassis_radius(problem.fleet.mobile, self.CHASSIS_TOP)
+        )
 
     def draw(self, rng: np.random.Generator) -> Array:
         """One sample (2,)."""
@@ -190,7 +217,7 @@ class BaseSampler:
         if not len(self.blocked):
             return False
         gap = np.maximum(0.0, np.maximum(self.blocked[:, 0] - xy, xy - self.blocked[:, 1]))
-        return bool(np.any(np.hypot(gap[:, 0], gap[:, 1]) < self.config.base_radius))
+        return bool(np.any(np.hypot(gap[:, 0], gap[:, 1]) < self.radius))
 
 
 def _failed(

@@ -3,9 +3,11 @@ tool's reach around the target, clear of placed elements, and the paper's square
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
+import pytest
 
 from planner.bounds.restarts import BaseSampler, tool_ring
 from planner.config import RestartConfig
@@ -43,6 +45,8 @@ def test_ring_samples_lie_in_reach_and_off_the_placed_elements(
     config = RestartConfig()
     sampler = BaseSampler(problem, config, target)
     r0, r1 = tool_ring(problem.fleet.mobile)
+    # the default fleet's 1.2 x 1.0 m chassis: half its diagonal, from its shapes
+    assert sampler.radius == pytest.approx(math.hypot(0.6, 0.5), abs=0.01)
     rng = np.random.default_rng(0)
     xy = np.array([sampler.draw(rng) for _ in range(400)])
     r = np.linalg.norm(xy - target, axis=1)
@@ -55,7 +59,7 @@ def test_ring_samples_lie_in_reach_and_off_the_placed_elements(
     for eid in ("b0", "b1", "b2"):
         lo, hi = problem.scene.element_box(eid)[:, :2]
         gap = np.maximum(0.0, np.maximum(lo - xy, xy - hi))
-        assert np.all(np.hypot(gap[:, 0], gap[:, 1]) >= config.base_radius)
+        assert np.all(np.hypot(gap[:, 0], gap[:, 1]) >= sampler.radius)
     # the same draws from the same seed (a bound answers the same for the same inputs)
     again = BaseSampler(problem, config, target)
     np.testing.assert_array_equal(again.draw(np.random.default_rng(0)), xy[0])
