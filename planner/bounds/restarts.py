@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 from planner.bounds.base import BoundResult, BoundStatus, Deadline, Failure
 from planner.config import PlannerConfig, RestartConfig
 from planner.nlp.construction import BoundKind
+from planner.nlp.guess import base_centre, base_joints
 from planner.nlp.skeleton import ELEMENT_ACTIONS
 from planner.nlp.solve import AttemptReport, ConstructionAttempt, ConstructionTask
 from planner.problem import BoundProblem
@@ -132,13 +133,12 @@ def tool_ring(robot: Robot, samples: int = 2000, seed: int = 0) -> tuple[float, 
     """
     found = _RINGS.get(robot)
     if found is None:
-        ix, iy = _base_joints(robot)
+        ix, iy = base_joints(robot)
         rng = np.random.default_rng(seed)
         Q = rng.uniform(robot.lower, robot.upper, size=(samples, robot.n_dof))
         Q[:, [ix, iy]] = 0.0
         P = np.stack([robot.tool_pose(q)[:2, 3] for q in Q])
-        # the base's own position: the body after both translation joints, at x = y = 0
-        centre = robot.kinematics.body_poses(Q[0])[max(ix, iy) + 1][:2, 3]
+        centre = base_centre(robot, Q[0])  # the same for every row: x = y = 0
         r = np.linalg.norm(P - centre, axis=1)
         found = _RINGS[robot] = (float(np.percentile(r, 5)), float(r.max()))
     return found
@@ -150,7 +150,7 @@ def chassis_radius(robot: Robot, below: float) -> float:
     the chassis, not the arm held above it)."""
     found = _CHASSIS.get(robot)
     if found is None:
-        ix, iy = _base_joints(robot)
+        ix, iy = base_joints(robot)
         q = robot.home
         bodies = robot.kinematics.body_poses(q)
         floor = float(bodies[max(ix, iy) + 1][2, 3])
@@ -160,13 +160,6 @@ def chassis_radius(robot: Robot, below: float) -> float:
             if P[:, 2].min() < floor + below:
                 reach = max(reach, float(np.max(np.linalg.norm(P[:, :2] - q[[ix, iy]], axis=1))))
         found = _CHASSIS[robot] = reach
-    return found
-
-
-def _base_joints(robot: Robot) -> tuple[int, int]:
-    found = robot.base_joints()
-    if found is None:
-        raise ValueError(f"robot {robot.name!r} has no base translation joints along x and y")
     return found
 
 
@@ -187,33 +180,43 @@ class BaseSampler:
     def __init__(self, problem: BoundProblem, restarts: RestartConfig, target: Array) -> None:
         self.target = np.asarray(target, dtype=float)
         self.config = restarts
-        self.ring = tool_ring(problem.fleet.mobile) if restarts.sample_region == "ring" else None
-        boxes = [problem.scene.element_box(e) for e in sorted(problem.placed)]
-        boxes += list(problem.scene.keep_out_boxes.values())
-        B = np.stack(boxes) if boxes else np.zeros((0, 2, 3))
-        low = B[:, 0, 2] < problem.scene.ground_z + self.CHASSIS_TOP
-        self.blocked = B[low][:, :, :2]  # (k, 2, 2) floor boxes lo, hi
-        self.radius = (
-            restarts.base_radius
-            if restarts.base_radius is not None
-            else chassis_radius(problem.fleet.mobile, self.CHASSIS_TOP)
-        )
+        self.problem = problem
+        self._blocked: Array | None = None  # (k, 2, 2) floor boxes lo, hi; on the first draw
+
+    @property
+    def radius(self) -> float:
+        """The chassis disc's radius (m)."""
+        if self.config.base_radius is not None:
+            return self.config.base_radius
+        return chassis_radius(self.problem.fleet.mobile, self.CHASSIS_TOP)
+
+    @property
+    def blocked(self) -> Array:
+        """(k, 2, 2) floor boxes of the placed elements and keep-out zones that stand lower
+        than the chassis top (most bound calls draw no sample: built on the first)."""
+        if self._blocked is None:
+            scene = self.problem.scene
+            boxes = [scene.element_box(e) for e in sorted(self.problem.placed)]
+            boxes += list(scene.keep_out_boxes.values())
+            B = np.stack(boxes) if boxes else np.zeros((0, 2, 3))
+            self._blocked = B[B[:, 0, 2] < scene.ground_z + self.CHASSIS_TOP][:, :, :2]
+        return self._blocked
 
     def draw(self, rng: np.random.Generator) -> Array:
         """One sample (2,)."""
-        if self.ring is None:
+        if self.config.sample_region == "square":
             return self.target + rng.uniform(-1, 1, 2) * self.config.sample_half_width
-        r0, r1 = self.ring
+        r0, r1 = tool_ring(self.problem.fleet.mobile)
         xy = self.target
         for _ in range(50):
             r = math.sqrt(rng.uniform(r0 * r0, r1 * r1))
             phi = rng.uniform(0.0, 2.0 * math.pi)
             xy = self.target + r * np.array([math.cos(phi), math.sin(phi)])
-            if not self._blocked(xy):
+            if not self._covered(xy):
                 break
         return xy
 
-    def _blocked(self, xy: Array) -> bool:
+    def _covered(self, xy: Array) -> bool:
         if not len(self.blocked):
             return False
         gap = np.maximum(0.0, np.maximum(self.blocked[:, 0] - xy, xy - self.blocked[:, 1]))

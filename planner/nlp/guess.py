@@ -39,6 +39,12 @@ def base_joints(robot: Robot) -> tuple[int, int]:
     return found
 
 
+def base_centre(robot: Robot, q: Array) -> Array:
+    """(2,) where a mobile robot's base stands at ``q``: the body after its x and y joints."""
+    ix, iy = base_joints(robot)
+    return robot.kinematics.body_poses(q)[max(ix, iy) + 1][:2, 3]
+
+
 @dataclass(frozen=True)
 class Face:
     """A hull face offered for a touch: centre (3,) and outward normal (3,), world frame."""
@@ -278,7 +284,7 @@ def face_towards(robot: Robot, q: Array, xy: Array, base: tuple[int, int]) -> Ar
     )
     if yaw is None:
         return q
-    centre = robot.kinematics.body_poses(q)[max(ix, iy) + 1][:2, 3]
+    centre = base_centre(robot, q)
     arm = robot.tool_pose(q)[:2, 3] - centre
     want = np.asarray(xy, dtype=float) - centre
     if np.linalg.norm(arm) < 0.1 or np.linalg.norm(want) < 1e-6:
