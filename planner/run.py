@@ -26,8 +26,8 @@ from planner.search import SearchConfig
 #: When this environment variable names a directory, the NLPs (P_pose, P_seq, P_full) are
 #: compiled to machine code there on first use (C, by the system's compiler; minutes per
 #: NLP shape, once per machine) and loaded from there afterwards. The solves once ran about
-#: twice as fast as in CasADi's virtual machine; with CasADi 3.8.2 they do not (P_seq 290
-#: against 214 ms, P_full the same; README, Performance), so it is off unless set.
+#: twice as fast as in CasADi's virtual machine; on the machine measured last they do not
+#: (P_seq 290 against 214 ms, P_full the same; README, Performance), so it is off unless set.
 NLP_CACHE_ENV = "MONTAGE_NLP_CACHE"
 
 
