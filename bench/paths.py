@@ -40,6 +40,9 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from bounds import pose_hint  # noqa: E402
 
 from planner import load_design  # noqa: E402
 from planner.bounds import Deadline, pose_bound, seq_bound  # noqa: E402
@@ -188,9 +191,7 @@ def main(argv: list[str] | None = None) -> int:
         rec: dict[str, Any] = {"index": i, "element": eid}
         pose = pose_bound(problem, config, Deadline.never())
         rec["pose"] = _bound(pose)
-        hint = None
-        if pose.feasible and pose.configurations is not None:
-            hint = {fleet.mobile.name: pose.configurations[fleet.mobile.name][-1]}
+        hint = pose_hint(problem, pose)
         seq = seq_bound(problem.with_hint(hint), config, Deadline.never())
         rec["seq"] = _bound(seq)
         if seq.feasible:

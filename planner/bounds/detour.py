@@ -17,6 +17,7 @@ and uses it as it is when it passes, or as the NLP's start when it does not.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
@@ -189,16 +190,19 @@ def _fractions(lengths: list[float]) -> Array:
     return f
 
 
-def travel_extent(robot: Robot, q: Array) -> tuple[float, float]:
+def travel_extent(robot: Robot, q: Array, below: float = math.inf) -> tuple[float, float]:
     """(height of the robot's highest point, its farthest from the base axis) (m) at ``q``,
-    from the boxes around its shapes (the base's x and y joints are its axis)."""
+    from the boxes around its shapes (the base's x and y joints are its axis); only the
+    shapes whose box reaches lower than the height ``below`` (all by default)."""
     base = robot.base_joints()
     centre = np.zeros(2) if base is None else np.asarray(q, dtype=float)[list(base)]
     bodies = robot.kinematics.body_poses(np.asarray(q, dtype=float))
-    P = np.concatenate(
-        [
-            shape_box_corners(s) @ bodies[s.link][:3, :3].T + bodies[s.link][:3, 3]
-            for s in robot.shapes
-        ]
-    )
+    boxes = [
+        shape_box_corners(s) @ bodies[s.link][:3, :3].T + bodies[s.link][:3, 3]
+        for s in robot.shapes
+    ]
+    low = [C for C in boxes if C[:, 2].min() < below]
+    if not low:
+        return -math.inf, 0.0
+    P = np.concatenate(low)
     return float(P[:, 2].max()), float(np.max(np.linalg.norm(P[:, :2] - centre, axis=1)))

@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.bounds.base import BoundResult, BoundStatus, Deadline, Failure
+from planner.bounds.detour import travel_extent
 from planner.config import PlannerConfig, RestartConfig
 from planner.nlp.construction import BoundKind
 from planner.nlp.guess import base_centre, base_joints
@@ -31,7 +32,6 @@ from planner.nlp.solve import AttemptReport, ConstructionAttempt, ConstructionTa
 from planner.problem import BoundProblem
 from planner.robots.fleet import Robot
 from planner.scene import State
-from planner.verify import shape_box_corners
 
 Array = NDArray[np.float64]
 log = logging.getLogger(__name__)
@@ -150,16 +150,8 @@ def chassis_radius(robot: Robot, below: float) -> float:
     the chassis, not the arm held above it)."""
     found = _CHASSIS.get(robot)
     if found is None:
-        ix, iy = base_joints(robot)
-        q = robot.home
-        bodies = robot.kinematics.body_poses(q)
-        floor = float(bodies[max(ix, iy) + 1][2, 3])
-        reach = 0.0
-        for s in robot.shapes:
-            P = shape_box_corners(s) @ bodies[s.link][:3, :3].T + bodies[s.link][:3, 3]
-            if P[:, 2].min() < floor + below:
-                reach = max(reach, float(np.max(np.linalg.norm(P[:, :2] - q[[ix, iy]], axis=1))))
-        found = _CHASSIS[robot] = reach
+        floor = float(robot.kinematics.body_poses(robot.home)[max(base_joints(robot)) + 1][2, 3])
+        found = _CHASSIS[robot] = travel_extent(robot, robot.home, floor + below)[1]
     return found
 
 
