@@ -6,7 +6,14 @@ from frontend._live import LiveStatus
 from planner.plan import PlanStep
 
 #: Table III groups P_RRT with P_full; the panel follows it.
-BOUND_NAMES = {"stab": "P_stab", "pose": "P_pose", "seq": "P_seq", "full": "P_full", "rrt": "P_RRT"}
+BOUND_NAMES = {
+    "stab": "P_stab",
+    "wayin": "way in",
+    "pose": "P_pose",
+    "seq": "P_seq",
+    "full": "P_full",
+    "rrt": "P_RRT",
+}
 
 
 def seconds_text(s: float | None) -> str:

@@ -25,6 +25,7 @@ import numpy as np
 
 from planner.bounds.base import Deadline
 from planner.bounds.stab import shoring
+from planner.bounds.wayin import WayIn
 from planner.config import PlannerConfig
 from planner.design import Design
 from planner.logic import domain_of
@@ -116,7 +117,12 @@ def plan_design(
     domain = domain_of(
         design, priority=lambda e, soon: -sum(n in soon for n in design.neighbors[e])
     )
-    ctx = SearchContext(design, domain, workspace, statics)
+    way = (
+        WayIn(design, workspace.scene, workspace.meshes, search.way_in)
+        if search.way_in.enabled
+        else None
+    )
+    ctx = SearchContext(design, domain, workspace, statics, way)
     run = _Run(n_h=horizon.n_max, start=workspace.fleet.home())
     if resume is not None:
         _resume(run, resume, workspace.fleet.home())

@@ -22,7 +22,7 @@ from pydantic import BaseModel, ConfigDict, Field
 PLAN_FORMAT = "montage.plan/1"
 
 Action = Literal["pick", "liftUp", "handover", "place"]
-Bound = Literal["stab", "pose", "seq", "full", "rrt"]
+Bound = Literal["stab", "wayin", "pose", "seq", "full", "rrt"]
 Outcome = Literal["feasible", "infeasible", "timeout", "skipped"]
 
 

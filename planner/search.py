@@ -15,8 +15,9 @@
 
 from __future__ import annotations
 
+import itertools
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -27,6 +28,7 @@ from planner.bounds.base import BoundResult, BoundStatus, Deadline
 from planner.bounds.pose import pose_bound
 from planner.bounds.seq import seq_bound
 from planner.bounds.stab import StabConfig, StabProblem, StabResult, stab_bound
+from planner.bounds.wayin import WayIn, WayInConfig, shut_in
 from planner.config import PlannerConfig
 from planner.design import Design
 from planner.logic import Domain, SymbolicState, expand
@@ -55,6 +57,8 @@ class SearchConfig:
         path_restarts: when no path is found for an order's P_seq solution, P_seq solved this
             many times more from a sampled mobile base (another handover and approach,
             §IV-E's restarts one level up) and the paths tried again, before the next order.
+        way_in: the look-ahead that defers an order which would shut a nearby part in
+            (:mod:`planner.bounds.wayin`).
     """
 
     stab: StabConfig = field(default_factory=StabConfig)
@@ -64,6 +68,7 @@ class SearchConfig:
     expansion_nodes: int = 20_000
     max_attempts: int = 4
     path_restarts: int = 1
+    way_in: WayInConfig = field(default_factory=WayInConfig)
 
 
 @dataclass(frozen=True)
@@ -117,12 +122,13 @@ class SubgoalResult:
 @dataclass
 class SearchContext:
     """What the subgoals of one run share: the design, the domain, the compiled NLPs, the
-    statics model (built once per design)."""
+    statics model (built once per design), the way-in look-ahead (None: off)."""
 
     design: Design
     domain: Domain
     workspace: Workspace
     statics: StaticsModel | None
+    way: WayIn | None = None
 
 
 def candidate_orders(
@@ -216,7 +222,8 @@ def solve_subgoal(
     failed: dict[str, tuple[str, str]] = {}
     if demoted:
         found = sorted(found, key=lambda item: any(e in demoted for e in item[1]))
-    for _score, order, verdict in found[: search.max_attempts]:
+    orders = _looking_ahead(ctx, found, placed, held, n_h, search, calls, deadline)
+    for _score, order, verdict in itertools.islice(orders, search.max_attempts):
         if deadline.expired():
             break
         problem = BoundProblem(
@@ -293,6 +300,96 @@ def solve_subgoal(
     return SubgoalResult(
         status, (), None, None, None, tuple(calls), len(found), words, failed=failed
     )
+
+
+Candidate = tuple[float, tuple[str, ...], StabResult]
+
+
+def _looking_ahead(
+    ctx: SearchContext,
+    found: list[Candidate],
+    placed: frozenset[str],
+    held: frozenset[str],
+    n_h: int,
+    search: SearchConfig,
+    calls: list[BoundCall],
+    deadline: Deadline,
+) -> Iterator[Candidate]:
+    """The candidates in the order the geometric bounds try them, looking one step ahead.
+
+    An order whose placement would shut a nearby unplaced part in (no way in left for it,
+    :func:`planner.bounds.wayin.shut_in`) goes after the orders that shut nothing in; before
+    it, the order that places that part first (when P_stab lets it through and it shuts
+    nothing in itself). The deferred orders follow, the part with the narrowest way in (fewest
+    free directions) first: when two parts would shut each other in, the one closing sooner
+    goes first. Each look-ahead is recorded as a ``wayin`` call."""
+    way = ctx.way
+    if way is None or not search.way_in.enabled:
+        yield from found
+        return
+    unplaced = frozenset(ctx.domain.elements) - placed
+    seen = {order for _, order, _ in found}
+    late: list[Candidate] = []
+    for item in found:
+        order = item[1]
+        t0 = way.seconds
+        shut = shut_in(way, placed, order, unplaced - set(order))
+        calls.append(
+            BoundCall(
+                "wayin",
+                order,
+                BoundStatus.INFEASIBLE if shut else BoundStatus.FEASIBLE,
+                way.seconds - t0,
+                reason=f"placing it shuts in {', '.join(shut)}" if shut else "",
+            )
+        )
+        if not shut:
+            yield item
+            continue
+        late.append(item)
+        for u in shut:
+            rest = tuple(e for e in order if e != u)
+            first = (u, *rest)[:n_h]
+            if first in seen:
+                continue
+            seen.add(first)
+            verdict = stab_bound(
+                StabProblem(ctx.design, placed, first, held, ctx.statics), search.stab, deadline
+            )
+            if not verdict.feasible:
+                continue
+            t0 = way.seconds
+            again = shut_in(way, placed, first, unplaced - set(first))
+            calls.append(
+                BoundCall(
+                    "wayin",
+                    first,
+                    BoundStatus.INFEASIBLE if again else BoundStatus.FEASIBLE,
+                    way.seconds - t0,
+                    reason=f"placing it shuts in {', '.join(again)}"
+                    if again
+                    else f"placed before {', '.join(order)}, which would shut it in",
+                )
+            )
+            if again:
+                late.append((verdict.score, first, verdict))
+            else:
+                yield (verdict.score, first, verdict)
+    if len(late) > 1:
+        t0 = way.seconds
+        width = {item[1]: way.free_directions(item[1][0], placed, first=False) for item in late}
+        late.sort(key=lambda item: width[item[1]])
+        words = ", ".join(f"{o[0]} {w}" for o, w in width.items())
+        calls.append(
+            BoundCall(
+                "wayin",
+                (),
+                BoundStatus.FEASIBLE,
+                way.seconds - t0,
+                reason=f"deferred orders by free directions of their first part: {words}",
+            )
+        )
+    yield from late
 
 
 def path_restart_config(config: PlannerConfig, restart: int) -> PlannerConfig:

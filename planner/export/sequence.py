@@ -12,8 +12,9 @@ from collections.abc import Iterable, Iterator
 
 from planner.plan import PlanStep
 
-#: The bounds whose wall time gets a column, in the order of the paper (§IV).
-BOUNDS = ("stab", "pose", "seq", "full", "rrt")
+#: The bounds whose wall time gets a column, in the order of the paper (§IV), with the way-in
+#: look-ahead of the search (:mod:`planner.bounds.wayin`) after P_stab.
+BOUNDS = ("stab", "wayin", "pose", "seq", "full", "rrt")
 
 CSV_COLUMNS = [
     "order",
