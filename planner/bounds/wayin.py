@@ -18,6 +18,10 @@ part may need a turn on its way in, so having no way in is not a proof that it c
 2 to 4 of 1000) — the search therefore only *defers* an order that takes a nearby part's last
 way in (:func:`shut_in`), it never rejects one.
 
+The directions are a lattice, about 20° apart at 100: a way in narrower than that — a part
+slid exactly along faces it touches, or straight down a well with a few millimetres to spare —
+is not seen, so such a part counts as shut in already and no order is deferred on its account.
+
 Each query of a part that has a way in usually stops at its first direction: the last free
 direction found for each part is tried first.
 """
