@@ -1,6 +1,7 @@
 """P_seq under IPOPT option variants, side by side on the same elements (issue #3's 50 ms).
 
-The variants are IPOPT options, and the threads of the BLAS under MUMPS.
+The variants are IPOPT options, the threads of the BLAS under MUMPS, and fields of the NLPs'
+configuration (``NLP``: e.g. the Hessian without the clearance rows' curvature).
 
     python bench/seq_options.py [--design samples/pavilion-376.zip] [--limit 40]
 
@@ -44,6 +45,12 @@ VARIANTS: dict[str, tuple[tuple[str, Any], ...]] = {
     "MUMPS without scaling": (("mumps_permuting_scaling", 0), ("mumps_scaling", 0)),
     "tol 1e-2": (("tol", 1e-2), ("acceptable_tol", 1e-2)),
     "2 BLAS threads": (),
+    "no clearance curvature": (),
+}
+
+#: name → NlpConfig fields of a variant (the others keep the defaults).
+NLP: dict[str, dict[str, Any]] = {
+    "no clearance curvature": {"collision_curvature": False},
 }
 
 #: name → threads of CasADi's OpenBLAS under MUMPS (planner.nlp.komo.set_blas_threads); the
@@ -65,7 +72,9 @@ def main() -> int:
     names = [v for v in args.variants.split(",") if v]
     configs = {
         v: PlannerConfig(
-            nlp=NlpConfig(compile_dir=args.compile_dir or None, ipopt_options=VARIANTS[v])
+            nlp=NlpConfig(
+                compile_dir=args.compile_dir or None, ipopt_options=VARIANTS[v], **NLP.get(v, {})
+            )
         )
         for v in names
     }
@@ -112,6 +121,7 @@ def main() -> int:
         warm = [r for r in rows[v] if not r["first"]]
         summary[v] = {
             "ipopt_options": dict(VARIANTS[v]),
+            "nlp": NLP.get(v, {}),
             "blas_threads": THREADS.get(v, BLAS_THREADS),
             "success_rate": sum(r["ok"] for r in rows[v]) / len(rows[v]),
             "wall_s": stats([r["wall_s"] for r in warm]),

@@ -151,6 +151,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         t_subgoal=args.t_subgoal,
         time_limit_s=args.t_total,
         paths=not args.no_paths,
+        look_ahead=not args.no_look_ahead,
         seed=args.seed,
     )
     total = len(design.elements)
@@ -273,6 +274,11 @@ def add_commands(sub: Any) -> None:
     p.add_argument("--t-subgoal", type=float, default=60.0, help="budget per subgoal, s")
     p.add_argument("--t-total", type=float, default=None, help="budget of the run, s")
     p.add_argument("--no-paths", action="store_true", help="switching configurations only")
+    p.add_argument(
+        "--no-look-ahead",
+        action="store_true",
+        help="do not defer orders that shut a nearby part in (planner.bounds.wayin)",
+    )
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=cmd_plan)
 

@@ -110,6 +110,12 @@ class NlpConfig:
     fit_tolerance: float = 1e-4
     """The exact check accepts fitPose when position (m) and angle (rad) errors are below this."""
 
+    collision_curvature: bool = True
+    """Give IPOPT the curvature of the robots' clearance rows (capsules against obstacles,
+    elements and each other) in the Hessian of the Lagrangian. False leaves it out: exact where
+    those inequalities are inactive, a Gauss–Newton linearisation where they bind, and most of
+    the Hessian's evaluation cost saved."""
+
     path_weight: float = 1.0
     """Weight of f_path, the squared joint steps between consecutive switching configurations."""
 

@@ -16,6 +16,7 @@ from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, StrictBool
 
 from planner.bounds.base import CancelToken, Deadline
 from planner.bounds.stab import StabConfig
+from planner.bounds.wayin import WayInConfig
 from planner.config import PlannerConfig
 from planner.design import Design
 from planner.horizon import HorizonConfig
@@ -68,6 +69,11 @@ class PlannerParams(BaseModel):
         "rather than fail.",
     )
     max_candidates: JsonInt = Field(default=20, ge=1, le=100, description="|B'| ≤ this.")
+    look_ahead: StrictBool = Field(
+        default=True,
+        description="Try an order that would shut a nearby unplaced part in (no straight way "
+        "into its place left) after the others, and that part first.",
+    )
 
 
 def configs(params: PlannerParams) -> tuple[PlannerConfig, SearchConfig, HorizonConfig]:
@@ -82,6 +88,7 @@ def configs(params: PlannerParams) -> tuple[PlannerConfig, SearchConfig, Horizon
     search = SearchConfig(
         stab=StabConfig(psi=params.stability, allow_support=params.allow_support),
         max_candidates=params.max_candidates,
+        way_in=WayInConfig(enabled=params.look_ahead),
     )
     horizon = HorizonConfig(
         n_max=params.n_max,

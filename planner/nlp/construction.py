@@ -297,6 +297,9 @@ def build_construction_nlp(fleet: Fleet, shape: NlpShape, cfg: NlpConfig) -> Con
     SE, SR, SC = shape.element_slots, shape.robot_pairs, shape.element_capsules
     k = cfg.smooth_k
     margin = cfg.margin
+    # The robots' clearance rows (capsules against obstacles, elements, each other) are
+    # inequalities, inactive at most solutions; their curvature is most of the Hessian's work.
+    curved = cfg.collision_curvature
     caps = {name: robot_capsules(r) for name, r in robots.items()}
     slots = {name: pair_slots(shape, len(caps[name])) for name in robots}
     self_pairs = {name: _self_pairs(robots[name], caps[name]) for name in robots}
@@ -392,7 +395,7 @@ def build_construction_nlp(fleet: Fleet, shape: NlpShape, cfg: NlpConfig) -> Con
                 P_s = planes[s_ * F : (s_ + 1) * F, :]
                 cl = ft.capsule_clearance(As[:, s_], Bs[:, s_], P_s, k, bias[s_])
                 rows.append(cl - need[s_])
-            kb.constrain(f"clear/{name}/{t}", ca.vertcat(*rows))
+            kb.constrain(f"clear/{name}/{t}", ca.vertcat(*rows), curvature=curved)
 
         # (b) carried elements vs the obstacles near them (separating planes), and the ground
         for pr in wp.present:
@@ -412,7 +415,9 @@ def build_construction_nlp(fleet: Fleet, shape: NlpShape, cfg: NlpConfig) -> Con
                 block = ft.separating_plane(
                     w, c0, verts_w, obs[:, s_ * V : (s_ + 1) * V], margin / 2
                 )
-                rows.append(on[s_] * ca.vec(block))
+                # An empty slot's rows are far from binding (not 0 >= 0, which leaves IPOPT
+                # a slack it must hold at its bound).
+                rows.append(on[s_] * ca.vec(block) + (1 - on[s_]) * PAD)
                 norms.append(ca.dot(w, w))
             kb.constrain(f"sepnorm/{t}/{pr.index}", ca.vertcat(*norms), -math.inf, 1.0)
             kb.constrain(f"separate/{t}/{pr.index}", ca.vertcat(*rows))
@@ -434,7 +439,7 @@ def build_construction_nlp(fleet: Fleet, shape: NlpShape, cfg: NlpConfig) -> Con
                     As[:, s_], Bs[:, s_], E[pr.index]["planes"], k, E[pr.index]["bias"]
                 )
                 rows.append(cl - need[s_])
-            kb.constrain(f"clear_element/{t}/{pr.index}", ca.vertcat(*rows))
+            kb.constrain(f"clear_element/{t}/{pr.index}", ca.vertcat(*rows), curvature=curved)
 
         # (d) capsules that may not touch the ground stay above it
         rows = []
@@ -466,7 +471,7 @@ def build_construction_nlp(fleet: Fleet, shape: NlpShape, cfg: NlpConfig) -> Con
                     d1 = ft.point_segment_distance_sq(p1, a2, b2)
                     d2 = ft.point_segment_distance_sq(p2, a1, b1)
                     rows.append((1 - flip[s_]) * d1 + flip[s_] * d2 - need_r[s_])
-            kb.constrain(f"robots/{t}", ca.vertcat(*rows))
+            kb.constrain(f"robots/{t}", ca.vertcat(*rows), curvature=curved)
 
         # (f) self-collision: capsules of the same robot on different bodies that may not
         # touch, sampled points of each against the other's axis (as in (e)).
@@ -483,7 +488,7 @@ def build_construction_nlp(fleet: Fleet, shape: NlpShape, cfg: NlpConfig) -> Con
                     pt = A[:, short] + u * (B[:, short] - A[:, short])
                     rows.append(ft.point_segment_distance_sq(pt, A[:, long_], B[:, long_]) - need)
             if rows:
-                kb.constrain(f"self/{name}/{t}", ca.vertcat(*rows))
+                kb.constrain(f"self/{name}/{t}", ca.vertcat(*rows), curvature=curved)
 
         # Switch constraints of the action at this waypoint (Table II).
         if wp.action is not None:

@@ -177,6 +177,7 @@ class KomoBuilder:
         self._lbg: list[Array] = []
         self._ubg: list[Array] = []
         self._n_g = 0
+        self._flat_rows: list[tuple[int, int]] = []
         self._f: Any = ca.SX(0)
         self._q: dict[str, list[Any]] = {}
         for a in agents:
@@ -218,18 +219,27 @@ class KomoBuilder:
         r = ca.vec(residuals)
         self._f = self._f + weight * ca.dot(r, r)
 
-    def constrain(self, name: str, expr: Any, lower: Any = 0.0, upper: Any = math.inf) -> None:
-        """Rows ``lower <= expr <= upper`` (equality when lower == upper), named for reports."""
-        e = ca.vec(expr)
-        import os
+    def constrain(
+        self,
+        name: str,
+        expr: Any,
+        lower: Any = 0.0,
+        upper: Any = math.inf,
+        *,
+        curvature: bool = True,
+    ) -> None:
+        """Rows ``lower <= expr <= upper`` (equality when lower == upper), named for reports.
 
-        skip = os.environ.get("SKIPG", "")
-        if skip and any(name.startswith(g) for g in skip.split(",")):
-            return
+        ``curvature=False`` leaves the rows' second derivatives out of the Hessian of the
+        Lagrangian IPOPT is given (see :meth:`build`); their values and Jacobian stay exact.
+        """
+        e = ca.vec(expr)
         n = int(e.shape[0])
         if n == 0:
             return
         self._g.append(e)
+        if not curvature:
+            self._flat_rows.append((self._n_g, n))
         self._g_blocks.append(Block(name, self._n_g, (n, 1)))
         self._lbg.append(np.broadcast_to(np.asarray(lower, dtype=float), (n,)).copy())
         self._ubg.append(np.broadcast_to(np.asarray(upper, dtype=float), (n,)).copy())
@@ -265,6 +275,31 @@ class KomoBuilder:
         """All parameters, stacked as in the compiled NLP."""
         return self._p.vector()
 
+    def _hessian(self, x: Any, p: Any, g: Any) -> ca.Function | None:
+        """The Hessian of the Lagrangian without the curvature of the rows added with
+        ``curvature=False`` (None when every row counts: CasADi builds the exact one).
+
+        Leaving out the curvature of inequality rows is exact where they are inactive (their
+        multipliers are zero) and, where they bind, the linearisation a Gauss–Newton method such
+        as KOMO's makes; IPOPT's barrier terms are not part of this matrix either way.
+        """
+        if not self._flat_rows:
+            return None
+        n_g = int(g.shape[0])
+        lam_f = ca.SX.sym("lam_f")
+        lam_g = ca.SX.sym("lam_g", n_g)
+        weights = ca.SX(lam_g)
+        for start, n in self._flat_rows:
+            weights[start : start + n] = 0
+        H = ca.hessian(lam_f * self._f + ca.dot(weights, g), x)[0]
+        return ca.Function(
+            "nlp_hess_l",
+            [x, p, lam_f, lam_g],
+            [ca.triu(H)],
+            ["x", "p", "lam_f", "lam_g"],
+            ["triu_hess_gamma_x_x"],
+        )
+
     def build(
         self, name: str, ipopt: Mapping[str, Any], compile_dir: Path | None = None
     ) -> KomoNlp:
@@ -294,6 +329,9 @@ class KomoBuilder:
             key = _definition_key(name, x, p, self._f, g, opts)
             library = _known_library(compile_dir, name, key)
         if library is None:
+            hess = self._hessian(x, p, g)
+            if hess is not None:
+                opts["hess_lag"] = hess
             solver = ca.nlpsol(name, "ipopt", {"x": x, "p": p, "f": self._f, "g": g}, opts)
             if compile_dir is not None:
                 library = _compiled(solver, name, compile_dir)

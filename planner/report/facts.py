@@ -41,6 +41,7 @@ PARAMETER_WORDS = {
     "paths": "motions between switches planned",
     "allow_support": "temporary support allowed",
     "max_candidates": "|B'| at most",
+    "look_ahead": "orders that shut a part in deferred",
 }
 
 

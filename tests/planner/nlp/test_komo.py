@@ -182,3 +182,39 @@ def test_a_compiled_nlp_solves_again_under_other_options(tmp_path) -> None:
     vm = KomoBuilder(_agents(), n_phases=1).build("vm", {"max_iter": 5})
     with pytest.raises(ValueError, match="virtual machine"):
         vm.with_options({"max_iter": 1})
+
+
+def _around_a_disc(curvature: bool) -> tuple[object, np.ndarray]:
+    """Walk a straight line past a disc of radius 1 at the origin: the clearance row binds."""
+    kb = KomoBuilder(_agents(), n_phases=2)
+    q = kb.q("a", 1)
+    kb.constrain("clear", ca.dot(q, q), 1.0, math.inf, curvature=curvature)
+    kb.equal("end", kb.q("a", 2) - ca.DM([2.0, 0.0]))
+    kb.path_cost(1.0)
+    nlp = kb.build(f"disc_{curvature}", {"max_iter": 100, "tol": 1e-9})
+    p = nlp.p.pack({"q0/a": [-2.0, 0.1], "q0/b": [0.0]})
+    sol = nlp.solve(nlp.x.pack({"q/a/1": [0.0, 1.5]}), p)
+    assert sol.converged, sol.status
+    return nlp, nlp.x.unpack(sol.x)["q/a/1"].ravel()
+
+
+def test_rows_without_curvature_reach_the_same_optimum() -> None:
+    """A binding inequality left out of the Hessian (the Gauss–Newton reading) changes the
+    steps IPOPT takes, not where it ends."""
+    exact_nlp, exact = _around_a_disc(True)
+    flat_nlp, flat = _around_a_disc(False)
+    np.testing.assert_allclose(flat, exact, atol=1e-6)
+    assert np.linalg.norm(exact) == pytest.approx(1.0, abs=1e-6)  # on the disc's rim
+    # The Hessians differ by the row's curvature, 2·λ·I at q/a/1, and only there.
+    x, p = np.zeros(exact_nlp.x.size), np.zeros(exact_nlp.p.size)
+    lam_g = np.zeros(len(exact_nlp.lbg))
+    lam_g[exact_nlp.g.index()["clear"].start] = 1.0
+    H = {
+        k: np.asarray(n.solver.get_function("nlp_hess_l")(x, p, 1.0, lam_g).full())
+        for k, n in (("exact", exact_nlp), ("flat", flat_nlp))
+    }
+    i = exact_nlp.x.index()["q/a/1"].start
+    D = H["exact"] - H["flat"]
+    np.testing.assert_allclose(D[i : i + 2, i : i + 2], 2.0 * np.eye(2))
+    D[i : i + 2, i : i + 2] = 0.0
+    assert np.abs(D).max() == 0.0
