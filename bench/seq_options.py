@@ -46,11 +46,18 @@ VARIANTS: dict[str, tuple[tuple[str, Any], ...]] = {
     "tol 1e-2": (("tol", 1e-2), ("acceptable_tol", 1e-2)),
     "2 BLAS threads": (),
     "no clearance curvature": (),
+    "no lam_p": (),
+    "no curvature + no lam_p + callback 1000": (),
 }
 
 #: name → NlpConfig fields of a variant (the others keep the defaults).
 NLP: dict[str, dict[str, Any]] = {
     "no clearance curvature": {"collision_curvature": False},
+    "no lam_p": {"solver_options": (("calc_lam_p", False),)},
+    "no curvature + no lam_p + callback 1000": {
+        "collision_curvature": False,
+        "solver_options": (("calc_lam_p", False), ("iteration_callback_step", 1000)),
+    },
 }
 
 #: name → threads of CasADi's OpenBLAS under MUMPS (planner.nlp.komo.set_blas_threads); the

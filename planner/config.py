@@ -147,6 +147,10 @@ class NlpConfig:
     ipopt_constr_viol_tol: float = 1e-6
     """IPOPT's constraint-violation tolerance (m, rad): what the exact checks build on."""
 
+    solver_options: tuple[tuple[str, str | float | int | bool], ...] = ()
+    """CasADi's own options of the solver (``nlpsol``'s, not IPOPT's) as (name, value) pairs,
+    e.g. (("calc_lam_p", False),): what ``bench/seq_options.py`` compares side by side."""
+
     ipopt_options: tuple[tuple[str, str | float | int], ...] = ()
     """Further IPOPT options as (name, value) pairs, applied last (over the ones above):
     what ``bench/seq_options.py`` compares side by side."""

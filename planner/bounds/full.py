@@ -161,6 +161,11 @@ class FullConfig:
     ipopt_options: tuple[tuple[str, Any], ...] = ()
     """Further IPOPT options (name, value), e.g. (("mu_strategy", "adaptive"),)."""
 
+    collision_curvature: bool = True
+    """Give IPOPT the curvature of the clearance rows (half-spaces, crane against mobile
+    robot, self-collision) in the Hessian of the Lagrangian; False leaves it out (see
+    :class:`planner.config.NlpConfig`'s field of the same name)."""
+
 
 @dataclass(frozen=True)
 class Phase:
@@ -639,7 +644,9 @@ def _world_point(pose: ft.Pose, point: Array) -> Any:
     return pose[1] + pose[0] @ ca.DM(np.asarray(point).reshape(3, 1))
 
 
-def _halfspaces(kb: KomoBuilder, name: str, points: Sequence[Any], count: int) -> None:
+def _halfspaces(
+    kb: KomoBuilder, name: str, points: Sequence[Any], count: int, *, curvature: bool = True
+) -> None:
     """Rows ``w_j · p - c_j ≥ 0`` of ``count`` slots for every point p of ``points``.
 
     ``points`` are (3, count) matrices (column j: a point of slot j); ``{name}/w`` (3, count)
@@ -650,7 +657,7 @@ def _halfspaces(kb: KomoBuilder, name: str, points: Sequence[Any], count: int) -
     w = kb.parameter(f"{name}/w", (3, count))
     c = kb.parameter(f"{name}/c", (count, 1))
     rows = [(ca.sum1(w * P)).T - c for P in points]
-    kb.constrain(f"{name}/rows", ca.vertcat(*rows))
+    kb.constrain(f"{name}/rows", ca.vertcat(*rows), curvature=curvature)
 
 
 def self_pairs(robot: Robot, caps: Sequence[CapsuleDef]) -> list[tuple[int, int]]:
@@ -680,6 +687,9 @@ def build_phase_nlp(fleet: Fleet, shape: PhaseShape, opt: FullConfig) -> PhaseNl
     V = shape.n_vertices
     slots = dict(shape.robot_slots)
     SE, SC, SR = shape.element_slots, shape.element_capsules, shape.robot_pairs
+    # The clearance rows are inequalities; without their curvature the Hessian is the
+    # objective's and the frames' (planner.nlp.komo.KomoBuilder.constrain).
+    curved = opt.collision_curvature
     ground = kb.parameter("ground_z", (1, 1))
     e_verts = kb.parameter("elem/verts", (3, V))
     G = (kb.parameter("elem/G_R", (3, 3)), kb.parameter("elem/G_p", (3, 1)))
@@ -731,7 +741,7 @@ def build_phase_nlp(fleet: Fleet, shape: PhaseShape, opt: FullConfig) -> PhaseNl
             sel = kb.parameter(f"pairs/{a}/{s}/sel", (len(caps[a]), slots[a]))
             pts = [M @ sel for t in (t0, t1) for M in ends[a][t]]
             pts += [M @ sel for M in mid_ends[a][s]]
-            _halfspaces(kb, f"pairs/{a}/{s}", pts, slots[a])
+            _halfspaces(kb, f"pairs/{a}/{s}", pts, slots[a], curvature=curved)
         # (b) the held element vs obstacles: its vertices at both waypoints and half-way
         X = ca.horzcat(
             ft.to_world(poses[t0], e_verts),
@@ -741,7 +751,7 @@ def build_phase_nlp(fleet: Fleet, shape: PhaseShape, opt: FullConfig) -> PhaseNl
         w_e = kb.parameter(f"eslots/{s}/w", (3, SE))
         c_e = kb.parameter(f"eslots/{s}/c", (SE, 1))
         rows = [(w_e[:, j].T @ X).T - c_e[j] for j in range(SE)]
-        kb.constrain(f"eslots/{s}/rows", ca.vertcat(*rows))
+        kb.constrain(f"eslots/{s}/rows", ca.vertcat(*rows), curvature=curved)
         # (c) robot capsules vs the element (held, or at the stock), in the element's frame,
         # so the rows hold for the relative motion of the step
         sel = kb.parameter(f"ecaps/{s}/sel", (sum(len(caps[a]) for a in names), SC))
@@ -754,7 +764,7 @@ def build_phase_nlp(fleet: Fleet, shape: PhaseShape, opt: FullConfig) -> PhaseNl
             for side in (0, 1):
                 P = ca.horzcat(*[E_t[a][i_t][side] for a in names]) @ sel
                 pts.append(ft.to_local(pose_t, P))
-        _halfspaces(kb, f"ecaps/{s}", pts, SC)
+        _halfspaces(kb, f"ecaps/{s}", pts, SC, curvature=curved)
         # (e) crane vs mobile robot: sampled points of one capsule against the other's axis,
         # at the waypoint and half-way through the step (the pairs of the nearest waypoint)
         key_t = t1 if t1 < n else n - 1
@@ -779,7 +789,7 @@ def build_phase_nlp(fleet: Fleet, shape: PhaseShape, opt: FullConfig) -> PhaseNl
                     d1 = ft.point_segment_distance_sq(p1, a2, b2)
                     d2 = ft.point_segment_distance_sq(p2, a1, b1)
                     rows.append((1 - flip[j]) * d1 + flip[j] * d2 - need_r[j])
-        kb.constrain(f"robots/{s}", ca.vertcat(*rows))
+        kb.constrain(f"robots/{s}", ca.vertcat(*rows), curvature=curved)
         if t1 == n:
             continue  # the end is fixed: what follows constrains variable waypoints only
         # (d) the ground
@@ -804,7 +814,7 @@ def build_phase_nlp(fleet: Fleet, shape: PhaseShape, opt: FullConfig) -> PhaseNl
                     pt = A[:, short] + u * (B[:, short] - A[:, short])
                     rows.append(ft.point_segment_distance_sq(pt, A[:, long_], B[:, long_]) - need_s)
             if rows:
-                kb.constrain(f"self/{a}/{t1}", ca.vertcat(*rows))
+                kb.constrain(f"self/{a}/{t1}", ca.vertcat(*rows), curvature=curved)
     # f_path: squared accelerations, at rest at both ends (q_{-1} = q_0, q_{n+1} = q_n).
     kb.path_cost(1.0, order=2)
     for a in shape.moving:

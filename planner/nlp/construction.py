@@ -514,6 +514,7 @@ def build_construction_nlp(fleet: Fleet, shape: NlpShape, cfg: NlpConfig) -> Con
             **dict(cfg.ipopt_options),
         },
         None if cfg.compile_dir is None else Path(cfg.compile_dir),
+        casadi=dict(cfg.solver_options),
     )
     outs = [ca.vertcat(*geo_tools[nm]) for nm in robots]
     outs += [ca.vertcat(*geo_elems[j]) for j in range(n)]

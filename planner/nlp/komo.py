@@ -301,9 +301,15 @@ class KomoBuilder:
         )
 
     def build(
-        self, name: str, ipopt: Mapping[str, Any], compile_dir: Path | None = None
+        self,
+        name: str,
+        ipopt: Mapping[str, Any],
+        compile_dir: Path | None = None,
+        casadi: Mapping[str, Any] | None = None,
     ) -> KomoNlp:
-        """Compile the NLP with IPOPT (exact Hessian); the result is reusable across solves.
+        """Compile the NLP with IPOPT (exact Hessian, but for the rows added without
+        curvature); the result is reusable across solves. ``ipopt`` are IPOPT's options,
+        ``casadi`` CasADi's own options of ``nlpsol``.
 
         With ``compile_dir`` the NLP's functions are generated as C and compiled with the
         system's C compiler into a shared library there (named by the hash of the code, so
@@ -321,6 +327,7 @@ class KomoBuilder:
             "error_on_fail": False,
         }
         opts.update({f"ipopt.{k}": v for k, v in ipopt.items()})
+        opts.update(casadi or {})
         t0 = time.perf_counter()
         library = None
         if compile_dir is not None:
