@@ -164,6 +164,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--full", default="{}", help="FullConfig fields as JSON, e.g. '{\"ipopt_max_time\": 1.5}'"
     )
+    parser.add_argument("--nlp", default="{}", help="NlpConfig fields (P_pose, P_seq) as JSON")
     parser.add_argument("--verbose", action="store_true")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
@@ -174,7 +175,9 @@ def main(argv: list[str] | None = None) -> int:
     t_load = time.perf_counter()
     design = load_design(args.design)
     load_s = time.perf_counter() - t_load
-    config = PlannerConfig(nlp=NlpConfig(compile_dir=args.compile_dir or None))
+    config = PlannerConfig(
+        nlp=NlpConfig(compile_dir=args.compile_dir or None, **json.loads(args.nlp))
+    )
     full = FullConfig(compile_dir=args.paths_compile_dir or None, **json.loads(args.full))
     options = PathsConfig(full=full)
     order = growth_order(design)[: args.count]

@@ -320,76 +320,85 @@ def _looking_ahead(
     An order whose placement would shut a nearby unplaced part in (no way in left for it,
     :func:`planner.bounds.wayin.shut_in`) goes after the orders that shut nothing in; before
     it, the order that places that part first (when P_stab lets it through and it shuts
-    nothing in itself). The deferred orders follow, the part with the narrowest way in (fewest
-    free directions) first: when two parts would shut each other in, the one closing sooner
-    goes first. Each look-ahead is recorded as a ``wayin`` call."""
+    nothing in itself). When the two would shut each other in, waiting helps neither: both
+    are tried at once, the part with the narrower way in (fewer free directions) first. The
+    other deferred orders follow the rest, narrowest first. Each look-ahead is recorded as a
+    ``wayin`` call."""
     way = ctx.way
     if way is None or not search.way_in.enabled:
         yield from found
         return
     unplaced = frozenset(ctx.domain.elements) - placed
-    seen = {order for _, order, _ in found}
-    late: list[Candidate] = []
-    for item in found:
-        order = item[1]
-        t0 = way.seconds
-        shut = shut_in(way, placed, order, unplaced - set(order))
-        calls.append(
-            BoundCall(
-                "wayin",
-                order,
-                BoundStatus.INFEASIBLE if shut else BoundStatus.FEASIBLE,
-                way.seconds - t0,
-                reason=f"placing it shuts in {', '.join(shut)}" if shut else "",
-            )
-        )
-        if not shut:
-            yield item
-            continue
-        late.append(item)
-        for u in shut:
-            rest = tuple(e for e in order if e != u)
-            first = (u, *rest)[:n_h]
-            if first in seen:
-                continue
-            seen.add(first)
-            verdict = stab_bound(
-                StabProblem(ctx.design, placed, first, held, ctx.statics), search.stab, deadline
-            )
-            if not verdict.feasible:
-                continue
+    known = {order: item for item in found for order in [item[1]]}
+    shut: dict[tuple[str, ...], tuple[str, ...]] = {}
+    width: dict[str, int] = {}
+    tried: set[tuple[str, ...]] = set()
+
+    def shuts(order: tuple[str, ...]) -> tuple[str, ...]:
+        if order not in shut:
             t0 = way.seconds
-            again = shut_in(way, placed, first, unplaced - set(first))
+            shut[order] = shut_in(way, placed, order, unplaced - set(order))
+            words = f"placing it shuts in {', '.join(shut[order])}" if shut[order] else ""
+            status = BoundStatus.INFEASIBLE if shut[order] else BoundStatus.FEASIBLE
+            calls.append(BoundCall("wayin", order, status, way.seconds - t0, reason=words))
+        return shut[order]
+
+    def narrow(item: Candidate) -> int:
+        first = item[1][0]
+        if first not in width:
+            t0 = way.seconds
+            width[first] = way.free_directions(first, placed, first=False)
             calls.append(
                 BoundCall(
                     "wayin",
-                    first,
-                    BoundStatus.INFEASIBLE if again else BoundStatus.FEASIBLE,
+                    item[1],
+                    BoundStatus.FEASIBLE,
                     way.seconds - t0,
-                    reason=f"placing it shuts in {', '.join(again)}"
-                    if again
-                    else f"placed before {', '.join(order)}, which would shut it in",
+                    reason=f"{first}: {width[first]} of {search.way_in.directions} directions free",
                 )
             )
-            if again:
-                late.append((verdict.score, first, verdict))
-            else:
-                yield (verdict.score, first, verdict)
-    if len(late) > 1:
-        t0 = way.seconds
-        width = {item[1]: way.free_directions(item[1][0], placed, first=False) for item in late}
-        late.sort(key=lambda item: width[item[1]])
-        words = ", ".join(f"{o[0]} {w}" for o, w in width.items())
-        calls.append(
-            BoundCall(
-                "wayin",
-                (),
-                BoundStatus.FEASIBLE,
-                way.seconds - t0,
-                reason=f"deferred orders by free directions of their first part: {words}",
-            )
+        return width[first]
+
+    def rescue(u: str, order: tuple[str, ...]) -> Candidate | None:
+        """The order that places ``u`` first, if P_stab lets it through."""
+        first = (u, *(e for e in order if e != u))[:n_h]
+        if first in known:
+            return known[first]
+        verdict = stab_bound(
+            StabProblem(ctx.design, placed, first, held, ctx.statics), search.stab, deadline
         )
-    yield from late
+        known[first] = (verdict.score, first, verdict)
+        return known[first] if verdict.feasible else None
+
+    late: list[Candidate] = []
+    for item in found:
+        if item[1] in tried:
+            continue
+        if not shuts(item[1]):
+            tried.add(item[1])
+            yield item
+            continue
+        now: list[Candidate] = []
+        for u in shuts(item[1]):
+            other = rescue(u, item[1])
+            if other is None or other[1] in tried:
+                continue
+            if not shuts(other[1]):
+                now.append(other)
+            elif set(item[1]) & set(shuts(other[1])):
+                now += sorted([item, other], key=narrow)  # they shut each other in
+            else:
+                late.append(other)
+        if item not in now:
+            late.append(item)
+        for c in now:
+            if c[1] not in tried:
+                tried.add(c[1])
+                yield c
+    for c in sorted(late, key=narrow) if len(late) > 1 else late:
+        if c[1] not in tried:
+            tried.add(c[1])
+            yield c
 
 
 def path_restart_config(config: PlannerConfig, restart: int) -> PlannerConfig:

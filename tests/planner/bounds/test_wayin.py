@@ -102,3 +102,43 @@ def test_the_search_tries_the_part_before_the_order_that_shuts_it_in(
     off = SearchConfig(stab=search.stab, way_in=WayInConfig(enabled=False))
     plain = [o for _, o, _ in _looking_ahead(ctx, lid_only, placed, frozenset(), 1, off, [], never)]
     assert plain == [("lid",)]
+
+
+@pytest.fixture(scope="module")
+def tube(tmp_path_factory: pytest.TempPathFactory) -> Design:
+    """Two 0.4 m blocks at the two closed ends of a tube 0.6 m square inside (0.1 m to
+    spare round them), each reached only along the tube, through the other's place."""
+    meshes = {
+        "a": box((0.4, 0.4, 0.4), (0.0, 0.0, 0.2)),
+        "b": box((0.4, 0.4, 0.4), (0.6, 0.0, 0.2)),
+        "side_n": box((1.6, 0.2, 0.5), (0.3, 0.4, 0.25)),
+        "side_s": box((1.6, 0.2, 0.5), (0.3, -0.4, 0.25)),
+        "end_w": box((0.2, 0.6, 0.5), (-0.4, 0.0, 0.25)),
+        "end_e": box((0.2, 0.6, 0.5), (1.0, 0.0, 0.25)),
+        "roof": box((1.6, 1.0, 0.1), (0.3, 0.0, 0.55)),
+        "far": box((0.4, 0.4, 0.4), (3.0, 0.0, 0.2)),
+    }
+    root: Path = tmp_path_factory.mktemp("tube")
+    return write_bundle(root, meshes, set(meshes) - {"roof"})
+
+
+def test_two_parts_that_shut_each_other_in_are_tried_at_once(tube: Design) -> None:
+    fleet = load_fleet(tube)
+    ws = Workspace(tube, fleet, Scene(tube, fleet))
+    way = WayIn(tube, ws.scene, ws.meshes)
+    walls = frozenset({"side_n", "side_s", "end_w", "end_e", "roof"})
+    assert way.free_directions("a", walls) > 0 and way.free_directions("b", walls) > 0
+    assert shut_in(way, walls, ("b",), {"a"}) == ("a",)
+    assert shut_in(way, walls, ("a",), {"b"}) == ("b",)
+    ctx = SearchContext(tube, domain_of(tube), ws, None, way)
+    search = SearchConfig(stab=StabConfig(check_statics=False))
+    found, _, _ = candidate_orders(ctx, walls, frozenset(), 1, search, Deadline.never())
+    by = {o[0]: item for item in found for o in [item[1]]}
+    assert set(by) == {"a", "b", "far"}
+    calls: list[BoundCall] = []
+    never = Deadline.never()
+    ranked = [by["a"], by["far"], by["b"]]
+    ahead = _looking_ahead(ctx, ranked, walls, frozenset(), 1, search, calls, never)
+    # Not held back behind "far" (waiting would help neither); equally narrow, so a first.
+    assert [o for _, o, _ in ahead] == [("a",), ("b",), ("far",)]
+    assert sum("directions free" in c.reason for c in calls) == 2
