@@ -48,10 +48,16 @@ VARIANTS: dict[str, tuple[tuple[str, Any], ...]] = {
     "no clearance curvature": (),
     "no lam_p": (),
     "no curvature + no lam_p + callback 1000": (),
+    "clearance curvature": (),
+    "8 faces per slot": (),
+    "6 faces per slot": (),
 }
 
 #: name → NlpConfig fields of a variant (the others keep the defaults).
 NLP: dict[str, dict[str, Any]] = {
+    "clearance curvature": {"collision_curvature": True},
+    "8 faces per slot": {"slot_faces": 8},
+    "6 faces per slot": {"slot_faces": 6},
     "no clearance curvature": {"collision_curvature": False},
     "no lam_p": {"solver_options": (("calc_lam_p", False),)},
     "no curvature + no lam_p + callback 1000": {

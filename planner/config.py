@@ -66,6 +66,11 @@ class NlpConfig:
     max_faces: int = 16
     """Face planes kept per obstacle and per carried element (the hull's largest faces)."""
 
+    slot_faces: int = 0
+    """Face planes of the obstacle kept in each (capsule, obstacle) slot: the ones the capsule
+    is farthest in front of in the guess (0: all ``max_faces``). Fewer planes give a smaller
+    lower bound on the distance — never a larger one — so the rows stay conservative."""
+
     max_vertices: int = 24
     """Hull vertices kept per obstacle and per carried element."""
 
@@ -110,11 +115,13 @@ class NlpConfig:
     fit_tolerance: float = 1e-4
     """The exact check accepts fitPose when position (m) and angle (rad) errors are below this."""
 
-    collision_curvature: bool = True
+    collision_curvature: bool = False
     """Give IPOPT the curvature of the robots' clearance rows (capsules against obstacles,
-    elements and each other) in the Hessian of the Lagrangian. False leaves it out: exact where
-    those inequalities are inactive, a Gauss–Newton linearisation where they bind, and most of
-    the Hessian's evaluation cost saved."""
+    elements and each other) in the Hessian of the Lagrangian. Left out (False), it is exact
+    where those inequalities are inactive and a Gauss–Newton linearisation where they bind, and
+    the Hessian costs 22k instructions instead of 748k (P_seq; P_pose 478 instead of 222k). Side
+    by side on the pavilion's first 60 parts (``bench/seq_options.py``): P_seq 77 against 129 ms
+    median, 24 against 27 iterations, all 60 feasible either way."""
 
     path_weight: float = 1.0
     """Weight of f_path, the squared joint steps between consecutive switching configurations."""

@@ -58,6 +58,7 @@ class NlpShape:
         robot_pairs: (crane capsule, mobile capsule) pairs per waypoint.
         element_capsules: robot capsules per waypoint and element present kept clear of it.
         steps_per_phase: waypoints per phase (1 for P_seq).
+        slot_faces: face planes of the obstacle in each (capsule, obstacle) slot (0: n_faces).
     """
 
     kind: BoundKind
@@ -69,6 +70,7 @@ class NlpShape:
     robot_pairs: int
     element_capsules: int
     steps_per_phase: int = 1
+    slot_faces: int = 0
 
 
 @dataclass(frozen=True)
@@ -294,6 +296,7 @@ def build_construction_nlp(fleet: Fleet, shape: NlpShape, cfg: NlpConfig) -> Con
     idle = idle_waypoints(shape, crane.name, mobile.name)
     kb = KomoBuilder(agents, len(waypoints) // shape.steps_per_phase, shape.steps_per_phase, idle)
     F, V, n = shape.n_faces, shape.n_vertices, shape.n_elements
+    FS = slot_faces(shape)
     SE, SR, SC = shape.element_slots, shape.robot_pairs, shape.element_capsules
     k = cfg.smooth_k
     margin = cfg.margin
@@ -386,13 +389,13 @@ def build_construction_nlp(fleet: Fleet, shape: NlpShape, cfg: NlpConfig) -> Con
         for name in sorted(active):
             S = slots[name]
             sel = kb.parameter(f"pairs/{name}/{t}/sel", (len(caps[name]), S))
-            planes = kb.parameter(f"pairs/{name}/{t}/planes", (S * F, 4))
+            planes = kb.parameter(f"pairs/{name}/{t}/planes", (S * FS, 4))
             bias = kb.parameter(f"pairs/{name}/{t}/bias", (S, 1))
             need = kb.parameter(f"pairs/{name}/{t}/need", (S, 1))
             As, Bs = ends[name][0] @ sel, ends[name][1] @ sel
             rows = []
             for s_ in range(S):
-                P_s = planes[s_ * F : (s_ + 1) * F, :]
+                P_s = planes[s_ * FS : (s_ + 1) * FS, :]
                 cl = ft.capsule_clearance(As[:, s_], Bs[:, s_], P_s, k, bias[s_])
                 rows.append(cl - need[s_])
             kb.constrain(f"clear/{name}/{t}", ca.vertcat(*rows), curvature=curved)
@@ -521,6 +524,11 @@ def build_construction_nlp(fleet: Fleet, shape: NlpShape, cfg: NlpConfig) -> Con
     outs += [ca.vertcat(*geo_caps[nm]) for nm in robots]
     geometry = ca.Function("geometry", [kb.x_vector(), kb.p_vector()], outs)
     return ConstructionNlp(shape, fleet, komo, waypoints, caps, geometry, idle)
+
+
+def slot_faces(shape: NlpShape) -> int:
+    """Face planes per (capsule, obstacle) slot."""
+    return min(shape.slot_faces, shape.n_faces) if shape.slot_faces else shape.n_faces
 
 
 def pair_slots(shape: NlpShape, n_capsules: int) -> int:

@@ -27,6 +27,7 @@ from planner.nlp.construction import (
     NlpShape,
     Waypoint,
     pair_slots,
+    slot_faces,
 )
 from planner.nlp.guess import construction_guess
 from planner.nlp.instance import (
@@ -113,11 +114,6 @@ class ConstructionTask:
     place_hint: Mapping[str, Array] | None = None
 
 
-def _box_gap(a: Array, b: Array) -> float:
-    gap = np.maximum(0.0, np.maximum(a[0] - b[1], b[0] - a[1]))
-    return float(np.linalg.norm(gap))
-
-
 def _capsule_bound(a: Array, b: Array, planes: Array) -> float:
     """max_i min(n_i·a - d_i, n_i·b - d_i): a lower bound on a segment's distance to a polytope."""
     va = planes[:, :3] @ a - planes[:, 3]
@@ -134,21 +130,38 @@ def _nearest_pairs(
     forced: set[tuple[str, str]],
 ) -> list[tuple[int, Polytope]]:
     """The ``count`` (capsule, obstacle) pairs nearest to each other, forced pairs first."""
-    lo = (ends.min(axis=1) - np.array([c.radius for c in caps])[:, None]).min(axis=0) - radius
-    hi = (ends.max(axis=1) + np.array([c.radius for c in caps])[:, None]).max(axis=0) + radius
+    if not pool:
+        return []
+    radii = np.array([c.radius for c in caps])
+    lo = (ends.min(axis=1) - radii[:, None]).min(axis=0) - radius
+    hi = (ends.max(axis=1) + radii[:, None]).max(axis=0) + radius
+    boxes = np.stack([ob.box for ob in pool])
+    near = np.all(boxes[:, 0] <= hi, axis=1) & np.all(boxes[:, 1] >= lo, axis=1)
+    wanted = {o for _, o in forced}
+    shapes = [c.shape for c in caps]
     scored = []
-    for ob in pool:
-        outside = np.any(ob.box[0] > hi) or np.any(ob.box[1] < lo)
-        if outside and not any(o == ob.name for _, o in forced):
-            continue
-        for i, c in enumerate(caps):
-            gap = _capsule_bound(ends[i, 0], ends[i, 1], ob.planes) - c.radius
-            if (c.shape, ob.name) in forced:
+    for k in np.flatnonzero(near | np.array([ob.name in wanted for ob in pool])):
+        ob = pool[int(k)]
+        # Every capsule's bound at once: (m, f) plane values of both ends, min, then max.
+        va = ends[:, 0] @ ob.planes[:, :3].T - ob.planes[:, 3]
+        vb = ends[:, 1] @ ob.planes[:, :3].T - ob.planes[:, 3]
+        gaps = np.max(np.minimum(va, vb), axis=1) - radii
+        for i, gap in enumerate(gaps):
+            if (shapes[i], ob.name) in forced:
                 scored.append((-np.inf, i, ob))
             elif gap <= radius:
-                scored.append((gap, i, ob))
+                scored.append((float(gap), i, ob))
     scored.sort(key=lambda s: (s[0], s[1], s[2].name))
     return [(i, ob) for _, i, ob in scored[:count]]
+
+
+def facing_planes(planes: Array, ends: Array, count: int) -> Array:
+    """The ``count`` planes (n, d) of a polytope a segment (its two ends) is farthest in front
+    of: the ones its distance bound max_i min(n_i·a - d_i, n_i·b - d_i) is taken over."""
+    if len(planes) <= count:
+        return planes
+    values = np.min(ends @ planes[:, :3].T - planes[:, 3], axis=0)
+    return planes[np.sort(np.argsort(-values, kind="stable")[:count])]
 
 
 def _robot_pairs(
@@ -184,13 +197,19 @@ def _select(
     boxes: Sequence[Array], pool: Sequence[Polytope], radius: float, count: int, forced: set[str]
 ) -> list[Polytope]:
     """The ``count`` obstacles of ``pool`` nearest to the boxes (within radius), forced first."""
+    if not pool:
+        return []
+    B = np.stack([ob.box for ob in pool])  # (n, 2, 3)
+    gap = np.full(len(pool), np.inf)
+    for b in boxes:
+        d = np.maximum(0.0, np.maximum(b[0] - B[:, 1], B[:, 0] - b[1]))
+        gap = np.minimum(gap, np.linalg.norm(d, axis=1))
     scored = []
-    for ob in pool:
-        gap = min(_box_gap(b, ob.box) for b in boxes)
+    for k, ob in enumerate(pool):
         if ob.name in forced:
             scored.append((-1.0, ob.name, ob))
-        elif gap <= radius:
-            scored.append((gap, ob.name, ob))
+        elif gap[k] <= radius:
+            scored.append((float(gap[k]), ob.name, ob))
     scored.sort(key=lambda s: (s[0], s[1]))
     return [s[2] for s in scored[:count]]
 
@@ -341,14 +360,16 @@ class ConstructionAttempt:
                 S = pair_slots(shape, len(caps))
                 pairs = _nearest_pairs(caps, ends, pool, radius, S, forced.get((t, name), set()))
                 sel = np.zeros((len(caps), S))
-                planes = np.zeros((S * shape.n_faces, 4))
+                FS = slot_faces(shape)
+                planes = np.zeros((S * FS, 4))
                 planes[:, 3] = -PAD
                 bias = np.zeros((S, 1))
                 need = np.zeros((S, 1))
                 for s_, (ci, ob) in enumerate(pairs):
                     sel[ci, s_] = 1.0
-                    P, b = pad_planes(ob.planes, shape.n_faces, cfg.smooth_k)
-                    planes[s_ * shape.n_faces : (s_ + 1) * shape.n_faces] = P
+                    used = facing_planes(ob.planes[: shape.n_faces], ends[ci], FS)
+                    P, b = pad_planes(used, FS, cfg.smooth_k)
+                    planes[s_ * FS : (s_ + 1) * FS] = P
                     bias[s_, 0] = b
                     need[s_, 0] = caps[ci].radius + cfg.margin
                 values[f"pairs/{name}/{t}/sel"] = sel

@@ -62,6 +62,7 @@ class Workspace:
             cfg.element_slots,
             cfg.robot_pairs,
             cfg.element_capsules,
+            slot_faces=cfg.slot_faces,
         )
 
     def construction(self, shape: NlpShape, cfg: NlpConfig) -> ConstructionNlp:
