@@ -45,10 +45,9 @@ VARIANTS: dict[str, tuple[tuple[str, Any], ...]] = {
     "MUMPS without scaling": (("mumps_permuting_scaling", 0), ("mumps_scaling", 0)),
     "tol 1e-2": (("tol", 1e-2), ("acceptable_tol", 1e-2)),
     "2 BLAS threads": (),
-    "no clearance curvature": (),
-    "no lam_p": (),
-    "no curvature + no lam_p + callback 1000": (),
     "clearance curvature": (),
+    "no lam_p": (),
+    "no lam_p + callback 1000": (),
     "8 faces per slot": (),
     "6 faces per slot": (),
 }
@@ -58,10 +57,8 @@ NLP: dict[str, dict[str, Any]] = {
     "clearance curvature": {"collision_curvature": True},
     "8 faces per slot": {"slot_faces": 8},
     "6 faces per slot": {"slot_faces": 6},
-    "no clearance curvature": {"collision_curvature": False},
     "no lam_p": {"solver_options": (("calc_lam_p", False),)},
-    "no curvature + no lam_p + callback 1000": {
-        "collision_curvature": False,
+    "no lam_p + callback 1000": {
         "solver_options": (("calc_lam_p", False), ("iteration_callback_step", 1000)),
     },
 }

@@ -329,7 +329,7 @@ def _looking_ahead(
         yield from found
         return
     unplaced = frozenset(ctx.domain.elements) - placed
-    known = {order: item for item in found for order in [item[1]]}
+    known = {item[1]: item for item in found}
     shut: dict[tuple[str, ...], tuple[str, ...]] = {}
     width: dict[str, int] = {}
     tried: set[tuple[str, ...]] = set()
