@@ -354,7 +354,7 @@ def _looking_ahead(
                     item[1],
                     BoundStatus.FEASIBLE,
                     way.seconds - t0,
-                    reason=f"{first}: {width[first]} of {search.way_in.directions} directions free",
+                    reason=f"{first}: {width[first]} of {way.config.directions} directions free",
                 )
             )
         return width[first]
@@ -362,13 +362,12 @@ def _looking_ahead(
     def rescue(u: str, order: tuple[str, ...]) -> Candidate | None:
         """The order that places ``u`` first, if P_stab lets it through."""
         first = (u, *(e for e in order if e != u))[:n_h]
-        if first in known:
-            return known[first]
-        verdict = stab_bound(
-            StabProblem(ctx.design, placed, first, held, ctx.statics), search.stab, deadline
-        )
-        known[first] = (verdict.score, first, verdict)
-        return known[first] if verdict.feasible else None
+        if first not in known:
+            verdict = stab_bound(
+                StabProblem(ctx.design, placed, first, held, ctx.statics), search.stab, deadline
+            )
+            known[first] = (verdict.score, first, verdict)
+        return known[first] if known[first][2].feasible else None
 
     late: list[Candidate] = []
     for item in found:
