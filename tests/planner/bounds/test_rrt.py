@@ -102,7 +102,8 @@ def test_shortcuts_go_straight_to_the_farthest_vertex_in_sight() -> None:
 
 def _door(root: Path) -> Design:
     """A 0.6 m block to place at the origin; a wall of two placed elements at y = -4.5 with a
-    1.6 m door 3 m east of the straight way north."""
+    1.8 m door 3 m east of the straight way north (the east element is 2 m long: the way
+    round its end is open too)."""
     meshes = {
         "target": box((0.6, 0.6, 0.4), (0.0, 0.0, 0.2)),
         "wall_w": box((7.0, 0.3, 1.0), (-1.5, -4.5, 0.5)),
@@ -159,7 +160,9 @@ def test_p_full_is_trapped_behind_the_wall_and_the_rrt_branch_finds_the_door(
     assert paths.phases[2].method in ("smooth", "rrt")
     assert paths.rrt_steps == (0,)
 
-    # The path goes through the door: where the base crosses the wall line, x is in the door.
+    # The path goes through a gap: where the base crosses the wall line once, it is clear of
+    # both walls by the base's half-width — through the door, or round the short east wall's
+    # end (RRT-Connect took either, by the state of OMPL's process-wide generator).
     q = paths.phases[2].path.q
     assert q is not None
     xy = q["mobile"][:, :2]
@@ -168,7 +171,10 @@ def test_p_full_is_trapped_behind_the_wall_and_the_rrt_branch_finds_the_door(
         for a, b in itertools.pairwise(xy)
         if (a[1] + 4.5) * (b[1] + 4.5) < 0
     ]
-    assert len(crossings) == 1 and 2.2 < crossings[0][0] < 3.8
+    assert len(crossings) == 1
+    x = float(crossings[0][0])
+    walls = [design.element(w).aabb_world[:, 0] for w in WALLS]
+    assert all(x < lo - 0.2 or x > hi + 0.2 for lo, hi in walls), (x, walls)
 
     # ... and the smoothed plan replays with the exact meshes without a violation.
     plan = make_plan(design, problem.fleet, to_plan_steps(paths, extra_timings=[seq]))
