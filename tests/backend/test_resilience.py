@@ -2,8 +2,9 @@
 
 Each job must finish with every step stored exactly once, and the run after the crash must
 continue from the stored steps rather than plan them again. The jobs run the real engine
-(``paths: false``) on a stack of eight stone blocks: about a second per block on a loaded
-machine, time enough to kill the planning mid-job.
+(``paths: false``) on a stack of sixteen stone blocks: a few tenths of a second per block
+since P_seq got twice as fast (a stack of eight was done before the kill in a CI run), time
+enough to kill the planning mid-job.
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ from backend_helpers import (
     wait_job,
 )
 
-ELEMENTS = 8
+ELEMENTS = 16
 NAMES = {f"s{i}" for i in range(ELEMENTS)}
 #: Seconds to wait for a real job on a loaded machine (two child start-ups included).
 TIMEOUT = 240
