@@ -1,7 +1,8 @@
 """Checkpoints of a planning run: the run's events as JSON lines, and the partial plan in them.
 
 After every solved subgoal the run has emitted its steps (``subgoal_solved``) and, for elements
-it had to set aside, their diagnoses (``set_aside``). Appending those events to a file (one
+it had to set aside, their diagnoses (``set_aside``); where it went back, the steps it undid
+(``backtrack``). Appending those events to a file (one
 JSON object per line, flushed and synced) is enough to resume the run exactly: the partial plan
 rebuilt by :func:`partial_plan` carries the placed steps, the horizon history and the failures,
 and the horizon loop continues from it with the same seeds.
@@ -15,7 +16,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from planner.plan import Failure, Plan, PlanStep, PlanSummary, bound_seconds
+from planner.plan import Backtrack, Failure, Plan, PlanStep, PlanSummary, bound_seconds
 
 
 class CheckpointWriter:
@@ -34,7 +35,7 @@ class CheckpointWriter:
 
     def __call__(self, event: dict[str, Any]) -> None:
         """Record an event that a resume needs (others are skipped)."""
-        if event["type"] not in ("subgoal_solved", "set_aside", "retry"):
+        if event["type"] not in ("subgoal_solved", "set_aside", "retry", "backtrack", "resumed"):
             return
         with self.path.open("a") as fh:
             fh.write(json.dumps(event) + "\n")
@@ -60,6 +61,7 @@ def partial_plan(events: Iterable[dict[str, Any]]) -> Plan:
     horizon: list[int] = []
     failures: list[Failure] = []
     retries: dict[str, int] = {}
+    backtracks: list[Backtrack] = []
     elapsed = 0.0
     for e in events:
         elapsed = max(elapsed, float(e.get("elapsed", 0.0)))
@@ -75,6 +77,15 @@ def partial_plan(events: Iterable[dict[str, Any]]) -> Plan:
             for element in again:
                 retries[element] = retries.get(element, 0) + 1
             failures = [f for f in failures if f.element not in again and f.bound != "stab"]
+        elif e["type"] == "resumed":  # a resumed run's state carried over from its checkpoint
+            retries = {str(k): int(v) for k, v in e.get("retries", {}).items()}
+            backtracks = [Backtrack.model_validate(b) for b in e.get("backtracks", [])]
+        elif e["type"] == "backtrack":  # the run went back: the steps from `keep` on are undone
+            back = Backtrack.model_validate({k: e[k] for k in Backtrack.model_fields if k in e})
+            backtracks.append(back)
+            steps = steps[: back.keep]
+            horizon = horizon[: len({s.subgoal for s in steps})]
+            failures = [f for f in failures if f.element not in back.elements]
     summary = PlanSummary(
         parts_total=0,
         parts_placed=len(steps),
@@ -85,6 +96,7 @@ def partial_plan(events: Iterable[dict[str, Any]]) -> Plan:
         failures=failures,
         horizon=horizon,
         retries=retries,
+        backtracks=backtracks,
     )
     return Plan(
         design_name=header.get("design_name", ""),

@@ -166,6 +166,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
         failures = [f.model_dump() for f in resume.summary.failures]
         elapsed = resume.summary.planning_seconds
         checkpoint({"type": "set_aside", "failures": failures, "elapsed": elapsed})
+        backtracks = [b.model_dump() for b in resume.summary.backtracks]
+        checkpoint({"type": "resumed", "retries": resume.summary.retries, "backtracks": backtracks})
 
     def on_event(event: dict[str, Any]) -> None:
         checkpoint(event)
@@ -174,6 +176,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
             bar("placed", int(event["parts_placed"]), total)
         if kind == "subgoal_failed":
             print(f"subgoal {event['subgoal']} failed: {event['reason']}", file=sys.stderr)
+        elif kind == "backtrack":
+            print(f"going back {event['undone']} steps: {event['reason']}", file=sys.stderr)
 
     # Ctrl-C (or SIGTERM) stops the run within about a second through its cancel token, and
     # the plan placed so far is written (and the checkpoint kept, for --resume); a second

@@ -8,6 +8,12 @@ successes. When a subgoal fails at n_h = 1, the elements it tried are set aside 
 diagnosis (which bound, why) and the run goes on with the rest where that is physically
 possible; it stops with the diagnosis when nothing that remains can be placed.
 
+When an element's motion fails and the look-ahead finds it all but shut in (fewer than
+:attr:`~planner.bounds.wayin.WayInConfig.narrow` ways in), and a placement of the last few
+steps did that, the run goes back (:func:`going_back`): it undoes the steps from that placement
+on and places the element first. Each element once; the ``backtrack`` event says which steps
+went and why.
+
 After each solved subgoal the plan so far is a checkpoint: a run resumed from it
 (:func:`plan_design` with ``resume``) continues exactly where it stood, because each subgoal's
 restarts are seeded by its index.
@@ -17,7 +23,7 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -30,7 +36,7 @@ from planner.config import PlannerConfig
 from planner.design import Design
 from planner.logic import domain_of
 from planner.nlp.workspace import Workspace
-from planner.plan import Failure, Plan, PlanStep, PlanSummary, bound_seconds
+from planner.plan import Backtrack, Failure, Plan, PlanStep, PlanSummary, bound_seconds
 from planner.problem import make_problem
 from planner.search import PathPlanner, SearchConfig, SearchContext, SubgoalResult, solve_subgoal
 from planner.stability import StaticsModel
@@ -52,12 +58,16 @@ class HorizonConfig:
         t_total: budget of the whole run, s (inf: none).
         paths: plan the motions between switches (P_full / P_RRT) — False keeps P_seq's
             switching configurations only.
+        backtracks: how often the run may go back (:func:`going_back`; 0: never).
+        backtrack_depth: how many steps back it may go at most.
     """
 
     n_max: int = 1
     t_subgoal: float = 60.0
     t_total: float = float("inf")
     paths: bool = True
+    backtracks: int = 8
+    backtrack_depth: int = 20
 
 
 @dataclass
@@ -72,18 +82,29 @@ class _Run:
     streak: int = 0
     subgoal: int = 0
     retries: dict[str, int] = field(default_factory=dict)
+    backtracks: list[Backtrack] = field(default_factory=list)
 
 
 def _resume(run: _Run, plan: Plan, fleet_home: Mapping[str, np.ndarray]) -> None:
-    run.steps = list(plan.steps)
-    run.placed = {s.element for s in plan.steps}
-    run.held = {p for s in plan.steps for p in s.support_parts}
     run.skipped = {f.element: f for f in plan.summary.failures}
     run.retries = dict(plan.summary.retries)
+    run.backtracks = list(plan.summary.backtracks)
     run.horizon = list(plan.summary.horizon)
-    run.subgoal = (max(s.subgoal for s in plan.steps) + 1) if plan.steps else 0
+    _rewind(run, plan.steps, fleet_home)
+
+
+def _rewind(run: _Run, steps: Sequence[PlanStep], fleet_home: Mapping[str, np.ndarray]) -> None:
+    """Set the run's state to where it stood after ``steps`` (a resumed run, or one that goes
+    back): what is placed and held, the next subgoal's index (its seed), n_h, and the robots'
+    configurations at the end of the last step that moved them."""
+    run.steps = list(steps)
+    run.placed = {s.element for s in steps}
+    run.held = {p for s in steps for p in s.support_parts}
+    run.subgoal = (max(s.subgoal for s in steps) + 1) if steps else 0
+    run.horizon = run.horizon[: len({s.subgoal for s in steps})]
+    run.streak = 0
     run.start = {k: np.asarray(v, dtype=float) for k, v in fleet_home.items()}
-    for step in reversed(plan.steps):  # the last configuration of each agent
+    for step in reversed(steps):  # the last configuration of each agent
         for tr in step.trajectories:
             if tr.agent in run.start and tr.q:
                 run.start[tr.agent] = np.asarray(tr.q[-1], dtype=float)
@@ -161,8 +182,10 @@ def plan_design(
             paths=paths if horizon.paths else None,
             seed=run.subgoal,
             demoted=demoted(run.steps, run.subgoal),
+            urgent=urgent(run.steps, run.backtracks, run.skipped),
         )
         seconds = time.perf_counter() - t0
+        tried_on = len(run.steps)
         if result.feasible:
             steps = _steps(ctx, run, result, workspace)
             run.steps += steps
@@ -187,6 +210,9 @@ def plan_design(
                 run.n_h += 1
                 run.streak = 0
                 emit({"type": "horizon", "n_h": run.n_h, "why": "two subgoals in a row solved"})
+            _go_back(
+                ctx, run, result, tried_on, horizon, workspace, emit, t_start, previous_seconds
+            )
             continue
         emit(
             {
@@ -200,6 +226,10 @@ def plan_design(
         if overall.expired():
             status = "cancelled" if overall.cancelled else "partial"
             break
+        if _go_back(
+            ctx, run, result, tried_on, horizon, workspace, emit, t_start, previous_seconds
+        ):
+            continue
         run.streak = 0
         if run.n_h > 1:
             run.n_h -= 1
@@ -230,6 +260,107 @@ def plan_design(
     )
     emit({"type": "finished", "status": status, "parts_placed": len(run.placed)})
     return plan
+
+
+def going_back(
+    ctx: SearchContext,
+    steps: Sequence[PlanStep],
+    tried_on: int,
+    result: SubgoalResult,
+    done: Collection[str],
+    depth: int,
+) -> Backtrack | None:
+    """Where to go back to, if anywhere, after a subgoal tried on the first ``tried_on`` steps.
+
+    An element whose motion failed (P_pose, P_seq or the paths) is all but shut in when fewer
+    than :attr:`~planner.bounds.wayin.WayInConfig.narrow` directions are a way in for it; the
+    run goes back to just before the placement among the last ``depth`` steps that left it so,
+    to the start of that step's subgoal (a failure with ways in left is not the structure's
+    doing: the element waits, see :func:`demoted`). ``done``: elements gone back for before."""
+    way = ctx.way
+    if way is None:
+        return None
+    narrow = way.config.narrow
+    order = [s.element for s in steps[:tried_on]]
+    keep: dict[str, int] = {}
+    for u, (bound, _reason) in sorted(result.failed.items()):
+        if bound not in ("pose", "seq", "paths") or u in done or u in order:
+            continue
+        if way.free_directions(u, order, limit=narrow) >= narrow:
+            continue
+        for k in range(tried_on - 1, max(-1, tried_on - 1 - depth), -1):
+            if (
+                way.near([order[k]], [u])
+                and way.free_directions(u, order[:k], limit=narrow) >= narrow
+            ):
+                keep[u] = k
+                break
+    if not keep:
+        return None
+    k = min(keep.values())
+    while 0 < k < len(steps) and steps[k].subgoal == steps[k - 1].subgoal:
+        k -= 1
+    elements = sorted(keep)
+    culprits = ", ".join(f"{u} (after {order[keep[u]]}, step {keep[u]})" for u in elements)
+    return Backtrack(
+        keep=k,
+        undone=len(steps) - k,
+        elements=elements,
+        reason=f"no way in left and its motion failed: {culprits}; placing it first from step {k}",
+    )
+
+
+def urgent(
+    steps: Sequence[PlanStep], backtracks: Sequence[Backtrack], skipped: Collection[str]
+) -> frozenset[str]:
+    """The elements the run went back for that still wait to be tried first: not placed, not
+    set aside, and no geometric bound failed on them since."""
+    placed = {s.element for s in steps}
+    out: set[str] = set()
+    for b in backtracks:
+        since = {
+            e
+            for s in steps[b.keep :]
+            for t in s.timings
+            if t.bound in _DEMOTING_BOUNDS and t.outcome != "feasible"
+            for e in t.candidate
+        }
+        out.update(e for e in b.elements if e not in placed and e not in skipped and e not in since)
+    return frozenset(out)
+
+
+def _go_back(
+    ctx: SearchContext,
+    run: _Run,
+    result: SubgoalResult,
+    tried_on: int,
+    horizon: HorizonConfig,
+    workspace: Workspace,
+    emit: Callable[[Event], None],
+    t_start: float,
+    previous_seconds: float,
+) -> bool:
+    """Go back if :func:`going_back` says so (within the run's allowance); True if it did."""
+    if len(run.backtracks) >= horizon.backtracks:
+        return False
+    done = {e for b in run.backtracks for e in b.elements}
+    back = going_back(ctx, run.steps, tried_on, result, done, horizon.backtrack_depth)
+    if back is None:
+        return False
+    log.info("going back %d steps: %s", back.undone, back.reason)
+    run.backtracks.append(back)
+    for e in back.elements:
+        run.skipped.pop(e, None)
+    _rewind(run, run.steps[: back.keep], workspace.fleet.home())
+    emit(
+        {
+            "type": "backtrack",
+            **back.model_dump(),
+            "parts_placed": len(run.placed),
+            "elapsed": previous_seconds + time.perf_counter() - t_start,
+        }
+    )
+    return True
 
 
 #: How often an element set aside by a geometric bound is tried again once the rest is done
@@ -393,6 +524,7 @@ def _plan(
         failures=list(run.skipped.values()),
         horizon=run.horizon,
         retries=run.retries,
+        backtracks=run.backtracks,
     )
     return Plan(
         design_name=design.name,

@@ -108,6 +108,16 @@ class Failure(_Model):
     reason: str = Field(description="Out of reach, no stable order, no path within budget, …")
 
 
+class Backtrack(_Model):
+    """The run went back: the steps from ``keep`` on were undone, so that ``elements`` (each
+    left without a way in by a placement among them, its motion failed) are placed first."""
+
+    keep: int = Field(description="Steps kept: the run went on from the first keep steps.")
+    undone: int = Field(description="Steps undone.")
+    elements: list[str]
+    reason: str = ""
+
+
 class PlanSummary(_Model):
     """Totals of the run (Table III of the paper)."""
 
@@ -126,6 +136,9 @@ class PlanSummary(_Model):
     horizon: list[int] = Field(default_factory=list, description="n_h used by each subgoal.")
     retries: dict[str, int] = Field(
         default_factory=dict, description="Elements set aside and tried again, and how often."
+    )
+    backtracks: list[Backtrack] = Field(
+        default_factory=list, description="Where the run went back, and for which elements."
     )
 
 

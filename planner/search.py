@@ -181,6 +181,7 @@ def solve_subgoal(
     paths: PathPlanner | None = None,
     seed: int = 0,
     demoted: frozenset[str] = frozenset(),
+    urgent: frozenset[str] = frozenset(),
 ) -> SubgoalResult:
     """Solve one subgoal: place n_h more elements onto ``placed``; never raises for planning
     failures. ``seed`` seeds the restarts, so that a resumed run repeats a subgoal exactly.
@@ -188,7 +189,11 @@ def solve_subgoal(
     Orders that place an element of ``demoted`` (its motions failed in a recent subgoal, see
     :func:`planner.horizon.demoted`) are tried after the others, in their P_stab order: the
     best-scored candidate whose paths cannot be found would otherwise cost every subgoal the
-    same failed P_full and P_RRT before the next candidate runs."""
+    same failed P_full and P_RRT before the next candidate runs.
+
+    Orders that place an element of ``urgent`` first (the run went back to place it, see
+    :func:`planner.horizon.going_back`) are tried before all others, demoted or not, and
+    without the look-ahead's deferral; when B' holds none, the order is scored on its own."""
     calls: list[BoundCall] = []
     found, stab_seconds, rejected = candidate_orders(ctx, placed, held, n_h, search, deadline)
     calls.append(
@@ -222,7 +227,13 @@ def solve_subgoal(
     failed: dict[str, tuple[str, str]] = {}
     if demoted:
         found = sorted(found, key=lambda item: any(e in demoted for e in item[1]))
-    orders = _looking_ahead(ctx, found, placed, held, n_h, search, calls, deadline)
+    first: list[Candidate] = []
+    if urgent:
+        first = _urgent_orders(ctx, found, placed, held, n_h, urgent, search, deadline)
+        found = [item for item in found if item[1] not in {c[1] for c in first}]
+    orders = itertools.chain(
+        first, _looking_ahead(ctx, found, placed, held, n_h, search, calls, deadline)
+    )
     for _score, order, verdict in itertools.islice(orders, search.max_attempts):
         if deadline.expired():
             break
@@ -305,6 +316,32 @@ def solve_subgoal(
 Candidate = tuple[float, tuple[str, ...], StabResult]
 
 
+def _urgent_orders(
+    ctx: SearchContext,
+    found: list[Candidate],
+    placed: frozenset[str],
+    held: frozenset[str],
+    n_h: int,
+    urgent: frozenset[str],
+    search: SearchConfig,
+    deadline: Deadline,
+) -> list[Candidate]:
+    """The orders that place an urgent element first, best first: B''s own, or else the best
+    order with that element moved to the front, if P_stab lets it through."""
+    out: list[Candidate] = []
+    for u in sorted(urgent):
+        mine = [item for item in found if item[1][0] == u]
+        if not mine:
+            rest = [e for e in found[0][1] if e != u] if found else []
+            order = (u, *rest)[:n_h]
+            verdict = stab_bound(
+                StabProblem(ctx.design, placed, order, held, ctx.statics), search.stab, deadline
+            )
+            mine = [(verdict.score, order, verdict)] if verdict.feasible else []
+        out += mine[:1]
+    return sorted(out, key=lambda item: item[0])
+
+
 def _looking_ahead(
     ctx: SearchContext,
     found: list[Candidate],
@@ -347,7 +384,7 @@ def _looking_ahead(
         first = item[1][0]
         if first not in width:
             t0 = way.seconds
-            width[first] = way.free_directions(first, placed, first=False)
+            width[first] = way.free_directions(first, placed, limit=None)
             calls.append(
                 BoundCall(
                     "wayin",

@@ -52,12 +52,17 @@ class WayInConfig:
         distance: how far (m) the part must travel clear: beyond its neighbours' thickness and
             the gripper's reach past it, short of parts across the shell.
         step: spacing (m) of the tested poses along a direction (twice the element tolerance).
+        narrow: a part with fewer free directions than this is as good as shut in: when its
+            motion then fails, the run goes back to before the placement that left it so
+            (:func:`planner.horizon.going_back`). On the pavilion, parts left 1 of 100 found no
+            place motion (RRT-Connect, 60 s), and were placed from where they had 7 to 29.
     """
 
     enabled: bool = True
     directions: int = 100
     distance: float = 0.3
     step: float = 0.01
+    narrow: int = 5
 
 
 def sphere_directions(n: int) -> Array:
@@ -106,9 +111,9 @@ class WayIn:
                     return False
         return True
 
-    def free_directions(self, eid: str, placed: Iterable[str], *, first: bool = True) -> int:
-        """How many of the directions are a way in for ``eid`` with ``placed`` standing
-        (with ``first``: 1 as soon as one is, 0 when none)."""
+    def free_directions(self, eid: str, placed: Iterable[str], *, limit: int | None = 1) -> int:
+        """How many of the directions are a way in for ``eid`` with ``placed`` standing,
+        counted up to ``limit`` (the default: 1 as soon as one is, 0 when none; None: all)."""
         t0 = time.perf_counter()
         self.scene.sync(placed)
         T0 = self.design.element(eid).T_world_element
@@ -118,7 +123,7 @@ class WayIn:
             if self._clear(eid, T0, self._dirs[j]):
                 self._last[eid] = int(j)
                 count += 1
-                if first:
+                if limit is not None and count >= limit:
                     break
         self.seconds += time.perf_counter() - t0
         return count

@@ -41,3 +41,26 @@ def tower(tmp_path_factory: pytest.TempPathFactory) -> Design:
     }
     (root / "design.json").write_text(json.dumps(doc))
     return _tower(root)
+
+
+#: The walls of the :func:`well` fixture.
+WALLS = frozenset({"wall_n", "wall_s", "wall_e", "wall_w"})
+
+
+@pytest.fixture(scope="module")
+def well(tmp_path_factory: pytest.TempPathFactory) -> Design:
+    """A 0.4 m block on the ground in a well 0.6 m wide and deep (four walls 0.1 m from it), a
+    lid on the walls above it, and a free block far off."""
+    meshes = {
+        "block": box((0.4, 0.4, 0.4), (0.0, 0.0, 0.2)),
+        "wall_n": box((1.0, 0.2, 0.6), (0.0, 0.4, 0.3)),
+        "wall_s": box((1.0, 0.2, 0.6), (0.0, -0.4, 0.3)),
+        "wall_e": box((0.2, 0.6, 0.6), (0.4, 0.0, 0.3)),
+        "wall_w": box((0.2, 0.6, 0.6), (-0.4, 0.0, 0.3)),
+        "lid": box((1.0, 1.0, 0.1), (0.0, 0.0, 0.65)),
+        "far": box((0.4, 0.4, 0.4), (3.0, 0.0, 0.2)),
+    }
+    from tests.planner.bounds.conftest import write_bundle
+
+    root: Path = tmp_path_factory.mktemp("well")
+    return write_bundle(root, meshes, {"block", "far", *WALLS})

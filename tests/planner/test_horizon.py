@@ -2,17 +2,31 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
 from helpers import box
 
 from planner import Design, load_design
-from planner.bounds.base import CancelToken, Deadline
+from planner.bounds.base import BoundStatus, CancelToken, Deadline
+from planner.bounds.stab import StabConfig
+from planner.bounds.wayin import WayIn, WayInConfig
 from planner.config import PlannerConfig
-from planner.horizon import HorizonConfig, plan_design
-from planner.plan import Plan
-from planner.search import SearchConfig
+from planner.horizon import HorizonConfig, going_back, plan_design, urgent
+from planner.logic import domain_of
+from planner.nlp.workspace import Workspace
+from planner.plan import Backtrack, BoundTiming, Plan, PlanStep
+from planner.robots import load_fleet
+from planner.scene import Scene
+from planner.search import (
+    SearchConfig,
+    SearchContext,
+    SubgoalResult,
+    _urgent_orders,
+    candidate_orders,
+)
+from tests.planner.conftest import WALLS
 
 HORIZON = HorizonConfig(paths=False, t_subgoal=40.0)
 
@@ -140,3 +154,106 @@ def test_a_plan_with_paths_embeds_its_robots_and_replays_without_violations(
         assert max(t.t[-1] for t in step.trajectories) == pytest.approx(step.duration)
     report = verify_plan(plan, tower)
     assert report.ok, report.violations[:3]
+
+
+def _steps_of(*groups: tuple[str, ...]) -> list[PlanStep]:
+    """Steps placing the groups' elements in turn, one subgoal per group."""
+    out: list[PlanStep] = []
+    for g, group in enumerate(groups):
+        out += [PlanStep(order=len(out) + i, subgoal=g, element=e) for i, e in enumerate(group)]
+    return out
+
+
+def _failed(element: str, bound: str) -> SubgoalResult:
+    return SubgoalResult(
+        BoundStatus.INFEASIBLE, (), None, None, None, (), 1, failed={element: (bound, "no path")}
+    )
+
+
+@pytest.fixture(scope="module")
+def well_ctx(well: Design) -> SearchContext:
+    fleet = load_fleet(well)
+    ws = Workspace(well, fleet, Scene(well, fleet))
+    # narrow=1: shut in is no way in at all (the well alone leaves the block a few directions).
+    way = WayIn(well, ws.scene, ws.meshes, WayInConfig(narrow=1))
+    return SearchContext(well, domain_of(well), ws, None, way)
+
+
+def test_the_run_goes_back_to_before_the_lid_that_shut_a_failed_part_in(
+    well_ctx: SearchContext,
+) -> None:
+    """A block in a well whose motion failed after the lid closed the well: the run undoes the
+    lid (and what came after it) to place the block first — only for a part shut in, only for
+    a geometric bound, once per part, and no deeper than it is allowed to."""
+    walls = sorted(WALLS)
+    steps = _steps_of(*[(w,) for w in walls], ("far",), ("lid",), ("more",))
+    tried_on = 6  # the block failed after the lid (step 5) had been placed
+    back = going_back(well_ctx, steps, tried_on, _failed("block", "paths"), (), 40)
+    assert back is not None
+    assert (back.keep, back.undone, back.elements) == (5, 2, ["block"])
+    assert "after lid, step 5" in back.reason
+    # Tried before the lid: the block had a way in, its failure was not the structure's doing.
+    assert going_back(well_ctx, steps, 5, _failed("block", "paths"), (), 40) is None
+    assert going_back(well_ctx, steps, tried_on, _failed("block", "stab"), (), 40) is None
+    assert going_back(well_ctx, steps, tried_on, _failed("block", "pose"), {"block"}, 40) is None
+    assert going_back(well_ctx, steps, tried_on, _failed("block", "seq"), (), 0) is None
+    # The lid placed in one subgoal with "far": the whole subgoal is undone.
+    joint = _steps_of(*[(w,) for w in walls], ("far", "lid"))
+    back = going_back(well_ctx, joint, 6, _failed("block", "pose"), (), 40)
+    assert back is not None and (back.keep, back.undone) == (4, 2)
+    # With the default threshold the well's few directions count as shut: back before the
+    # fourth wall.
+    n_well = well_ctx.way.free_directions("block", WALLS, limit=None)  # type: ignore[union-attr]
+    default = WayInConfig().narrow
+    assert 0 < n_well < default
+    wide = replace(well_ctx, way=replace(well_ctx.way, config=WayInConfig()))  # type: ignore[type-var]
+    back = going_back(wide, steps, tried_on, _failed("block", "paths"), (), 40)
+    assert back is not None and (back.keep, back.elements) == (3, ["block"])
+
+
+def test_a_part_gone_back_for_is_urgent_until_placed_set_aside_or_failed_again() -> None:
+    back = Backtrack(keep=2, undone=3, elements=["u", "v"])
+    steps = _steps_of(("a",), ("b",))
+    assert urgent(steps, [back], set()) == {"u", "v"}
+    assert urgent(steps, [back], {"v"}) == {"u"}
+    assert urgent([*steps, *_steps_of(("u",))[:0]], [], set()) == set()
+    failed = BoundTiming(bound="rrt", seconds=1.0, outcome="infeasible", candidate=["u"])
+    later = PlanStep(order=2, subgoal=2, element="c", timings=[failed])
+    assert urgent([*steps, later], [back], set()) == {"v"}
+    # A failure from before the run went back does not count.
+    early = PlanStep(order=1, subgoal=1, element="b", timings=[failed])
+    assert urgent([steps[0], early], [back], set()) == {"u", "v"}
+    placed = PlanStep(order=2, subgoal=2, element="u")
+    assert urgent([*steps, placed], [back], set()) == {"v"}
+
+
+def test_an_urgent_part_is_tried_first_even_when_p_stab_ranks_it_out(
+    well_ctx: SearchContext,
+) -> None:
+    placed = WALLS | {"far"}
+    search = SearchConfig(stab=StabConfig(check_statics=False))
+    found, _, _ = candidate_orders(well_ctx, placed, frozenset(), 1, search, Deadline.never())
+    lid_only = [item for item in found if item[1] == ("lid",)]
+    first = _urgent_orders(
+        well_ctx, lid_only, placed, frozenset(), 1, frozenset({"block"}), search, Deadline.never()
+    )
+    assert [o for _, o, _ in first] == [("block",)]
+
+
+def test_a_checkpoint_undoes_the_steps_the_run_went_back_over(tmp_path: Path) -> None:
+    from planner.checkpoint import CheckpointWriter, partial_plan, read_events
+
+    ckpt = tmp_path / "run.ckpt"
+    write = CheckpointWriter(ckpt, "d", "h", {})
+    for s in _steps_of(("a",), ("b",), ("c",)):
+        write({"type": "subgoal_solved", "n_h": 1, "steps": [s.model_dump()]})
+    write({"type": "set_aside", "failures": [{"element": "u", "bound": "rrt", "reason": "r"}]})
+    back = Backtrack(keep=1, undone=2, elements=["u"], reason="why")
+    write({"type": "backtrack", **back.model_dump(), "parts_placed": 1, "elapsed": 3.0})
+    again = PlanStep(order=1, subgoal=1, element="u")
+    write({"type": "subgoal_solved", "n_h": 1, "steps": [again.model_dump()]})
+    partial = partial_plan(read_events(ckpt))
+    assert [s.element for s in partial.steps] == ["a", "u"]
+    assert partial.summary.horizon == [1, 1]
+    assert partial.summary.failures == []
+    assert partial.summary.backtracks == [back]

@@ -18,25 +18,7 @@ from planner.robots import load_fleet
 from planner.scene import Scene
 from planner.search import BoundCall, SearchConfig, SearchContext, _looking_ahead, candidate_orders
 from tests.planner.bounds.conftest import write_bundle
-
-WALLS = frozenset({"wall_n", "wall_s", "wall_e", "wall_w"})
-
-
-@pytest.fixture(scope="module")
-def well(tmp_path_factory: pytest.TempPathFactory) -> Design:
-    """A 0.4 m block on the ground in a well 0.6 m wide and deep (four walls 0.1 m from it), a
-    lid on the walls above it, and a free block far off."""
-    meshes = {
-        "block": box((0.4, 0.4, 0.4), (0.0, 0.0, 0.2)),
-        "wall_n": box((1.0, 0.2, 0.6), (0.0, 0.4, 0.3)),
-        "wall_s": box((1.0, 0.2, 0.6), (0.0, -0.4, 0.3)),
-        "wall_e": box((0.2, 0.6, 0.6), (0.4, 0.0, 0.3)),
-        "wall_w": box((0.2, 0.6, 0.6), (-0.4, 0.0, 0.3)),
-        "lid": box((1.0, 1.0, 0.1), (0.0, 0.0, 0.65)),
-        "far": box((0.4, 0.4, 0.4), (3.0, 0.0, 0.2)),
-    }
-    root: Path = tmp_path_factory.mktemp("well")
-    return write_bundle(root, meshes, {"block", "far", *WALLS})
+from tests.planner.conftest import WALLS
 
 
 @pytest.fixture(scope="module")
@@ -57,8 +39,8 @@ def test_directions_cover_the_sphere_evenly() -> None:
 
 def test_a_block_in_a_well_gets_in_from_above_only(way: WayIn) -> None:
     assert way.free_directions("block", ()) > 0
-    n_open = way.free_directions("block", (), first=False)
-    n_well = way.free_directions("block", WALLS, first=False)
+    n_open = way.free_directions("block", (), limit=None)
+    n_well = way.free_directions("block", WALLS, limit=None)
     assert 0 < n_well < n_open / 10  # a narrow cone round the vertical
     D = sphere_directions(way.config.directions)
     free = [v for v in D if way._clear("block", way.design.element("block").T_world_element, v)]
