@@ -44,6 +44,8 @@ class LiveStatus:
     subgoals: list[SubgoalTime] = field(default_factory=list)
     solved_steps: int = 0
     last_seq: int = 0
+    undo_from: int | None = None
+    """The run went back: the steps from this one on are undone (the review drops them)."""
 
     @property
     def final(self) -> bool:
@@ -51,7 +53,8 @@ class LiveStatus:
         return self.status in FINAL
 
     def apply(self, seq: int, kind: str, data: Mapping[str, Any]) -> bool:
-        """Fold one event in; returns True when it announced new plan steps."""
+        """Fold one event in; returns True when it announced new plan steps (or undid some:
+        see :attr:`undo_from`)."""
         self.last_seq = max(self.last_seq, seq)
         new_steps = False
         if kind == "job_started":
@@ -77,6 +80,14 @@ class LiveStatus:
         elif kind == "subgoal_failed":
             self.last_failure = str(data.get("reason") or "") or None
             self._subgoal_time(data, solved=False)
+        elif kind == "backtrack":
+            keep = _int(data.get("keep"), None)
+            if keep is not None:
+                self.placed = min(self.placed, keep)
+                self.undo_from = keep if self.undo_from is None else min(self.undo_from, keep)
+                new_steps = True
+            for e in data.get("elements") or ():
+                self.set_aside.pop(str(e), None)
         elif kind == "horizon":
             self.n_h = _int(data.get("n_h"), self.n_h)
         elif kind == "set_aside":

@@ -619,9 +619,16 @@ class ReviewSession:
             api.close()
 
     def _grow(self, index: int, api: MontageApi) -> None:
-        """Fetch the steps stored since the last look and add them to the plan's timeline."""
+        """Fetch the steps stored since the last look and add them to the plan's timeline
+        (first dropping those the run undid, when it went back)."""
         plan = self.plans[index]
         assert plan.job_id is not None
+        undo, plan.live.undo_from = plan.live.undo_from, None
+        if undo is not None:
+            with self._lock:
+                plan.timeline.truncate(undo)
+                plan.steps[:] = [s for s in plan.steps if s.order < undo]
+                self.k = min(self.k, self.n)
         new = api.steps(plan.job_id, offset=plan.timeline.n)
         with self._lock:
             at_end = self.k >= self.n

@@ -162,7 +162,8 @@ class Frame:
 class Timeline:
     """The steps of one plan in order, from the robots' home configurations.
 
-    ``extend`` appends steps as a running job stores them (live review).
+    ``extend`` appends steps as a running job stores them (live review); ``truncate`` drops
+    those a run that went back undid.
     """
 
     def __init__(self, home: Mapping[str, Array], steps: Iterable[PlanStep] = ()) -> None:
@@ -190,6 +191,11 @@ class Timeline:
             self._ends.append(end)
             added += 1
         return added
+
+    def truncate(self, n: int) -> None:
+        """Keep the first ``n`` steps (the run went back and undid the others)."""
+        del self.motions[max(0, n) :]
+        del self._ends[max(0, n) + 1 :]
 
     def order_of(self) -> dict[str, int]:
         """Step index of every planned element."""

@@ -248,6 +248,12 @@ class Supervisor:
         return self._conclude(claim, child, folder, rc, result, error, cancelled_at, stopping)
 
     def _event(self, item: dict[str, Any], steps: list[PlanStep]) -> dict[str, Any]:
+        if item.get("type") == "backtrack":
+            # The run went back: the steps from `keep` on are undone (those stored already are
+            # deleted with this event, in JobQueue.record).
+            keep = int(item["keep"])
+            steps[:] = [st for st in steps if st.order < keep]
+            return item
         if item.get("type") != "subgoal_solved" or not isinstance(item.get("steps"), list):
             return item
         new = [PlanStep.model_validate(st) for st in item["steps"]]

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from datetime import timedelta
 from typing import Any, cast
 
-from sqlalchemy import Table, bindparam, func, select, update
+from sqlalchemy import Table, bindparam, delete, func, select, update
 from sqlalchemy.orm import Session
 
 from backend.services.events import append_events
@@ -220,7 +220,10 @@ class JobQueue:
     def record(
         self, claim: Claim, events: Sequence[dict[str, Any]], steps: Sequence[StepModel] = ()
     ) -> Lease:
-        """Renew the lease and store events and steps in one transaction (the heartbeat)."""
+        """Renew the lease and store events and steps in one transaction (the heartbeat).
+
+        ``steps`` are those solved since the last call and not undone by a ``backtrack`` among
+        ``events`` (the supervisor drops those); stored steps a backtrack undid are deleted."""
         now = m.utcnow()
         with self.store.write() as s:
             job = self._held(s, claim)
@@ -228,6 +231,13 @@ class JobQueue:
                 return Lease(held=False)
             job.heartbeat_at = now
             job.lease_expires_at = now + self._lease
+            undone = [int(ev["keep"]) for ev in events if ev.get("type") == "backtrack"]
+            if undone:  # the run went back: its steps from there on are undone
+                s.execute(
+                    delete(STEPS).where(
+                        STEPS.c.job_id == claim.job_id, STEPS.c.step_order >= min(undone)
+                    )
+                )
             self.store.insert_ignore(
                 s, STEPS, _step_rows(claim.job_id, steps), ["job_id", "step_order"]
             )

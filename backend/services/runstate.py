@@ -21,22 +21,26 @@ from sqlalchemy.orm import Session
 from backend.store import models as m
 
 #: Engine events that change the run's state beyond its steps.
-RUN_EVENTS = ("subgoal_solved", "subgoal_failed", "set_aside", "retry")
+RUN_EVENTS = ("subgoal_solved", "subgoal_failed", "set_aside", "retry", "backtrack")
 
 
 def replay(
     events: Iterable[dict[str, Any]], placed: set[str], subgoals: Sequence[int]
 ) -> dict[str, Any]:
     """Summary fields of a run from its events, in order: ``horizon``, ``subgoals``,
-    ``failures``, ``retries`` and ``planning_seconds`` (the subgoals' solve time).
+    ``failures``, ``retries``, ``backtracks`` and ``planning_seconds`` (the subgoals' solve
+    time).
 
     ``placed`` and ``subgoals`` are the stored steps' elements and subgoal indices; a set-aside
     element that was placed later is no failure. A ``retry`` puts its elements back in play
-    together with those P_stab set aside because they rested on them (as the engine does).
+    together with those P_stab set aside because they rested on them (as the engine does); a
+    ``backtrack`` (the run went back to place its elements first) puts its elements back in
+    play (the steps it undid are no longer stored).
     """
     n_h_of: dict[int, int] = {}
     failures: dict[str, dict[str, Any]] = {}
     retries: dict[str, int] = {}
+    backtracks: list[dict[str, Any]] = []
     seconds = 0.0
     for ev in events:
         kind = ev.get("type")
@@ -53,12 +57,20 @@ def replay(
                 retries[e] = retries.get(e, 0) + 1
             for e in [e for e, f in failures.items() if e in again or f.get("bound") == "stab"]:
                 del failures[e]
+        elif kind == "backtrack":
+            back: dict[str, Any] = {
+                k: ev[k] for k in ("keep", "undone", "elements", "reason") if k in ev
+            }
+            backtracks.append(back)
+            for e in back.get("elements") or ():
+                failures.pop(str(e), None)
     horizon = [n_h_of.get(k, 1) for k in sorted(set(subgoals))]
     return {
         "horizon": horizon,
         "subgoals": len(horizon),
         "failures": [f for e, f in failures.items() if e not in placed],
         "retries": retries,
+        "backtracks": backtracks,
         "planning_seconds": round(seconds, 6),
     }
 

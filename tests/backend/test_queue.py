@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import socket
 import subprocess
@@ -225,3 +226,34 @@ def test_a_retry_brings_back_what_rested_on_the_retried_element() -> None:
     placed_later = replay(events[:1], placed={"a"}, subgoals=[0, 0, 1])
     assert [f["element"] for f in placed_later["failures"]] == ["b", "c"]
     assert placed_later["horizon"] == [1, 1]
+
+
+def test_a_run_that_goes_back_deletes_the_steps_it_undid(store: Store, tmp_path: Path) -> None:
+    """A ``backtrack`` event deletes the stored steps from ``keep`` on, in the same transaction
+    as the steps solved after it; its elements come back from the set-aside list."""
+    from backend.jobs.supervisor import Supervisor
+
+    settings = make_settings(tmp_path)
+    q = JobQueue(store, settings)
+    queued_jobs(store, settings)
+    claim = q.claim_next("w")
+    assert claim is not None
+    aside = {"element": "r0c1", "bound": "rrt", "reason": "no path"}
+    first = [step(0, 0, "r0c0"), step(1, 1, "r1c0"), step(2, 2, "r1c1")]
+    assert q.record(claim, [{"type": "set_aside", "failures": [aside]}], first).held
+    # The next heartbeat: one more step, then the run goes back to step 1 and places r0c1.
+    pending: list[Any] = []
+    sup = Supervisor(q, settings)
+    events = [
+        sup._event({"type": "subgoal_solved", "steps": [step(3, 3, "r2c0").model_dump()]}, pending),
+        sup._event({"type": "backtrack", "keep": 1, "undone": 3, "elements": ["r0c1"]}, pending),
+        sup._event({"type": "subgoal_solved", "steps": [step(1, 1, "r0c1").model_dump()]}, pending),
+    ]
+    assert [st.element for st in pending] == ["r0c1"]
+    assert q.record(claim, events, pending).held
+    inp = q.job_input(claim)
+    assert [json.loads(t)["element"] for t in inp.steps] == ["r0c0", "r0c1"]
+    assert inp.run["failures"] == []
+    assert [b["elements"] for b in inp.run["backtracks"]] == [["r0c1"]]
+    plan = resume_plan(inp)
+    assert plan is not None and plan.summary.backtracks[0].keep == 1

@@ -60,3 +60,11 @@ def test_candidates_rest_on_the_ground_or_on_placed_parts(wall_design: Design) -
     assert candidates(nb, supports, ["left"]) == ["right", "top"]
     assert candidates(nb, supports, ["left"], excluded=["top"]) == ["right"]
     assert candidates(nb, supports, ["left", "right", "top"]) == []
+
+
+def test_a_run_that_goes_back_undoes_steps_in_the_review() -> None:
+    live = LiveStatus(placed=5, set_aside={"u": "no path"})
+    assert live.apply(1, "backtrack", {"keep": 3, "undone": 2, "elements": ["u"]})
+    assert (live.placed, live.undo_from, live.set_aside) == (3, 3, {})
+    live.apply(2, "backtrack", {"keep": 4, "undone": 1, "elements": []})
+    assert live.undo_from == 3  # the earlier point stands until the review has dropped them

@@ -103,3 +103,11 @@ def test_a_shared_timeline_runs_as_long_as_the_longest_plan() -> None:
     assert shared_length([short, long]) == 2
     assert step_seconds([short, long], 1) == 8.0
     assert step_seconds([short, long], 5) == 1.0
+
+
+def test_truncate_drops_the_steps_a_run_undid() -> None:
+    timeline = Timeline(HOME, [make_step(0, "a"), make_step(1, "b"), make_step(2, "c")])
+    timeline.truncate(1)
+    assert [m.element for m in timeline.motions] == ["a"]
+    assert timeline.extend([make_step(1, "d")]) == 1
+    assert timeline.order_of() == {"a": 0, "d": 1}
