@@ -44,12 +44,15 @@ VARIANTS: dict[str, tuple[tuple[str, Any], ...]] = {
     "no NLP scaling": (("nlp_scaling_method", "none"),),
     "MUMPS without scaling": (("mumps_permuting_scaling", 0), ("mumps_scaling", 0)),
     "tol 1e-2": (("tol", 1e-2), ("acceptable_tol", 1e-2)),
+    "SPRAL": (("linear_solver", "spral"),),
     "2 BLAS threads": (),
     "clearance curvature": (),
     "no lam_p": (),
     "no lam_p + callback 1000": (),
     "8 faces per slot": (),
     "6 faces per slot": (),
+    "2 element slots": (),
+    "6 obstacle slots": (),
 }
 
 #: name → NlpConfig fields of a variant (the others keep the defaults).
@@ -57,6 +60,8 @@ NLP: dict[str, dict[str, Any]] = {
     "clearance curvature": {"collision_curvature": True},
     "8 faces per slot": {"slot_faces": 8},
     "6 faces per slot": {"slot_faces": 6},
+    "2 element slots": {"element_slots": 2},
+    "6 obstacle slots": {"obstacle_slots": 6},
     "no lam_p": {"solver_options": (("calc_lam_p", False),)},
     "no lam_p + callback 1000": {
         "solver_options": (("calc_lam_p", False), ("iteration_callback_step", 1000)),

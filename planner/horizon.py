@@ -276,7 +276,9 @@ def going_back(
     than :attr:`~planner.bounds.wayin.WayInConfig.narrow` directions are a way in for it; the
     run goes back to just before the placement among the last ``depth`` steps that left it so,
     to the start of that step's subgoal (a failure with ways in left is not the structure's
-    doing: the element waits, see :func:`demoted`). ``done``: elements gone back for before."""
+    doing: the element waits, see :func:`demoted`). ``done``: elements gone back for before
+    (neither gone back for again, nor undone for another: two parts that shut each other in
+    would only swap places)."""
     way = ctx.way
     if way is None:
         return None
@@ -293,7 +295,10 @@ def going_back(
                 way.near([order[k]], [u])
                 and way.free_directions(u, order[:k], limit=narrow) >= narrow
             ):
-                keep[u] = k
+                # Shut in by a part the run went back for: the two shut each other in, and
+                # going back again would only swap them.
+                if order[k] not in done:
+                    keep[u] = k
                 break
     if not keep:
         return None

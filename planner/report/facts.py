@@ -178,6 +178,10 @@ def _failure_words(f: Failure) -> str:
     return f"not placed: {what}. {reason[:1].upper() + reason[1:]}."
 
 
+def _times(n: int) -> str:
+    return {1: "once", 2: "twice"}.get(n, f"{n} times")
+
+
 def diagnoses(plan: Plan) -> list[Diagnosis]:
     """The parts that needed temporary support, then the parts not placed, in words; parts
     not placed for the very same reason share one diagnosis."""
@@ -214,6 +218,17 @@ def facts(plan: Plan, design: Design, fleet: Fleet) -> Facts:
         ("Needs temporary support", str(len(s.needs_support))),
         ("Not placed", str(len(s.failures))),
     ]
+    if s.backtracks:
+        parts = sorted({e for b in s.backtracks for e in b.elements})
+        undone = sum(b.undone for b in s.backtracks)
+        summary.append(
+            (
+                "Went back",
+                f"{_times(len(s.backtracks))}, {undone} steps undone, to place first "
+                f"{', '.join(parts[:8])}{' …' if len(parts) > 8 else ''} (each left without a "
+                "way in)",
+            )
+        )
     parameters = [
         (k, _value(v), PARAMETER_WORDS.get(k, "")) for k, v in sorted(plan.parameters.items())
     ]

@@ -197,6 +197,8 @@ def test_the_run_goes_back_to_before_the_lid_that_shut_a_failed_part_in(
     assert going_back(well_ctx, steps, tried_on, _failed("block", "stab"), (), 40) is None
     assert going_back(well_ctx, steps, tried_on, _failed("block", "pose"), {"block"}, 40) is None
     assert going_back(well_ctx, steps, tried_on, _failed("block", "seq"), (), 0) is None
+    # The lid was itself gone back for: the two would only swap places.
+    assert going_back(well_ctx, steps, tried_on, _failed("block", "paths"), {"lid"}, 40) is None
     # The lid placed in one subgoal with "far": the whole subgoal is undone.
     joint = _steps_of(*[(w,) for w in walls], ("far", "lid"))
     back = going_back(well_ctx, joint, 6, _failed("block", "pose"), (), 40)

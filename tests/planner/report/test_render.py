@@ -13,7 +13,7 @@ import pytest
 from PIL import Image
 
 from planner.design import Design
-from planner.plan import Plan
+from planner.plan import Backtrack, Plan
 from planner.report import pdf_from_html, render_html
 from planner.report.facts import diagnoses, duration_words
 
@@ -131,3 +131,11 @@ def test_an_empty_plan_still_reports(tower_plan: Plan, tower: Design) -> None:
 )
 def test_durations_in_words(seconds: float, words: str) -> None:
     assert duration_words(seconds) == words
+
+
+def test_where_the_run_went_back_is_in_the_summary(tower_plan: Plan, tower: Design) -> None:
+    back = Backtrack(keep=1, undone=2, elements=["c"], reason="no way in left")
+    summary = tower_plan.summary.model_copy(update={"backtracks": [back]})
+    html = render_html(tower_plan.model_copy(update={"summary": summary}), tower)
+    assert "Went back" in html and "once, 2 steps undone, to place first c" in html
+    assert "Went back" not in render_html(tower_plan, tower)
