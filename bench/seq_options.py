@@ -45,6 +45,13 @@ VARIANTS: dict[str, tuple[tuple[str, Any], ...]] = {
     "MUMPS without scaling": (("mumps_permuting_scaling", 0), ("mumps_scaling", 0)),
     "tol 1e-2": (("tol", 1e-2), ("acceptable_tol", 1e-2)),
     "SPRAL": (("linear_solver", "spral"),),
+    "mu_init 1e-3": (("mu_init", 1e-3),),
+    "bound push 1e-4": (("bound_push", 1e-4), ("bound_frac", 1e-4)),
+    "mu_init 1e-3 + bound push 1e-4": (
+        ("mu_init", 1e-3),
+        ("bound_push", 1e-4),
+        ("bound_frac", 1e-4),
+    ),
     "2 BLAS threads": (),
     "clearance curvature": (),
     "no lam_p": (),

@@ -259,3 +259,12 @@ def test_a_checkpoint_undoes_the_steps_the_run_went_back_over(tmp_path: Path) ->
     assert partial.summary.horizon == [1, 1]
     assert partial.summary.failures == []
     assert partial.summary.backtracks == [back]
+    # A resumed run's checkpoint starts from the state carried over (montage plan --resume).
+    carried = tmp_path / "resumed.ckpt"
+    write = CheckpointWriter(carried, "d", "h", {})
+    for s in partial.steps:
+        write({"type": "subgoal_solved", "n_h": 1, "steps": [s.model_dump()]})
+    write({"type": "resumed", "retries": {"x": 1}, "backtracks": [back.model_dump()]})
+    again = partial_plan(read_events(carried))
+    assert [s.element for s in again.steps] == ["a", "u"]
+    assert again.summary.retries == {"x": 1} and again.summary.backtracks == [back]
