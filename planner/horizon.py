@@ -311,7 +311,8 @@ def going_back(
         keep=k,
         undone=len(steps) - k,
         elements=elements,
-        reason=f"no way in left and its motion failed: {culprits}; placing it first from step {k}",
+        reason=f"no way in left and its motion failed: {culprits}; "
+        f"placing {'it' if len(elements) == 1 else 'them'} first from step {k}",
     )
 
 
