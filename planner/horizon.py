@@ -21,9 +21,10 @@ restarts are seeded by its index.
 
 from __future__ import annotations
 
+import itertools
 import logging
 import time
-from collections.abc import Callable, Collection, Mapping, Sequence
+from collections.abc import Callable, Collection, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -324,13 +325,7 @@ def urgent(
     placed = {s.element for s in steps}
     out: set[str] = set()
     for b in backtracks:
-        since = {
-            e
-            for s in steps[b.keep :]
-            for t in s.timings
-            if t.bound in _DEMOTING_BOUNDS and t.outcome != "feasible"
-            for e in t.candidate
-        }
+        since = _failed_on(steps[b.keep :])
         out.update(e for e in b.elements if e not in placed and e not in skipped and e not in since)
     return frozenset(out)
 
@@ -485,14 +480,21 @@ def demoted(steps: Sequence[PlanStep], subgoal: int) -> frozenset[str]:
     """Elements a geometric bound failed on as candidates of the last :data:`DEMOTE_SUBGOALS`
     subgoals before ``subgoal`` (read from the steps' timings, so a resumed run demotes the
     same ones as an uninterrupted run)."""
-    out: set[str] = set()
-    for step in reversed(steps):
-        if step.subgoal < subgoal - DEMOTE_SUBGOALS:
-            break
-        for t in step.timings:
-            if t.bound in _DEMOTING_BOUNDS and t.outcome != "feasible":
-                out.update(t.candidate)
-    return frozenset(out)
+    recent = itertools.takewhile(
+        lambda step: step.subgoal >= subgoal - DEMOTE_SUBGOALS, reversed(steps)
+    )
+    return frozenset(_failed_on(recent))
+
+
+def _failed_on(steps: Iterable[PlanStep]) -> set[str]:
+    """The candidates a geometric bound failed on in these steps' subgoals."""
+    return {
+        e
+        for step in steps
+        for t in step.timings
+        if t.bound in _DEMOTING_BOUNDS and t.outcome != "feasible"
+        for e in t.candidate
+    }
 
 
 def _estimate(run: _Run, total: int, elapsed: float) -> float:

@@ -230,7 +230,8 @@ def solve_subgoal(
     first: list[Candidate] = []
     if urgent:
         first = _urgent_orders(ctx, found, placed, held, n_h, urgent, search, deadline)
-        found = [item for item in found if item[1] not in {c[1] for c in first}]
+        taken = {c[1] for c in first}
+        found = [item for item in found if item[1] not in taken]
     orders = itertools.chain(
         first, _looking_ahead(ctx, found, placed, held, n_h, search, calls, deadline)
     )

@@ -19,6 +19,7 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from backend.store import models as m
+from planner.plan import Backtrack
 
 #: Engine events that change the run's state beyond its steps.
 RUN_EVENTS = ("subgoal_solved", "subgoal_failed", "set_aside", "retry", "backtrack")
@@ -58,9 +59,7 @@ def replay(
             for e in [e for e, f in failures.items() if e in again or f.get("bound") == "stab"]:
                 del failures[e]
         elif kind == "backtrack":
-            back: dict[str, Any] = {
-                k: ev[k] for k in ("keep", "undone", "elements", "reason") if k in ev
-            }
+            back: dict[str, Any] = {k: ev[k] for k in Backtrack.model_fields if k in ev}
             backtracks.append(back)
             for e in back.get("elements") or ():
                 failures.pop(str(e), None)
