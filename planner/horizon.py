@@ -31,14 +31,16 @@ from typing import Any
 import numpy as np
 
 from planner.bounds.base import Deadline
+from planner.bounds.pose import pose_bound
 from planner.bounds.stab import shoring
 from planner.bounds.wayin import WayIn
 from planner.config import PlannerConfig
 from planner.design import Design
 from planner.logic import domain_of
+from planner.nlp.skeleton import Skeleton
 from planner.nlp.workspace import Workspace
 from planner.plan import Backtrack, Failure, Plan, PlanStep, PlanSummary, bound_seconds
-from planner.problem import make_problem
+from planner.problem import BoundProblem, make_problem
 from planner.search import PathPlanner, SearchConfig, SearchContext, SubgoalResult, solve_subgoal
 from planner.stability import StaticsModel
 from planner.steps import steps_of
@@ -61,14 +63,16 @@ class HorizonConfig:
             switching configurations only.
         backtracks: how often the run may go back (:func:`going_back`; 0: never).
         backtrack_depth: how many steps back it may go at most.
+        backtracks_per_part: how often it may go back for one element (each time further).
     """
 
     n_max: int = 1
     t_subgoal: float = 60.0
     t_total: float = float("inf")
     paths: bool = True
-    backtracks: int = 8
+    backtracks: int = 12
     backtrack_depth: int = 20
+    backtracks_per_part: int = 2
 
 
 @dataclass
@@ -227,8 +231,9 @@ def plan_design(
         if overall.expired():
             status = "cancelled" if overall.cancelled else "partial"
             break
+        probe = pose_probe(ctx, config, run.start, overall) if run.n_h == 1 else None
         if _go_back(
-            ctx, run, result, tried_on, horizon, workspace, emit, t_start, previous_seconds
+            ctx, run, result, tried_on, horizon, workspace, emit, t_start, previous_seconds, probe
         ):
             continue
         run.streak = 0
@@ -263,13 +268,21 @@ def plan_design(
     return plan
 
 
+#: Whether an element can be posed (P_pose) with a given structure standing: how
+#: :func:`going_back` finds the placement that took an element's pose when its way in is open.
+PoseProbe = Callable[[str, Sequence[str]], bool]
+
+
 def going_back(
     ctx: SearchContext,
     steps: Sequence[PlanStep],
     tried_on: int,
     result: SubgoalResult,
-    done: Collection[str],
+    history: Sequence[Backtrack],
     depth: int,
+    *,
+    per_part: int = 2,
+    probe: PoseProbe | None = None,
 ) -> Backtrack | None:
     """Where to go back to, if anywhere, after a subgoal tried on the first ``tried_on`` steps.
 
@@ -277,42 +290,59 @@ def going_back(
     than :attr:`~planner.bounds.wayin.WayInConfig.narrow` directions are a way in for it; the
     run goes back to just before the placement among the last ``depth`` steps that left it so,
     to the start of that step's subgoal (a failure with ways in left is not the structure's
-    doing: the element waits, see :func:`demoted`). ``done``: elements gone back for before
-    (neither gone back for again, nor undone for another: two parts that shut each other in
-    would only swap places)."""
+    doing: the element waits, see :func:`demoted`). Not for a part shut in by one the run went
+    back for before: the two shut each other in and would only swap places.
+
+    With ``probe`` (given when the subgoal failed, so the element would be set aside), an
+    element whose P_pose failed with ways in left — the robot holding it, not the element,
+    collides at its target — goes back to just before the latest of those placements without
+    which ``probe`` poses it.
+
+    ``history``: the run's earlier backtracks. An element goes back at most ``per_part``
+    times, each time to before where it went back to the last time (further back, never to
+    the same place twice)."""
     way = ctx.way
     if way is None:
         return None
     narrow = way.config.narrow
     order = [s.element for s in steps[:tried_on]]
-    keep: dict[str, int] = {}
+    gone: dict[str, list[int]] = {}
+    for b in history:
+        for e in b.elements:
+            gone.setdefault(e, []).append(b.keep)
+    keep: dict[str, tuple[int, str]] = {}  # element → (culprit step, what it took)
     for u, (bound, _reason) in sorted(result.failed.items()):
-        if bound not in ("pose", "seq", "paths") or u in done or u in order:
+        if bound not in ("pose", "seq", "paths") or u in order:
             continue
-        if way.free_directions(u, order, limit=narrow) >= narrow:
+        if len(gone.get(u, ())) >= per_part:
             continue
-        for k in range(tried_on - 1, max(-1, tried_on - 1 - depth), -1):
-            if (
-                way.near([order[k]], [u])
-                and way.free_directions(u, order[:k], limit=narrow) >= narrow
-            ):
-                # Shut in by a part the run went back for: the two shut each other in, and
-                # going back again would only swap them.
-                if order[k] not in done:
-                    keep[u] = k
-                break
+        floor = min(gone.get(u, [tried_on + 1]))  # only to before the last place it went back to
+        lowest = max(-1, tried_on - 1 - depth)
+        near = [k for k in range(min(tried_on, floor) - 1, lowest, -1) if way.near([order[k]], [u])]
+        if way.free_directions(u, order, limit=narrow) < narrow:
+            for k in near:
+                if way.free_directions(u, order[:k], limit=narrow) >= narrow:
+                    if order[k] not in gone:  # (not the ping-pong of two parts)
+                        keep[u] = (k, "way in")
+                    break
+        elif bound == "pose" and probe is not None:
+            k = next((k for k in near if probe(u, order[:k])), None)
+            if k is not None:
+                keep[u] = (k, "pose")
     if not keep:
         return None
-    k = min(keep.values())
+    k = min(k for k, _ in keep.values())
     while 0 < k < len(steps) and steps[k].subgoal == steps[k - 1].subgoal:
         k -= 1
     elements = sorted(keep)
-    culprits = ", ".join(f"{u} (after {order[keep[u]]}, step {keep[u]})" for u in elements)
+    culprits = ", ".join(
+        f"{u} (no {keep[u][1]} after {order[keep[u][0]]}, step {keep[u][0]})" for u in elements
+    )
     return Backtrack(
         keep=k,
         undone=len(steps) - k,
         elements=elements,
-        reason=f"no way in left and its motion failed: {culprits}; "
+        reason=f"its motion failed: {culprits}; "
         f"placing {'it' if len(elements) == 1 else 'them'} first from step {k}",
     )
 
@@ -340,12 +370,21 @@ def _go_back(
     emit: Callable[[Event], None],
     t_start: float,
     previous_seconds: float,
+    probe: PoseProbe | None = None,
 ) -> bool:
     """Go back if :func:`going_back` says so (within the run's allowance); True if it did."""
     if len(run.backtracks) >= horizon.backtracks:
         return False
-    done = {e for b in run.backtracks for e in b.elements}
-    back = going_back(ctx, run.steps, tried_on, result, done, horizon.backtrack_depth)
+    back = going_back(
+        ctx,
+        run.steps,
+        tried_on,
+        result,
+        run.backtracks,
+        horizon.backtrack_depth,
+        per_part=horizon.backtracks_per_part,
+        probe=probe,
+    )
     if back is None:
         return False
     log.info("going back %d steps: %s", back.undone, back.reason)
@@ -362,6 +401,27 @@ def _go_back(
         }
     )
     return True
+
+
+def pose_probe(
+    ctx: SearchContext, config: PlannerConfig, start: Mapping[str, np.ndarray], deadline: Deadline
+) -> PoseProbe:
+    """P_pose of one element on a given structure (the robots starting from ``start``)."""
+
+    def probe(element: str, structure: Sequence[str]) -> bool:
+        problem = BoundProblem(
+            ctx.design,
+            frozenset(structure),
+            Skeleton((element,)),
+            ctx.workspace.fleet,
+            ctx.workspace.scene,
+            dict(start),
+            None,
+            ctx.workspace,
+        )
+        return pose_bound(problem, config, deadline).feasible
+
+    return probe
 
 
 #: How often an element set aside by a geometric bound is tried again once the rest is done

@@ -13,7 +13,7 @@ from planner.bounds.base import BoundStatus, CancelToken, Deadline
 from planner.bounds.stab import StabConfig
 from planner.bounds.wayin import WayIn, WayInConfig
 from planner.config import PlannerConfig
-from planner.horizon import HorizonConfig, going_back, plan_design, urgent
+from planner.horizon import HorizonConfig, going_back, plan_design, pose_probe, urgent
 from planner.logic import domain_of
 from planner.nlp.workspace import Workspace
 from planner.plan import Backtrack, BoundTiming, Plan, PlanStep
@@ -191,14 +191,14 @@ def test_the_run_goes_back_to_before_the_lid_that_shut_a_failed_part_in(
     back = going_back(well_ctx, steps, tried_on, _failed("block", "paths"), (), 40)
     assert back is not None
     assert (back.keep, back.undone, back.elements) == (5, 2, ["block"])
-    assert "after lid, step 5" in back.reason
+    assert "no way in after lid, step 5" in back.reason
     # Tried before the lid: the block had a way in, its failure was not the structure's doing.
     assert going_back(well_ctx, steps, 5, _failed("block", "paths"), (), 40) is None
     assert going_back(well_ctx, steps, tried_on, _failed("block", "stab"), (), 40) is None
-    assert going_back(well_ctx, steps, tried_on, _failed("block", "pose"), {"block"}, 40) is None
     assert going_back(well_ctx, steps, tried_on, _failed("block", "seq"), (), 0) is None
     # The lid was itself gone back for: the two would only swap places.
-    assert going_back(well_ctx, steps, tried_on, _failed("block", "paths"), {"lid"}, 40) is None
+    lid = [Backtrack(keep=5, undone=1, elements=["lid"])]
+    assert going_back(well_ctx, steps, tried_on, _failed("block", "paths"), lid, 40) is None
     # The lid placed in one subgoal with "far": the whole subgoal is undone.
     joint = _steps_of(*[(w,) for w in walls], ("far", "lid"))
     back = going_back(well_ctx, joint, 6, _failed("block", "pose"), (), 40)
@@ -211,6 +211,55 @@ def test_the_run_goes_back_to_before_the_lid_that_shut_a_failed_part_in(
     wide = replace(well_ctx, way=replace(well_ctx.way, config=WayInConfig()))  # type: ignore[type-var]
     back = going_back(wide, steps, tried_on, _failed("block", "paths"), (), 40)
     assert back is not None and (back.keep, back.elements) == (3, ["block"])
+
+
+def test_a_part_goes_back_again_only_further_back_and_only_so_often(
+    well_ctx: SearchContext,
+) -> None:
+    """Gone back for once to before the lid (step 5) and failed again: the second time to
+    before the wall placed before it (step 3; "far" at step 4 takes no way of the block's),
+    never a third time, and not at all with one allowed per part."""
+    walls = sorted(WALLS)
+    steps = _steps_of(*[(w,) for w in walls], ("far",), ("lid",), ("more",))
+    first = Backtrack(keep=5, undone=2, elements=["block"])
+    back = going_back(well_ctx, steps, 6, _failed("block", "paths"), [first], 40)
+    assert back is not None and (back.keep, back.elements) == (3, ["block"])
+    assert f"after {walls[3]}, step 3" in back.reason
+    twice = [first, back]
+    assert going_back(well_ctx, steps, 6, _failed("block", "paths"), twice, 40) is None
+    one = going_back(well_ctx, steps, 6, _failed("block", "paths"), [first], 40, per_part=1)
+    assert one is None
+
+
+def test_a_part_that_cannot_be_posed_goes_back_to_before_the_placement_that_took_its_pose(
+    well_ctx: SearchContext,
+) -> None:
+    """The block's P_pose failed while its way in is open (before the lid): with a probe, the
+    run goes back to before the latest placement near it without which the probe poses it;
+    the nearest first, placements far from it not tried, and without a probe not at all."""
+    walls = sorted(WALLS)
+    steps = _steps_of(*[(w,) for w in walls], ("far",))
+    asked: list[list[str]] = []
+
+    def probe(element: str, structure: list[str]) -> bool:
+        asked.append(list(structure))
+        return walls[2] not in structure
+
+    back = going_back(well_ctx, steps, 5, _failed("block", "pose"), (), 40, probe=probe)
+    assert back is not None and (back.keep, back.elements) == (2, ["block"])
+    assert f"no pose after {walls[2]}, step 2" in back.reason
+    assert asked == [walls[:3], walls[:2]]  # "far" (step 4) is not near the block
+    assert going_back(well_ctx, steps, 5, _failed("block", "pose"), (), 40) is None
+    assert going_back(well_ctx, steps, 5, _failed("block", "paths"), (), 40, probe=probe) is None
+
+
+def test_the_pose_probe_is_p_pose_on_the_structure_it_is_given(well_ctx: SearchContext) -> None:
+    """The real probe: the block in the open well can be posed, under the lid it cannot."""
+    home = well_ctx.workspace.fleet.home()
+    probe = pose_probe(well_ctx, PlannerConfig(), home, Deadline.never())
+    assert probe("far", [])
+    assert probe("block", sorted(WALLS))
+    assert not probe("block", [*WALLS, "lid"])
 
 
 def test_a_part_gone_back_for_is_urgent_until_placed_set_aside_or_failed_again() -> None:
