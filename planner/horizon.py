@@ -11,8 +11,9 @@ possible; it stops with the diagnosis when nothing that remains can be placed.
 When an element's motion fails and the look-ahead finds it all but shut in (fewer than
 :attr:`~planner.bounds.wayin.WayInConfig.narrow` ways in), and a placement of the last few
 steps did that, the run goes back (:func:`going_back`): it undoes the steps from that placement
-on and places the element first. Each element once; the ``backtrack`` event says which steps
-went and why.
+on and places the element first. Likewise, when a subgoal fails on an element P_pose cannot
+pose although its way in is open, for the placement without which P_pose poses it. At most
+twice per element; the ``backtrack`` event says which steps went and why.
 
 After each solved subgoal the plan so far is a checkpoint: a run resumed from it
 (:func:`plan_design` with ``resume``) continues exactly where it stood, because each subgoal's
@@ -63,7 +64,7 @@ class HorizonConfig:
             switching configurations only.
         backtracks: how often the run may go back (:func:`going_back`; 0: never).
         backtrack_depth: how many steps back it may go at most.
-        backtracks_per_part: how often it may go back for one element (each time further).
+        backtracks_per_part: how often it may go back for one element.
     """
 
     n_max: int = 1
@@ -298,9 +299,10 @@ def going_back(
     collides at its target — goes back to just before the latest of those placements without
     which ``probe`` poses it.
 
-    ``history``: the run's earlier backtracks. An element goes back at most ``per_part``
-    times, each time to before where it went back to the last time (further back, never to
-    the same place twice)."""
+    ``history``: the run's earlier backtracks; an element goes back at most ``per_part``
+    times. (Failed again from where it went back to, it has its way in and its pose there:
+    only the probe may then take it further back. Placed, and undone since by another's
+    going back, it may need to go back again from the new state.)"""
     way = ctx.way
     if way is None:
         return None
@@ -316,9 +318,8 @@ def going_back(
             continue
         if len(gone.get(u, ())) >= per_part:
             continue
-        floor = min(gone.get(u, [tried_on + 1]))  # only to before the last place it went back to
         lowest = max(-1, tried_on - 1 - depth)
-        near = [k for k in range(min(tried_on, floor) - 1, lowest, -1) if way.near([order[k]], [u])]
+        near = [k for k in range(tried_on - 1, lowest, -1) if way.near([order[k]], [u])]
         if way.free_directions(u, order, limit=narrow) < narrow:
             for k in near:
                 if way.free_directions(u, order[:k], limit=narrow) >= narrow:

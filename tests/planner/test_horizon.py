@@ -213,18 +213,14 @@ def test_the_run_goes_back_to_before_the_lid_that_shut_a_failed_part_in(
     assert back is not None and (back.keep, back.elements) == (3, ["block"])
 
 
-def test_a_part_goes_back_again_only_further_back_and_only_so_often(
-    well_ctx: SearchContext,
-) -> None:
-    """Gone back for once to before the lid (step 5) and failed again: the second time to
-    before the wall placed before it (step 3; "far" at step 4 takes no way of the block's),
-    never a third time, and not at all with one allowed per part."""
+def test_a_part_goes_back_only_so_often(well_ctx: SearchContext) -> None:
+    """Gone back for once to before the lid, placed, and shut in again (the lid placed once
+    more after it): back again, but not a third time, and not at all with one allowed."""
     walls = sorted(WALLS)
     steps = _steps_of(*[(w,) for w in walls], ("far",), ("lid",), ("more",))
     first = Backtrack(keep=5, undone=2, elements=["block"])
     back = going_back(well_ctx, steps, 6, _failed("block", "paths"), [first], 40)
-    assert back is not None and (back.keep, back.elements) == (3, ["block"])
-    assert f"after {walls[3]}, step 3" in back.reason
+    assert back is not None and (back.keep, back.elements) == (5, ["block"])
     twice = [first, back]
     assert going_back(well_ctx, steps, 6, _failed("block", "paths"), twice, 40) is None
     one = going_back(well_ctx, steps, 6, _failed("block", "paths"), [first], 40, per_part=1)
