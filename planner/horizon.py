@@ -291,8 +291,9 @@ def going_back(
     than :attr:`~planner.bounds.wayin.WayInConfig.narrow` directions are a way in for it; the
     run goes back to just before the placement among the last ``depth`` steps that left it so,
     to the start of that step's subgoal (a failure with ways in left is not the structure's
-    doing: the element waits, see :func:`demoted`). Not for a part shut in by one the run went
-    back for before: the two shut each other in and would only swap places.
+    doing: the element waits, see :func:`demoted`). A part shut in by one the run went back for
+    before — the two shut each other in, undoing that one would only swap them — goes back
+    with it to before the placement that leaves it no way in after the other.
 
     With ``probe`` (given when the subgoal failed, so the element would be set aside), an
     element whose P_pose failed with ways in left — the robot holding it, not the element,
@@ -313,6 +314,7 @@ def going_back(
         for e in b.elements:
             gone.setdefault(e, []).append(b.keep)
     keep: dict[str, tuple[int, str]] = {}  # element → (culprit step, what it took)
+    partner: dict[str, str] = {}  # element → the part gone back for that it goes in with
     for u, (bound, _reason) in sorted(result.failed.items()):
         if bound not in ("pose", "seq", "paths") or u in order:
             continue
@@ -323,22 +325,36 @@ def going_back(
         if way.free_directions(u, order, limit=narrow) < narrow:
             for k in near:
                 if way.free_directions(u, order[:k], limit=narrow) >= narrow:
-                    if order[k] not in gone:  # (not the ping-pong of two parts)
-                        keep[u] = (k, "way in")
+                    c = order[k]
+                    if c not in gone:
+                        keep[u] = (k, f"way in after {c}, step {k}")
+                    elif len(gone[c]) < per_part:
+                        # c, gone back for, and u shut each other in: undoing c would only
+                        # swap them. Both go in before the placement that shuts u in after c.
+                        j = next(
+                            (
+                                j
+                                for j in near
+                                if j < k
+                                and way.free_directions(u, [*order[:j], c], limit=narrow) >= narrow
+                            ),
+                            None,
+                        )
+                        if j is not None:
+                            keep[u] = (j, f"way in after {c} and {order[j]}, step {j}")
+                            partner[u] = c
                     break
         elif bound == "pose" and probe is not None:
             k = next((k for k in near if probe(u, order[:k])), None)
             if k is not None:
-                keep[u] = (k, "pose")
+                keep[u] = (k, f"pose after {order[k]}, step {k}")
     if not keep:
         return None
     k = min(k for k, _ in keep.values())
     while 0 < k < len(steps) and steps[k].subgoal == steps[k - 1].subgoal:
         k -= 1
-    elements = sorted(keep)
-    culprits = ", ".join(
-        f"{u} (no {keep[u][1]} after {order[keep[u][0]]}, step {keep[u][0]})" for u in elements
-    )
+    elements = sorted(set(keep) | set(partner.values()))
+    culprits = ", ".join(f"{u} (no {keep[u][1]})" for u in sorted(keep))
     return Backtrack(
         keep=k,
         undone=len(steps) - k,

@@ -196,9 +196,14 @@ def test_the_run_goes_back_to_before_the_lid_that_shut_a_failed_part_in(
     assert going_back(well_ctx, steps, 5, _failed("block", "paths"), (), 40) is None
     assert going_back(well_ctx, steps, tried_on, _failed("block", "stab"), (), 40) is None
     assert going_back(well_ctx, steps, tried_on, _failed("block", "seq"), (), 0) is None
-    # The lid was itself gone back for: the two would only swap places.
+    # The lid was itself gone back for: undoing it alone would only swap the two. Both go in
+    # before the last wall, which leaves the block a way out sideways under the lid.
     lid = [Backtrack(keep=5, undone=1, elements=["lid"])]
-    assert going_back(well_ctx, steps, tried_on, _failed("block", "paths"), lid, 40) is None
+    back = going_back(well_ctx, steps, tried_on, _failed("block", "paths"), lid, 40)
+    assert back is not None and (back.keep, back.elements) == (3, ["block", "lid"])
+    assert f"no way in after lid and {walls[3]}, step 3" in back.reason
+    lid_twice = [*lid, Backtrack(keep=5, undone=1, elements=["lid"])]
+    assert going_back(well_ctx, steps, tried_on, _failed("block", "paths"), lid_twice, 40) is None
     # The lid placed in one subgoal with "far": the whole subgoal is undone.
     joint = _steps_of(*[(w,) for w in walls], ("far", "lid"))
     back = going_back(well_ctx, joint, 6, _failed("block", "pose"), (), 40)
