@@ -297,8 +297,8 @@ def going_back(
 
     With ``probe`` (given when the subgoal failed, so the element would be set aside), an
     element whose P_pose failed with ways in left — the robot holding it, not the element,
-    collides at its target — goes back to just before the latest of those placements without
-    which ``probe`` poses it.
+    collides at its target — goes back to just before the latest placement of the last
+    ``depth`` steps without which ``probe`` poses it.
 
     ``history``: the run's earlier backtracks; an element goes back at most ``per_part``
     times. (Failed again from where it went back to, it has its way in and its pose there:
@@ -345,7 +345,9 @@ def going_back(
                             partner[u] = c
                     break
         elif bound == "pose" and probe is not None:
-            k = next((k for k in near if probe(u, order[:k])), None)
+            # Not only the parts near it: the robot holding it reaches past them. Bisected
+            # (P_pose on the structure grows harder as it grows): a few P_pose, not `depth`.
+            k = _latest(lambda k, u=u: probe(u, order[:k]), lowest + 1, tried_on - 1)
             if k is not None:
                 keep[u] = (k, f"pose after {order[k]}, step {k}")
     if not keep:
@@ -362,6 +364,20 @@ def going_back(
         reason=f"its motion failed: {culprits}; "
         f"placing {'it' if len(elements) == 1 else 'them'} first from step {k}",
     )
+
+
+def _latest(holds: Callable[[int], bool], lo: int, hi: int) -> int | None:
+    """The largest k in [lo, hi] for which ``holds``, if it holds up to some k and not after
+    (None when it does not hold at lo)."""
+    if lo > hi or not holds(lo):
+        return None
+    while lo < hi:
+        mid = (lo + hi + 1) // 2
+        if holds(mid):
+            lo = mid
+        else:
+            hi = mid - 1
+    return lo
 
 
 def urgent(

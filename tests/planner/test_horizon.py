@@ -236,8 +236,9 @@ def test_a_part_that_cannot_be_posed_goes_back_to_before_the_placement_that_took
     well_ctx: SearchContext,
 ) -> None:
     """The block's P_pose failed while its way in is open (before the lid): with a probe, the
-    run goes back to before the latest placement near it without which the probe poses it;
-    the nearest first, placements far from it not tried, and without a probe not at all."""
+    run goes back to before the latest placement without which the probe poses it (bisected
+    over the last steps: near the block or not, the robot reaches past it), and without a
+    probe, or for another bound, not at all."""
     walls = sorted(WALLS)
     steps = _steps_of(*[(w,) for w in walls], ("far",))
     asked: list[list[str]] = []
@@ -249,7 +250,15 @@ def test_a_part_that_cannot_be_posed_goes_back_to_before_the_placement_that_took
     back = going_back(well_ctx, steps, 5, _failed("block", "pose"), (), 40, probe=probe)
     assert back is not None and (back.keep, back.elements) == (2, ["block"])
     assert f"no pose after {walls[2]}, step 2" in back.reason
-    assert asked == [walls[:3], walls[:2]]  # "far" (step 4) is not near the block
+    assert asked == [[], walls[:2], walls[:3]]
+    # "far" taking the pose: found though it is not near the block.
+    asked.clear()
+    far = going_back(
+        well_ctx, steps, 5, _failed("block", "pose"), (), 40, probe=lambda e, s: "far" not in s
+    )
+    assert far is not None and far.keep == 4
+    # Posed on none of the last 2 steps' structures: not the last steps' doing.
+    assert going_back(well_ctx, steps, 5, _failed("block", "pose"), (), 2, probe=probe) is None
     assert going_back(well_ctx, steps, 5, _failed("block", "pose"), (), 40) is None
     assert going_back(well_ctx, steps, 5, _failed("block", "paths"), (), 40, probe=probe) is None
 
