@@ -146,11 +146,19 @@ class WayIn:
 def shut_in(
     way: WayIn, placed: frozenset[str], order: tuple[str, ...], unplaced: Iterable[str]
 ) -> tuple[str, ...]:
-    """The parts of ``unplaced`` near ``order`` that have a way in with ``placed`` standing and
-    none once ``order`` stands too: the parts that placing ``order`` would shut in."""
+    """The parts of ``unplaced`` near ``order`` that placing ``order`` would shut in: left
+    fewer than :attr:`WayInConfig.narrow` ways in where they had as many with ``placed``
+    standing (a part left a few of the directions is as good as shut in: its motion fails), or
+    none where they had some."""
     near = way.near(order, unplaced)
     if not near:
         return ()
+    n = way.config.narrow
     after = placed | frozenset(order)
-    closed = [u for u in near if way.free_directions(u, after) == 0]
-    return tuple(u for u in closed if way.free_directions(u, placed) > 0)
+    left = {u: way.free_directions(u, after, limit=n) for u in near}
+    out = []
+    for u in (u for u in near if left[u] < n):
+        before = way.free_directions(u, placed, limit=n)
+        if before >= n or (left[u] == 0 < before):
+            out.append(u)
+    return tuple(out)

@@ -56,6 +56,13 @@ def test_the_lid_shuts_it_in(way: WayIn) -> None:
     assert shut_in(way, three, ("lid",), {"block", "far"}) == ()
     # Already shut in before: not the lid's doing.
     assert shut_in(way, WALLS | {"lid"}, ("far",), {"block"}) == ()
+    # The fourth wall leaves it the few directions round the vertical, fewer than `narrow`:
+    # as good as shut in (its motion fails); with `narrow` = 1 only none would count.
+    n_well = way.free_directions("block", WALLS, limit=None)
+    assert 0 < n_well < way.config.narrow
+    assert shut_in(way, three, ("wall_e",), {"block"}) == ("block",)
+    lax = WayIn(way.design, way.scene, way.meshes, WayInConfig(narrow=1))
+    assert shut_in(lax, three, ("wall_e",), {"block"}) == ()
 
 
 def test_far_parts_are_not_looked_at(way: WayIn) -> None:
