@@ -27,6 +27,7 @@ import logging
 import time
 from collections.abc import Callable, Collection, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -347,9 +348,9 @@ def going_back(
         elif bound == "pose" and probe is not None:
             # Not only the parts near it: the robot holding it reaches past them. Bisected
             # (P_pose on the structure grows harder as it grows): a few P_pose, not `depth`.
-            k = _latest(lambda k, u=u: probe(u, order[:k]), lowest + 1, tried_on - 1)
-            if k is not None:
-                keep[u] = (k, f"pose after {order[k]}, step {k}")
+            posed = _latest(partial(_posed_on, probe, u, order), lowest + 1, tried_on - 1)
+            if posed is not None:
+                keep[u] = (posed, f"pose after {order[posed]}, step {posed}")
     if not keep:
         return None
     k = min(k for k, _ in keep.values())
@@ -364,6 +365,10 @@ def going_back(
         reason=f"its motion failed: {culprits}; "
         f"placing {'it' if len(elements) == 1 else 'them'} first from step {k}",
     )
+
+
+def _posed_on(probe: PoseProbe, element: str, order: Sequence[str], k: int) -> bool:
+    return probe(element, order[:k])
 
 
 def _latest(holds: Callable[[int], bool], lo: int, hi: int) -> int | None:
