@@ -7,7 +7,8 @@
 #
 # Both run from a private folder (MONTAGE_SERVICES_DIR, default /tmp/montage-services), on
 # their own ports (MONTAGE_REDIS_PORT 6390, MONTAGE_PG_PORT 5439), bound to 127.0.0.1: the
-# machine's own redis-server and PostgreSQL cluster are not touched. Needs Debian's
+# machine's own redis-server and PostgreSQL cluster are not touched (scripts/test gives each
+# of its runs a folder of its own and free ports). Needs Debian's
 # redis-server and postgresql packages (scripts/test installs them). PostgreSQL's initdb
 # refuses to run as root, so as root the cluster belongs to the `postgres` user.
 set -euo pipefail
