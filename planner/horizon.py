@@ -25,6 +25,7 @@ from __future__ import annotations
 import itertools
 import logging
 import time
+from collections import Counter
 from collections.abc import Callable, Collection, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import partial
@@ -310,16 +311,13 @@ def going_back(
         return None
     narrow = way.config.narrow
     order = [s.element for s in steps[:tried_on]]
-    gone: dict[str, list[int]] = {}
-    for b in history:
-        for e in b.elements:
-            gone.setdefault(e, []).append(b.keep)
+    gone = Counter(e for b in history for e in b.elements)  # element → times gone back for
     keep: dict[str, tuple[int, str]] = {}  # element → (culprit step, what it took)
     partner: dict[str, str] = {}  # element → the part gone back for that it goes in with
     for u, (bound, _reason) in sorted(result.failed.items()):
         if bound not in ("pose", "seq", "paths") or u in order:
             continue
-        if len(gone.get(u, ())) >= per_part:
+        if gone[u] >= per_part:
             continue
         lowest = max(-1, tried_on - 1 - depth)
         near = [k for k in range(tried_on - 1, lowest, -1) if way.near([order[k]], [u])]
@@ -329,7 +327,7 @@ def going_back(
                     c = order[k]
                     if c not in gone:
                         keep[u] = (k, f"way in after {c}, step {k}")
-                    elif len(gone[c]) < per_part:
+                    elif gone[c] < per_part:
                         # c, gone back for, and u shut each other in: undoing c would only
                         # swap them. Both go in before the placement that shuts u in after c.
                         j = next(
