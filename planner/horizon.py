@@ -11,9 +11,9 @@ possible; it stops with the diagnosis when nothing that remains can be placed.
 When an element's motion fails and the look-ahead finds it all but shut in (fewer than
 :attr:`~planner.bounds.wayin.WayInConfig.narrow` ways in), and a placement of the last few
 steps did that, the run goes back (:func:`going_back`): it undoes the steps from that placement
-on and places the element first. Likewise, when a subgoal fails on an element P_pose cannot
-pose although its way in is open, for the placement without which P_pose poses it. At most
-twice per element; the ``backtrack`` event says which steps went and why.
+on and places the element first. Likewise when P_pose first fails on an element whose way in
+is open, for the placement without which P_pose poses it. At most twice per element; the
+``backtrack`` event says which steps went and why.
 
 After each solved subgoal the plan so far is a checkpoint: a run resumed from it
 (:func:`plan_design` with ``resume``) continues exactly where it stood, because each subgoal's
@@ -218,8 +218,18 @@ def plan_design(
                 run.n_h += 1
                 run.streak = 0
                 emit({"type": "horizon", "n_h": run.n_h, "why": "two subgoals in a row solved"})
+            probe = pose_probe(ctx, config, run.start, overall)
             _go_back(
-                ctx, run, result, tried_on, horizon, workspace, emit, t_start, previous_seconds
+                ctx,
+                run,
+                result,
+                tried_on,
+                horizon,
+                workspace,
+                emit,
+                t_start,
+                previous_seconds,
+                probe,
             )
             continue
         emit(
@@ -234,7 +244,7 @@ def plan_design(
         if overall.expired():
             status = "cancelled" if overall.cancelled else "partial"
             break
-        probe = pose_probe(ctx, config, run.start, overall) if run.n_h == 1 else None
+        probe = pose_probe(ctx, config, run.start, overall)
         if _go_back(
             ctx, run, result, tried_on, horizon, workspace, emit, t_start, previous_seconds, probe
         ):
@@ -297,10 +307,12 @@ def going_back(
     before — the two shut each other in, undoing that one would only swap them — goes back
     with it to before the placement that leaves it no way in after the other.
 
-    With ``probe`` (given when the subgoal failed, so the element would be set aside), an
-    element whose P_pose failed with ways in left — the robot holding it, not the element,
-    collides at its target — goes back to just before the latest placement of the last
-    ``depth`` steps without which ``probe`` poses it.
+    With ``probe``, an element whose P_pose failed for the first time (none of the steps
+    before records a failed P_pose of it) with ways in left — the robot holding it, not the
+    element, collides at its target — goes back to just before the latest placement of the
+    last ``depth`` steps without which ``probe`` poses it. (On the pavilion, P_pose fails on
+    one or two elements a run: seg-213 could be posed until seg-221 stood, 6 steps before its
+    first failure, and not in the 73 steps after.)
 
     ``history``: the run's earlier backtracks; an element goes back at most ``per_part``
     times. (Failed again from where it went back to, it has its way in and its pose there:
@@ -312,6 +324,7 @@ def going_back(
     narrow = way.config.narrow
     order = [s.element for s in steps[:tried_on]]
     gone = Counter(e for b in history for e in b.elements)  # element → times gone back for
+    unposed = _failed_on(steps[:tried_on], ("pose",))  # probed when their pose first failed
     keep: dict[str, tuple[int, str]] = {}  # element → (culprit step, what it took)
     partner: dict[str, str] = {}  # element → the part gone back for that it goes in with
     for u, (bound, _reason) in sorted(result.failed.items()):
@@ -343,7 +356,7 @@ def going_back(
                             keep[u] = (j, f"way in after {c} and {order[j]}, step {j}")
                             partner[u] = c
                     break
-        elif bound == "pose" and probe is not None:
+        elif bound == "pose" and probe is not None and u not in unposed:
             # Not only the parts near it: the robot holding it reaches past them. Bisected
             # (P_pose on the structure grows harder as it grows): a few P_pose, not `depth`.
             posed = _latest(partial(_posed_on, probe, u, order), lowest + 1, tried_on - 1)
@@ -582,13 +595,13 @@ def demoted(steps: Sequence[PlanStep], subgoal: int) -> frozenset[str]:
     return frozenset(_failed_on(recent))
 
 
-def _failed_on(steps: Iterable[PlanStep]) -> set[str]:
-    """The candidates a geometric bound failed on in these steps' subgoals."""
+def _failed_on(steps: Iterable[PlanStep], bounds: Collection[str] = _DEMOTING_BOUNDS) -> set[str]:
+    """The candidates a geometric bound (of ``bounds``) failed on in these steps' subgoals."""
     return {
         e
         for step in steps
         for t in step.timings
-        if t.bound in _DEMOTING_BOUNDS and t.outcome != "feasible"
+        if t.bound in bounds and t.outcome != "feasible"
         for e in t.candidate
     }
 

@@ -235,10 +235,10 @@ def test_a_part_goes_back_only_so_often(well_ctx: SearchContext) -> None:
 def test_a_part_that_cannot_be_posed_goes_back_to_before_the_placement_that_took_its_pose(
     well_ctx: SearchContext,
 ) -> None:
-    """The block's P_pose failed while its way in is open (before the lid): with a probe, the
-    run goes back to before the latest placement without which the probe poses it (bisected
-    over the last steps: near the block or not, the robot reaches past it), and without a
-    probe, or for another bound, not at all."""
+    """The block's P_pose failed for the first time while its way in is open (before the lid):
+    with a probe, the run goes back to before the latest placement without which the probe
+    poses it (bisected over the last steps: near the block or not, the robot reaches past it),
+    and without a probe, for another bound, or at a later failure, not at all."""
     walls = sorted(WALLS)
     steps = _steps_of(*[(w,) for w in walls], ("far",))
     asked: list[list[str]] = []
@@ -261,6 +261,10 @@ def test_a_part_that_cannot_be_posed_goes_back_to_before_the_placement_that_took
     assert going_back(well_ctx, steps, 5, _failed("block", "pose"), (), 2, probe=probe) is None
     assert going_back(well_ctx, steps, 5, _failed("block", "pose"), (), 40) is None
     assert going_back(well_ctx, steps, 5, _failed("block", "paths"), (), 40, probe=probe) is None
+    # Its pose failed before, in a step's subgoal: probed then, not again.
+    failed = BoundTiming(bound="pose", seconds=1.0, outcome="infeasible", candidate=["block"])
+    steps[4] = steps[4].model_copy(update={"timings": [failed]})
+    assert going_back(well_ctx, steps, 5, _failed("block", "pose"), (), 40, probe=probe) is None
 
 
 def test_the_pose_probe_is_p_pose_on_the_structure_it_is_given(well_ctx: SearchContext) -> None:
