@@ -304,15 +304,16 @@ def going_back(
     run goes back to just before the placement among the last ``depth`` steps that left it so,
     to the start of that step's subgoal (a failure with ways in left is not the structure's
     doing: the element waits, see :func:`demoted`). A part shut in by one the run went back for
-    before — the two shut each other in, undoing that one would only swap them — goes back
+    before, which it would shut in in turn — undoing that one would only swap them — goes back
     with it to before the placement that leaves it no way in after the other.
 
     With ``probe``, an element whose P_pose failed for the first time (none of the steps
-    before records a failed P_pose of it) with ways in left — the robot holding it, not the
-    element, collides at its target — goes back to just before the latest placement of the
-    last ``depth`` steps without which ``probe`` poses it. (On the pavilion, P_pose fails on
-    one or two elements a run: seg-213 could be posed until seg-221 stood, 6 steps before its
-    first failure, and not in the 73 steps after.)
+    before records a failed P_pose of it) and that the way-in rule does not take back — the
+    robot holding it, not the element, collides at its target — goes back to just before the
+    latest placement of the last ``depth`` steps without which it has both its way in and a
+    pose by ``probe``. (On the pavilion, P_pose fails on one or two elements a run: seg-213
+    could be posed until seg-221 stood, 6 steps before its first failure, and not in the 73
+    steps after.)
 
     ``history``: the run's earlier backtracks; an element goes back at most ``per_part``
     times. (Failed again from where it went back to, it has its way in and its pose there:
@@ -338,7 +339,9 @@ def going_back(
             for k in near:
                 if way.free_directions(u, order[:k], limit=narrow) >= narrow:
                     c = order[k]
-                    if c not in gone:
+                    if c not in gone or (
+                        way.free_directions(c, [*order[:k], u], limit=narrow) >= narrow
+                    ):
                         keep[u] = (k, f"way in after {c}, step {k}")
                     elif gone[c] < per_part:
                         # c, gone back for, and u shut each other in: undoing c would only
@@ -356,10 +359,10 @@ def going_back(
                             keep[u] = (j, f"way in after {c} and {order[j]}, step {j}")
                             partner[u] = c
                     break
-        elif bound == "pose" and probe is not None and u not in unposed:
+        if u not in keep and bound == "pose" and probe is not None and u not in unposed:
             # Not only the parts near it: the robot holding it reaches past them. Bisected
             # (P_pose on the structure grows harder as it grows): a few P_pose, not `depth`.
-            posed = _latest(partial(_posed_on, probe, u, order), lowest + 1, tried_on - 1)
+            posed = _latest(partial(_posed_on, probe, way, u, order), lowest + 1, tried_on - 1)
             if posed is not None:
                 keep[u] = (posed, f"pose after {order[posed]}, step {posed}")
     if not keep:
@@ -378,8 +381,13 @@ def going_back(
     )
 
 
-def _posed_on(probe: PoseProbe, element: str, order: Sequence[str], k: int) -> bool:
-    return probe(element, order[:k])
+def _posed_on(probe: PoseProbe, way: WayIn, element: str, order: Sequence[str], k: int) -> bool:
+    """Whether the element has its way in and its pose with the first k of ``order`` standing."""
+    structure = order[:k]
+    narrow = way.config.narrow
+    return way.free_directions(element, structure, limit=narrow) >= narrow and probe(
+        element, structure
+    )
 
 
 def _latest(holds: Callable[[int], bool], lo: int, hi: int) -> int | None:

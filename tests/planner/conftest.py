@@ -64,3 +64,23 @@ def well(tmp_path_factory: pytest.TempPathFactory) -> Design:
 
     root: Path = tmp_path_factory.mktemp("well")
     return write_bundle(root, meshes, {"block", "far", *WALLS})
+
+
+@pytest.fixture(scope="module")
+def tube(tmp_path_factory: pytest.TempPathFactory) -> Design:
+    """Two 0.4 m blocks at the two closed ends of a tube 0.6 m square inside (0.1 m to
+    spare round them), each reached only along the tube, through the other's place."""
+    meshes = {
+        "a": box((0.4, 0.4, 0.4), (0.0, 0.0, 0.2)),
+        "b": box((0.4, 0.4, 0.4), (0.6, 0.0, 0.2)),
+        "side_n": box((1.6, 0.2, 0.5), (0.3, 0.4, 0.25)),
+        "side_s": box((1.6, 0.2, 0.5), (0.3, -0.4, 0.25)),
+        "end_w": box((0.2, 0.6, 0.5), (-0.4, 0.0, 0.25)),
+        "end_e": box((0.2, 0.6, 0.5), (1.0, 0.0, 0.25)),
+        "roof": box((1.6, 1.0, 0.1), (0.3, 0.0, 0.55)),
+        "far": box((0.4, 0.4, 0.4), (3.0, 0.0, 0.2)),
+    }
+    from tests.planner.bounds.conftest import write_bundle
+
+    root: Path = tmp_path_factory.mktemp("tube")
+    return write_bundle(root, meshes, set(meshes) - {"roof"})

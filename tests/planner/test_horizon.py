@@ -196,14 +196,10 @@ def test_the_run_goes_back_to_before_the_lid_that_shut_a_failed_part_in(
     assert going_back(well_ctx, steps, 5, _failed("block", "paths"), (), 40) is None
     assert going_back(well_ctx, steps, tried_on, _failed("block", "stab"), (), 40) is None
     assert going_back(well_ctx, steps, tried_on, _failed("block", "seq"), (), 0) is None
-    # The lid was itself gone back for: undoing it alone would only swap the two. Both go in
-    # before the last wall, which leaves the block a way out sideways under the lid.
+    # The lid was itself gone back for, but the block does not shut it in: undone again.
     lid = [Backtrack(keep=5, undone=1, elements=["lid"])]
     back = going_back(well_ctx, steps, tried_on, _failed("block", "paths"), lid, 40)
-    assert back is not None and (back.keep, back.elements) == (3, ["block", "lid"])
-    assert f"no way in after lid and {walls[3]}, step 3" in back.reason
-    lid_twice = [*lid, Backtrack(keep=5, undone=1, elements=["lid"])]
-    assert going_back(well_ctx, steps, tried_on, _failed("block", "paths"), lid_twice, 40) is None
+    assert back is not None and (back.keep, back.elements) == (5, ["block"])
     # The lid placed in one subgoal with "far": the whole subgoal is undone.
     joint = _steps_of(*[(w,) for w in walls], ("far", "lid"))
     back = going_back(well_ctx, joint, 6, _failed("block", "pose"), (), 40)
@@ -216,6 +212,23 @@ def test_the_run_goes_back_to_before_the_lid_that_shut_a_failed_part_in(
     wide = replace(well_ctx, way=replace(well_ctx.way, config=WayInConfig()))  # type: ignore[type-var]
     back = going_back(wide, steps, tried_on, _failed("block", "paths"), (), 40)
     assert back is not None and (back.keep, back.elements) == (3, ["block"])
+
+
+def test_two_parts_that_shut_each_other_in_go_back_together(tube: Design) -> None:
+    """b, gone back for, shuts a in, and a would shut b in: undoing b would only swap them.
+    Both go back to before the roof, where a still gets in after b (from above)."""
+    fleet = load_fleet(tube)
+    ws = Workspace(tube, fleet, Scene(tube, fleet))
+    way = WayIn(tube, ws.scene, ws.meshes, WayInConfig(narrow=1))
+    ctx = SearchContext(tube, domain_of(tube), ws, None, way)
+    steps = _steps_of(("side_n",), ("side_s",), ("end_w",), ("end_e",), ("roof",), ("b",))
+    b = [Backtrack(keep=5, undone=1, elements=["b"])]
+    back = going_back(ctx, steps, 6, _failed("a", "paths"), b, 40)
+    assert back is not None and (back.keep, back.elements) == (4, ["a", "b"])
+    assert "no way in after b and roof, step 4" in back.reason
+    # b gone back for as often as it may: neither goes back.
+    twice = [*b, Backtrack(keep=5, undone=1, elements=["b"])]
+    assert going_back(ctx, steps, 6, _failed("a", "paths"), twice, 40) is None
 
 
 def test_a_part_goes_back_only_so_often(well_ctx: SearchContext) -> None:

@@ -2,11 +2,8 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
-from helpers import box
 
 from planner.bounds.base import Deadline
 from planner.bounds.stab import StabConfig
@@ -17,7 +14,6 @@ from planner.nlp.workspace import Workspace
 from planner.robots import load_fleet
 from planner.scene import Scene
 from planner.search import BoundCall, SearchConfig, SearchContext, _looking_ahead, candidate_orders
-from tests.planner.bounds.conftest import write_bundle
 from tests.planner.conftest import WALLS
 
 
@@ -91,24 +87,6 @@ def test_the_search_tries_the_part_before_the_order_that_shuts_it_in(
     off = SearchConfig(stab=search.stab, way_in=WayInConfig(enabled=False))
     plain = [o for _, o, _ in _looking_ahead(ctx, lid_only, placed, frozenset(), 1, off, [], never)]
     assert plain == [("lid",)]
-
-
-@pytest.fixture(scope="module")
-def tube(tmp_path_factory: pytest.TempPathFactory) -> Design:
-    """Two 0.4 m blocks at the two closed ends of a tube 0.6 m square inside (0.1 m to
-    spare round them), each reached only along the tube, through the other's place."""
-    meshes = {
-        "a": box((0.4, 0.4, 0.4), (0.0, 0.0, 0.2)),
-        "b": box((0.4, 0.4, 0.4), (0.6, 0.0, 0.2)),
-        "side_n": box((1.6, 0.2, 0.5), (0.3, 0.4, 0.25)),
-        "side_s": box((1.6, 0.2, 0.5), (0.3, -0.4, 0.25)),
-        "end_w": box((0.2, 0.6, 0.5), (-0.4, 0.0, 0.25)),
-        "end_e": box((0.2, 0.6, 0.5), (1.0, 0.0, 0.25)),
-        "roof": box((1.6, 1.0, 0.1), (0.3, 0.0, 0.55)),
-        "far": box((0.4, 0.4, 0.4), (3.0, 0.0, 0.2)),
-    }
-    root: Path = tmp_path_factory.mktemp("tube")
-    return write_bundle(root, meshes, set(meshes) - {"roof"})
 
 
 def test_two_parts_that_shut_each_other_in_are_tried_at_once(tube: Design) -> None:
