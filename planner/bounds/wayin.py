@@ -16,7 +16,7 @@ tolerance of :mod:`planner.scene`), of the keep-outs and of the ground. Translat
 part may need a turn on its way in, so having no way in is not a proof that it cannot be placed
 (three of the pavilion's parts that were placed had none of 100 directions free at 0.3 m, and
 2 to 4 of 1000) — the search therefore only *defers* an order that takes a nearby part's last
-way in (:func:`shut_in`), it never rejects one.
+ways in (leaves it fewer than ``narrow``, :func:`shut_in`), it never rejects one.
 
 The directions are a lattice, about 20° apart at 100: a way in narrower than that — a part
 slid exactly along faces it touches, or straight down a well with a few millimetres to spare —
