@@ -105,11 +105,17 @@ class LiveUvicorn:
         self.url = f"http://127.0.0.1:{self.port}"
         self.app = app
         self.join_seconds = join_seconds
-        self.server = uvicorn.Server(
-            uvicorn.Config(
-                app, log_level="warning", lifespan="on", timeout_graceful_shutdown=2, **config
-            )
-        )
+        # Idle connections are kept for two minutes: with uvicorn's 5 s a loaded machine saw
+        # the server close a pooled connection as the client reused it ("Server disconnected
+        # without sending a response").
+        options = {
+            "log_level": "warning",
+            "lifespan": "on",
+            "timeout_graceful_shutdown": 2,
+            "timeout_keep_alive": 120,
+            **config,
+        }
+        self.server = uvicorn.Server(uvicorn.Config(app, **options))
         self.thread = threading.Thread(
             target=self.server.run, kwargs={"sockets": [self.sock]}, daemon=True
         )
