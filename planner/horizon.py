@@ -40,11 +40,17 @@ from planner.bounds.wayin import WayIn
 from planner.config import PlannerConfig
 from planner.design import Design
 from planner.logic import domain_of
-from planner.nlp.skeleton import Skeleton
 from planner.nlp.workspace import Workspace
 from planner.plan import Backtrack, Failure, Plan, PlanStep, PlanSummary, bound_seconds
-from planner.problem import BoundProblem, make_problem
-from planner.search import PathPlanner, SearchConfig, SearchContext, SubgoalResult, solve_subgoal
+from planner.problem import make_problem
+from planner.search import (
+    PathPlanner,
+    SearchConfig,
+    SearchContext,
+    SubgoalResult,
+    bound_problem,
+    solve_subgoal,
+)
 from planner.stability import StaticsModel
 from planner.steps import steps_of
 from planner.verify import fleet_to_dict
@@ -322,7 +328,6 @@ def going_back(
     way = ctx.way
     if way is None:
         return None
-    narrow = way.config.narrow
     order = [s.element for s in steps[:tried_on]]
     gone = Counter(e for b in history for e in b.elements)  # element → times gone back for
     unposed = _failed_on(steps[:tried_on], ("pose",))  # probed when their pose first failed
@@ -334,25 +339,18 @@ def going_back(
         if gone[u] >= per_part:
             continue
         lowest = max(-1, tried_on - 1 - depth)
-        near = [k for k in range(tried_on - 1, lowest, -1) if way.near([order[k]], [u])]
-        if way.free_directions(u, order, limit=narrow) < narrow:
+        if not way.wide(u, order):
+            near = [k for k in range(tried_on - 1, lowest, -1) if way.near([order[k]], [u])]
             for k in near:
-                if way.free_directions(u, order[:k], limit=narrow) >= narrow:
+                if way.wide(u, order[:k]):
                     c = order[k]
-                    if c not in gone or (
-                        way.free_directions(c, [*order[:k], u], limit=narrow) >= narrow
-                    ):
+                    if c not in gone or way.wide(c, [*order[:k], u]):
                         keep[u] = (k, f"way in after {c}, step {k}")
                     elif gone[c] < per_part:
                         # c, gone back for, and u shut each other in: undoing c would only
                         # swap them. Both go in before the placement that shuts u in after c.
                         j = next(
-                            (
-                                j
-                                for j in near
-                                if j < k
-                                and way.free_directions(u, [*order[:j], c], limit=narrow) >= narrow
-                            ),
+                            (j for j in near if j < k and way.wide(u, [*order[:j], c])),
                             None,
                         )
                         if j is not None:
@@ -383,11 +381,7 @@ def going_back(
 
 def _posed_on(probe: PoseProbe, way: WayIn, element: str, order: Sequence[str], k: int) -> bool:
     """Whether the element has its way in and its pose with the first k of ``order`` standing."""
-    structure = order[:k]
-    narrow = way.config.narrow
-    return way.free_directions(element, structure, limit=narrow) >= narrow and probe(
-        element, structure
-    )
+    return way.wide(element, order[:k]) and probe(element, order[:k])
 
 
 def _latest(holds: Callable[[int], bool], lo: int, hi: int) -> int | None:
@@ -466,16 +460,7 @@ def pose_probe(
     """P_pose of one element on a given structure (the robots starting from ``start``)."""
 
     def probe(element: str, structure: Sequence[str]) -> bool:
-        problem = BoundProblem(
-            ctx.design,
-            frozenset(structure),
-            Skeleton((element,)),
-            ctx.workspace.fleet,
-            ctx.workspace.scene,
-            dict(start),
-            None,
-            ctx.workspace,
-        )
+        problem = bound_problem(ctx, structure, (element,), start)
         return pose_bound(problem, config, deadline).feasible
 
     return probe

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import itertools
 import time
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -238,16 +238,7 @@ def solve_subgoal(
     for _score, order, verdict in itertools.islice(orders, search.max_attempts):
         if deadline.expired():
             break
-        problem = BoundProblem(
-            ctx.design,
-            placed,
-            _skeleton(order),
-            ctx.workspace.fleet,
-            ctx.workspace.scene,
-            dict(start),
-            None,
-            ctx.workspace,
-        )
+        problem = bound_problem(ctx, placed, order, start)
         pose = pose_bound(problem, cfg, deadline)
         calls.append(_call("pose", order, pose))
         if not pose.feasible:
@@ -443,6 +434,22 @@ def path_restart_config(config: PlannerConfig, restart: int) -> PlannerConfig:
     a seed of its own (:attr:`SearchConfig.path_restarts`)."""
     seq = replace(config.seq, seed=config.seq.seed + 7919 * restart, sample_first=True)
     return replace(config, seq=seq)
+
+
+def bound_problem(
+    ctx: SearchContext, placed: Iterable[str], order: Sequence[str], start: Mapping[str, Any]
+) -> BoundProblem:
+    """The bounds' problem of placing ``order`` on ``placed``, the robots starting at ``start``."""
+    return BoundProblem(
+        ctx.design,
+        frozenset(placed),
+        _skeleton(tuple(order)),
+        ctx.workspace.fleet,
+        ctx.workspace.scene,
+        dict(start),
+        None,
+        ctx.workspace,
+    )
 
 
 def _skeleton(order: tuple[str, ...]) -> Any:

@@ -128,6 +128,12 @@ class WayIn:
         self.seconds += time.perf_counter() - t0
         return count
 
+    def wide(self, eid: str, placed: Iterable[str]) -> bool:
+        """Whether ``eid`` has at least :attr:`WayInConfig.narrow` ways in with ``placed``
+        standing (fewer: as good as shut in)."""
+        n = self.config.narrow
+        return self.free_directions(eid, placed, limit=n) >= n
+
     def near(self, order: Collection[str], candidates: Iterable[str]) -> list[str]:
         """Of ``candidates``, the parts whose way in the placement of ``order`` may take:
         their boxes within ``distance`` of one of the order's boxes."""
