@@ -24,11 +24,28 @@ is not seen, so such a part counts as shut in already and no order is deferred o
 
 Each query of a part that has a way in usually stops at its first direction: the last free
 direction found for each part is tried first.
+
+Looking one step ahead misses the tangles: a placement that leaves two or three parts each a
+way in with the others absent, but none once the others stand — whichever is placed last is
+shut in. On the pavilion's crown these cost the runs of the last sessions their going back
+(each part undone and redone for the other). :meth:`WayIn.stuck` looks all the way ahead, by
+disassembly (the other classic of assembly planning): from the complete structure, remove one by
+one any part that has a wide way *out* with the rest standing; reversed, that is an order placing
+each part with a wide way in. Removing a part never takes another's way out, so the greedy
+removal finds such an order whenever one exists (by this test), and what it cannot remove is
+the same whichever it removes first: the *stuck* parts, of which the last one placed, in any
+order, is shut in. The whole pavilion comes apart so (no part stuck with nothing placed), and
+the search defers an order that makes a nearby part stuck (:func:`shut_in`).
+
+A part's ways in depend only on the placed parts near it (within ``distance`` of its box):
+the counts are remembered by that set, so the disassembly after each candidate order queries
+only the parts whose surroundings it changed.
 """
 
 from __future__ import annotations
 
 import time
+from collections import OrderedDict
 from collections.abc import Collection, Iterable
 from dataclasses import dataclass, field
 
@@ -56,6 +73,8 @@ class WayInConfig:
             motion then fails, the run goes back to before the placement that left it so
             (:func:`planner.horizon.going_back`). On the pavilion, parts left 1 of 100 found no
             place motion (RRT-Connect, 60 s), and were placed from where they had 7 to 29.
+        disassembly: also defer an order that leaves a nearby part stuck (:meth:`WayIn.stuck`:
+            no order of the rest gives it a wide way in), not only one that shuts it in at once.
     """
 
     enabled: bool = True
@@ -63,6 +82,7 @@ class WayInConfig:
     distance: float = 0.3
     step: float = 0.01
     narrow: int = 5
+    disassembly: bool = True
 
 
 def sphere_directions(n: int) -> Array:
@@ -89,8 +109,15 @@ class WayIn:
     config: WayInConfig = field(default_factory=WayInConfig)
     seconds: float = 0.0
     """Wall time spent in queries so far."""
+    queries: int = 0
+    """Way-in queries run so far (the remembered ones not counted)."""
     _dirs: Array = field(init=False)
     _last: dict[str, int] = field(default_factory=dict)
+    _around: dict[str, frozenset[str]] = field(default_factory=dict)
+    _ways: dict[tuple[str, frozenset[str]], int] = field(default_factory=dict)
+    _stuck: OrderedDict[tuple[frozenset[str], frozenset[str]], frozenset[str]] = field(
+        default_factory=OrderedDict
+    )
 
     def __post_init__(self) -> None:
         self._dirs = sphere_directions(self.config.directions)
@@ -126,13 +153,63 @@ class WayIn:
                 if limit is not None and count >= limit:
                     break
         self.seconds += time.perf_counter() - t0
+        self.queries += 1
         return count
+
+    def around(self, eid: str) -> frozenset[str]:
+        """The parts that can take a way in of ``eid``: their boxes within ``distance`` (and a
+        step) of its box."""
+        if eid not in self._around:
+            b = self.scene.element_box(eid)
+            d = self.config.distance + self.config.step
+            self._around[eid] = frozenset(
+                e.id
+                for e in self.design.elements
+                if e.id != eid
+                and np.all((o := self.scene.element_box(e.id))[0] <= b[1] + d)
+                and np.all(o[1] >= b[0] - d)
+            )
+        return self._around[eid]
+
+    def ways(self, eid: str, placed: Collection[str]) -> int:
+        """:meth:`free_directions` of ``eid`` with ``placed`` standing, counted up to
+        :attr:`WayInConfig.narrow`; remembered by the placed parts :meth:`around` it."""
+        key = (eid, self.around(eid).intersection(placed))
+        if key not in self._ways:
+            self._ways[key] = self.free_directions(eid, placed, limit=self.config.narrow)
+        return self._ways[key]
 
     def wide(self, eid: str, placed: Iterable[str]) -> bool:
         """Whether ``eid`` has at least :attr:`WayInConfig.narrow` ways in with ``placed``
         standing (fewer: as good as shut in)."""
-        n = self.config.narrow
-        return self.free_directions(eid, placed, limit=n) >= n
+        return self.ways(eid, frozenset(placed)) >= self.config.narrow
+
+    def stuck(self, placed: Collection[str], unplaced: Collection[str]) -> frozenset[str]:
+        """The parts of ``unplaced`` that no order of them places each with a wide way in,
+        ``placed`` standing: what the greedy disassembly leaves (see the module's text).
+
+        Removes, pass after pass, every unplaced part that is :meth:`wide` with all others
+        standing; after the first pass only the parts around one just removed are tried
+        again. The last 64 answers are remembered."""
+        key = (frozenset(placed), frozenset(unplaced))
+        if key in self._stuck:
+            self._stuck.move_to_end(key)
+            return self._stuck[key]
+        standing = set(key[0] | key[1])
+        left = set(key[1])
+        todo = sorted(left)
+        while todo:
+            gone = []
+            for u in todo:
+                if u in left and self.wide(u, standing - {u}):
+                    left.discard(u)
+                    standing.discard(u)
+                    gone.append(u)
+            todo = sorted({v for u in gone for v in self.around(u)} & left)
+        self._stuck[key] = out = frozenset(left)
+        if len(self._stuck) > 64:
+            self._stuck.popitem(last=False)
+        return out
 
     def near(self, order: Collection[str], candidates: Iterable[str]) -> list[str]:
         """Of ``candidates``, the parts whose way in the placement of ``order`` may take:
@@ -155,16 +232,22 @@ def shut_in(
     """The parts of ``unplaced`` near ``order`` that placing ``order`` would shut in: left
     fewer than :attr:`WayInConfig.narrow` ways in where they had as many with ``placed``
     standing (a part left a few of the directions is as good as shut in: its motion fails), or
-    none where they had some."""
+    none where they had some; and, with :attr:`WayInConfig.disassembly`, those it leaves
+    :meth:`~WayIn.stuck` that were not (shut in by the parts still to come, whatever their
+    order)."""
     near = way.near(order, unplaced)
     if not near:
         return ()
     n = way.config.narrow
     after = placed | frozenset(order)
-    left = {u: way.free_directions(u, after, limit=n) for u in near}
+    left = {u: way.ways(u, after) for u in near}
     out = []
     for u in (u for u in near if left[u] < n):
-        before = way.free_directions(u, placed, limit=n)
+        before = way.ways(u, placed)
         if before >= n or (left[u] == 0 < before):
             out.append(u)
+    if way.config.disassembly:
+        rest = frozenset(unplaced)
+        newly = way.stuck(after, rest) - way.stuck(placed, rest | frozenset(order))
+        out += [u for u in near if u in newly and u not in out]
     return tuple(out)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -109,3 +111,77 @@ def test_two_parts_that_shut_each_other_in_are_tried_at_once(tube: Design) -> No
     # Not held back behind "far" (waiting would help neither); equally narrow, so a first.
     assert [o for _, o, _ in ahead] == [("a",), ("b",), ("far",)]
     assert sum("directions free" in c.reason for c in calls) == 2
+
+
+@pytest.fixture(scope="module")
+def channel(tmp_path_factory: pytest.TempPathFactory) -> Design:
+    """Two 0.4 m blocks end to end (2 cm apart) in a roofed channel 0.2 m wider and higher
+    than they are, its two ends against them: each gets in along the channel, through the
+    other's place."""
+    from helpers import box
+
+    from tests.planner.bounds.conftest import write_bundle
+
+    meshes = {
+        "a": box((0.4, 0.4, 0.4), (0.0, 0.0, 0.2)),
+        "b": box((0.4, 0.4, 0.4), (0.42, 0.0, 0.2)),
+        "side_n": box((1.02, 0.2, 0.6), (0.11, 0.5, 0.3)),
+        "side_s": box((1.02, 0.2, 0.6), (0.11, -0.5, 0.3)),
+        "end_w": box((0.2, 0.8, 0.6), (-0.3, 0.0, 0.3)),
+        "end_e": box((0.2, 1.2, 0.6), (0.72, 0.0, 0.3)),
+        "roof": box((1.02, 1.2, 0.1), (0.11, 0.0, 0.65)),
+        "far": box((0.4, 0.4, 0.4), (3.0, 0.0, 0.2)),
+    }
+    return write_bundle(tmp_path_factory.mktemp("channel"), meshes, set(meshes) - {"roof"})
+
+
+def test_the_disassembly_sees_two_parts_that_will_shut_each_other_in(channel: Design) -> None:
+    fleet = load_fleet(channel)
+    ws = Workspace(channel, fleet, Scene(channel, fleet))
+    way = WayIn(channel, ws.scene, ws.meshes)
+    blocks = frozenset({"a", "b"})
+    everything = frozenset(e.id for e in channel.elements)
+    # Nothing placed: the whole comes apart (the roof, a wall, the blocks).
+    assert way.stuck(frozenset(), everything) == frozenset()
+    open_end = frozenset({"side_n", "side_s", "end_w", "roof"})
+    assert way.stuck(open_end, everything - open_end) == frozenset()  # b, then a, out east
+    # The last end leaves each block its way along the channel while the other is absent ...
+    closed = open_end | {"end_e"}
+    assert way.wide("a", closed) and way.wide("b", closed)
+    assert not way.wide("a", closed | {"b"}) and not way.wide("b", closed | {"a"})
+    # ... so looking one step ahead sees nothing, the disassembly both: the last placed is
+    # shut in, whichever it is.
+    one_step = WayIn(channel, ws.scene, ws.meshes, WayInConfig(disassembly=False))
+    assert shut_in(one_step, open_end, ("end_e",), blocks | {"far"}) == ()
+    assert way.stuck(closed, blocks | {"far"}) == blocks
+    assert shut_in(way, open_end, ("end_e",), blocks | {"far"}) == ("b",)  # a is not near it
+    # Already stuck before: not the far block's doing.
+    assert shut_in(way, closed, ("far",), blocks) == ()
+    # Remembered: asked again, no new query; nor for the same parts around each block.
+    n = way.queries
+    assert way.stuck(closed, blocks | {"far"}) == blocks and way.queries == n
+    assert way.stuck(closed, blocks) == blocks and way.queries == n
+
+
+def test_the_search_defers_the_end_that_leaves_the_blocks_stuck(channel: Design) -> None:
+    fleet = load_fleet(channel)
+    ws = Workspace(channel, fleet, Scene(channel, fleet))
+    ctx = SearchContext(channel, domain_of(channel), ws, None, WayIn(channel, ws.scene, ws.meshes))
+    search = SearchConfig(stab=StabConfig(check_statics=False))
+    placed = frozenset({"side_n", "side_s", "end_w", "roof", "far"})
+    never = Deadline.never()
+    found, _, _ = candidate_orders(ctx, placed, frozenset(), 1, search, never)
+    by = {item[1][0]: item for item in found}
+    assert {"a", "b", "end_e"} <= set(by)
+    ranked = [by["end_e"], by["b"], by["a"]]
+    calls: list[BoundCall] = []
+    tried = [
+        o for _, o, _ in _looking_ahead(ctx, ranked, placed, frozenset(), 1, search, calls, never)
+    ]
+    assert tried[0] == ("a",) and set(tried) == {("a",), ("b",), ("end_e",)}
+    assert "shuts in b" in calls[0].reason
+    # Looking one step ahead only, the end goes first: nothing is shut in at once.
+    one = replace(search, way_in=WayInConfig(disassembly=False))
+    ctx.way = WayIn(channel, ws.scene, ws.meshes, one.way_in)
+    plain = [o for _, o, _ in _looking_ahead(ctx, ranked, placed, frozenset(), 1, one, [], never)]
+    assert plain[0] == ("end_e",)
