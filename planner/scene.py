@@ -772,6 +772,34 @@ class Scene:
         hits = self._static_hits(m, False) + self._ground_hit(m)
         return Validity(not hits, tuple(hits))
 
+    def element_site_check(self, element_id: str, T_world_element: Array) -> Validity:
+        """Is an element at a pose free of the keep-outs and the ground? (The placed elements
+        are not looked at: :meth:`element_check` for those.)"""
+        m = self._held(element_id, T_world_element, ())
+        hits = self._ground_hit(m)
+        for name, box in self.keep_out_boxes.items():
+            if np.all(box[0] <= m.aabb[1]) and np.all(box[1] >= m.aabb[0]):
+                c = self._collide(m.name, m.obj, name, self._static[name], m.tolerance)
+                if c is not None:
+                    hits.append(c)
+        return Validity(not hits, tuple(hits))
+
+    def hull_hits(
+        self, element_id: str, T_world_element: Array, others: Iterable[str]
+    ) -> list[str]:
+        """Of ``others`` (elements, placed or not, at their targets), those whose hull the
+        element's hull at a pose penetrates deeper than the element tolerance."""
+        obj = self._held_objs[element_id]
+        obj.setTransform(_tf(T_world_element))
+        req = self._request(self.config.element_tolerance)
+        out = []
+        for o in others:
+            res = coal.CollisionResult()
+            coal.collide(obj, self._static[f"element:{o}"], req, res)
+            if res.isCollision():
+                out.append(o)
+        return out
+
     # ---- internals -----------------------------------------------------------------------
 
     def _held(self, eid: str, T: Array, holders: tuple[Robot, ...]) -> _Moving:

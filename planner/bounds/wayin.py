@@ -46,7 +46,7 @@ from __future__ import annotations
 
 import time
 from collections import OrderedDict
-from collections.abc import Collection, Iterable
+from collections.abc import Collection, Iterable, Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -98,9 +98,12 @@ def sphere_directions(n: int) -> Array:
 
 @dataclass(eq=False)
 class WayIn:
-    """Way-in queries of one design's parts in one collision world (not thread-safe).
+    """Way-in queries of one design's parts (not thread-safe).
 
-    The scene's placed set is changed by the queries (each bound syncs it to its own problem).
+    A direction is a way in for a part when its sweep is clear of the site (ground, keep-outs)
+    and of each placed part around it: each of these verdicts — one part, one direction, one
+    other part — is found once, when a query first needs it, and kept; a query is then mostly
+    a look-up. The scene's placed set is not used.
     """
 
     design: Design
@@ -113,7 +116,12 @@ class WayIn:
     """Way-in queries run so far (the remembered ones not counted)."""
     _dirs: Array = field(init=False)
     _last: dict[str, int] = field(default_factory=dict)
-    _around: dict[str, frozenset[str]] = field(default_factory=dict)
+    _around: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    _around_set: dict[str, frozenset[str]] = field(default_factory=dict)
+    _index: dict[str, dict[str, int]] = field(default_factory=dict)
+    _boxes: dict[str, list[Array]] = field(default_factory=dict)
+    _site: dict[str, NDArray[np.int16]] = field(default_factory=dict)
+    _pairs: dict[str, NDArray[np.int16]] = field(default_factory=dict)
     _ways: dict[tuple[str, frozenset[str]], int] = field(default_factory=dict)
     _stuck: OrderedDict[tuple[frozenset[str], frozenset[str]], frozenset[str]] = field(
         default_factory=OrderedDict
@@ -122,32 +130,71 @@ class WayIn:
     def __post_init__(self) -> None:
         self._dirs = sphere_directions(self.config.directions)
 
-    def _clear(self, eid: str, T0: Array, v: Array) -> bool:
-        tol = self.scene.config.element_tolerance
+    def _poses(self, eid: str, j: int) -> Iterator[Array]:
+        """The tested poses of ``eid`` moved out of its target along direction ``j``."""
+        T0 = self.design.element(eid).T_world_element
         n = round(self.config.distance / self.config.step)
         for s in self.config.step * np.arange(1, n + 1):
             T = T0.copy()
-            T[:3, 3] += s * v
-            for c in self.scene.element_check(eid, T).collisions:
-                if not c.b.startswith("element:"):
-                    return False  # the ground or a keep-out
-                other = c.b.split(":", 1)[1]
-                T_o = self.design.element(other).T_world_element
-                # The scene's hulls overlap where the parts are not convex: the meshes decide.
-                if self.meshes.element_pair(eid, T, other, T_o, tol, precise=False) is not None:
+            T[:3, 3] += s * self._dirs[j]
+            yield T
+
+    def _direction_clear(self, eid: str, j: int, standing: NDArray[np.int64]) -> bool:
+        """Direction ``j`` of ``eid`` is clear of the site and of the ``standing`` parts
+        around it (indices into :meth:`around`).
+
+        Each (direction, part around) pair keeps how many of the tested poses are known clear
+        of that part (-1: one is not). The poses not known yet are tested pose after pose,
+        each against every standing part that needs it, so that a part in the way near the
+        start ends the test before the sweeps of the others. The site (ground, keep-outs)
+        counts as one more part, always standing."""
+        n = round(self.config.distance / self.config.step)
+        site = self._site.setdefault(eid, np.zeros(len(self._dirs), dtype=np.int16))
+        done = self._pairs[eid][j]
+        known = done[standing]
+        if site[j] < 0 or np.any(known < 0):
+            return False  # the ground, a keep-out or a standing part is known to be in the way
+        todo = standing[known < n]
+        if not len(todo) and site[j] == n:
+            return True
+        others = self._around[eid]
+        boxes = self._boxes[eid]
+        box = self.scene.element_box(eid)
+        tol = self.scene.config.element_tolerance
+        for i, T in enumerate(self._poses(eid, j)):
+            if site[j] == i:
+                if not self.scene.element_site_check(eid, T).valid:
+                    site[j] = -1
                     return False
+                site[j] = i + 1
+            shift = (i + 1) * self.config.step * self._dirs[j]
+            now = [k for k in todo if done[k] == i]  # the others are known clear further
+            meet = [
+                k
+                for k in now
+                if np.all(box[0] + shift <= boxes[k][1]) and np.all(box[1] + shift >= boxes[k][0])
+            ]
+            hit = set(self.scene.hull_hits(eid, T, [others[k] for k in meet]))
+            for k in now:
+                other = others[k]
+                # The hulls overlap where the parts are not convex: the meshes decide.
+                if other in hit:
+                    T_o = self.design.element(other).T_world_element
+                    if self.meshes.element_pair(eid, T, other, T_o, tol, precise=False) is not None:
+                        done[k] = -1
+                        return False
+                done[k] = i + 1
         return True
 
     def free_directions(self, eid: str, placed: Iterable[str], *, limit: int | None = 1) -> int:
         """How many of the directions are a way in for ``eid`` with ``placed`` standing,
         counted up to ``limit`` (the default: 1 as soon as one is, 0 when none; None: all)."""
         t0 = time.perf_counter()
-        self.scene.sync(placed)
-        T0 = self.design.element(eid).T_world_element
+        standing = self._standing(eid, placed)
         start = self._last.get(eid, 0)
         count = 0
         for j in np.roll(np.arange(len(self._dirs)), -start):
-            if self._clear(eid, T0, self._dirs[j]):
+            if self._direction_clear(eid, int(j), standing):
                 self._last[eid] = int(j)
                 count += 1
                 if limit is not None and count >= limit:
@@ -156,20 +203,37 @@ class WayIn:
         self.queries += 1
         return count
 
+    def free(self, eid: str, placed: Iterable[str]) -> Array:
+        """(m, 3) the directions that are a way in for ``eid`` with ``placed`` standing."""
+        standing = self._standing(eid, placed)
+        ok = [j for j in range(len(self._dirs)) if self._direction_clear(eid, j, standing)]
+        return self._dirs[ok]
+
     def around(self, eid: str) -> frozenset[str]:
         """The parts that can take a way in of ``eid``: their boxes within ``distance`` (and a
         step) of its box."""
         if eid not in self._around:
             b = self.scene.element_box(eid)
             d = self.config.distance + self.config.step
-            self._around[eid] = frozenset(
+            self._around[eid] = tuple(
                 e.id
                 for e in self.design.elements
                 if e.id != eid
                 and np.all((o := self.scene.element_box(e.id))[0] <= b[1] + d)
                 and np.all(o[1] >= b[0] - d)
             )
-        return self._around[eid]
+            shape = (len(self._dirs), len(self._around[eid]))
+            self._pairs[eid] = np.zeros(shape, dtype=np.int16)
+            self._around_set[eid] = frozenset(self._around[eid])
+            self._boxes[eid] = [self.scene.element_box(o) for o in self._around[eid]]
+            self._index[eid] = {o: k for k, o in enumerate(self._around[eid])}
+        return self._around_set[eid]
+
+    def _standing(self, eid: str, placed: Iterable[str]) -> NDArray[np.int64]:
+        """The indices (into :meth:`around`) of the parts around ``eid`` that stand."""
+        near = self.around(eid).intersection(placed)
+        index = self._index[eid]
+        return np.array(sorted(index[o] for o in near), dtype=np.int64)
 
     def ways(self, eid: str, placed: Collection[str]) -> int:
         """:meth:`free_directions` of ``eid`` with ``placed`` standing, counted up to

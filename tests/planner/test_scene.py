@@ -262,6 +262,24 @@ def test_touching_is_not_colliding(blocks) -> None:
     assert not v.valid and "element:b10" in v.reason
 
 
+def test_an_element_against_the_site_alone_and_against_chosen_hulls(blocks) -> None:
+    scene = Scene(blocks, load_fleet(blocks))  # nothing placed: these queries ignore it
+    T = blocks.element("t1").T_world_element.copy()
+    T[2, 3] -= 0.02  # into the course below, not near the ground
+    assert scene.element_site_check("t1", T).valid
+    assert scene.hull_hits("t1", T, ["b00", "b10", "b11", "t0"]) == ["b10", "b11"]
+    T[2, 3] -= 1.0  # through the course into the ground
+    v = scene.element_site_check("t1", T)
+    assert not v.valid and "ground" in v.reason
+    T = blocks.element("t1").T_world_element.copy()
+    T[0, 3] -= 1.0  # into t0, resting on b00 and b01 as t0 does
+    assert scene.hull_hits("t1", T, ["b00", "b01"]) == []
+    assert scene.hull_hits("t1", T, ["t0"]) == ["t0"]
+    T[:3, 3] = [-2.0, 4.0, 1.0]  # in the shed
+    v = scene.element_site_check("t1", T)
+    assert not v.valid and "keep-out:shed" in v.reason
+
+
 def test_incremental_equals_fresh(blocks) -> None:
     fleet = load_fleet(blocks)
     grown = Scene(blocks, fleet)

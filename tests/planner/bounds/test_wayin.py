@@ -40,8 +40,7 @@ def test_a_block_in_a_well_gets_in_from_above_only(way: WayIn) -> None:
     n_open = way.free_directions("block", (), limit=None)
     n_well = way.free_directions("block", WALLS, limit=None)
     assert 0 < n_well < n_open / 10  # a narrow cone round the vertical
-    D = sphere_directions(way.config.directions)
-    free = [v for v in D if way._clear("block", way.design.element("block").T_world_element, v)]
+    free = way.free("block", WALLS)
     assert len(free) == n_well and all(v[2] > 0.9 for v in free)
 
 
