@@ -232,8 +232,27 @@ def solve_subgoal(
         first = _urgent_orders(ctx, found, placed, held, n_h, urgent, search, deadline)
         taken = {c[1] for c in first}
         found = [item for item in found if item[1] not in taken]
+
+    def whole() -> list[Candidate]:
+        """B' without the ε rule's early stop."""
+        wide = replace(search, min_candidates=search.max_candidates)
+        t0 = time.perf_counter()
+        out, _, _ = candidate_orders(ctx, placed, held, n_h, wide, deadline)
+        calls.append(
+            BoundCall(
+                "stab",
+                (),
+                BoundStatus.FEASIBLE if out else BoundStatus.INFEASIBLE,
+                time.perf_counter() - t0,
+                reason=f"{len(out)} orders pass without the ε rule (B' deferred)",
+            )
+        )
+        if demoted:
+            out = sorted(out, key=lambda item: any(e in demoted for e in item[1]))
+        return out
+
     orders = itertools.chain(
-        first, _looking_ahead(ctx, found, placed, held, n_h, search, calls, deadline)
+        first, _looking_ahead(ctx, found, placed, held, n_h, search, calls, deadline, whole)
     )
     for _score, order, verdict in itertools.islice(orders, search.max_attempts):
         if deadline.expired():
@@ -343,6 +362,7 @@ def _looking_ahead(
     search: SearchConfig,
     calls: list[BoundCall],
     deadline: Deadline,
+    more: Callable[[], list[Candidate]] | None = None,
 ) -> Iterator[Candidate]:
     """The candidates in the order the geometric bounds try them, looking one step ahead.
 
@@ -352,7 +372,12 @@ def _looking_ahead(
     nothing in itself). When the two would shut each other in, waiting helps neither: both
     are tried at once, the part with the narrower way in (fewer free directions) first. The
     other deferred orders follow the rest, narrowest first. Each look-ahead is recorded as a
-    ``wayin`` call."""
+    ``wayin`` call.
+
+    Before a deferred order is tried, ``more`` (if given) is asked for the orders the ε rule
+    cut off (the whole B'), and those are looked at the same way: on the crown of the
+    pavilion B' is often two or three orders, each shutting a part in, while another shuts
+    nothing in."""
     way = ctx.way
     if way is None or not search.way_in.enabled:
         yield from found
@@ -399,7 +424,7 @@ def _looking_ahead(
         return known[first] if known[first][2].feasible else None
 
     late: list[Candidate] = []
-    for item in found:
+    for item in _then(found, more, late, known):
         if item[1] in tried:
             continue
         if not shuts(item[1]):
@@ -427,6 +452,22 @@ def _looking_ahead(
         if c[1] not in tried:
             tried.add(c[1])
             yield c
+
+
+def _then(
+    found: list[Candidate],
+    more: Callable[[], list[Candidate]] | None,
+    late: list[Candidate],
+    known: dict[tuple[str, ...], Candidate],
+) -> Iterator[Candidate]:
+    """``found``, then — when orders were deferred (``late``) — the new orders of ``more()``."""
+    yield from found
+    if more is not None and late:
+        seen = {item[1] for item in found}
+        extra = [item for item in more() if item[1] not in seen]
+        for item in extra:
+            known.setdefault(item[1], item)
+        yield from extra
 
 
 def path_restart_config(config: PlannerConfig, restart: int) -> PlannerConfig:

@@ -15,7 +15,14 @@ from planner.logic import domain_of
 from planner.nlp.workspace import Workspace
 from planner.robots import load_fleet
 from planner.scene import Scene
-from planner.search import BoundCall, SearchConfig, SearchContext, _looking_ahead, candidate_orders
+from planner.search import (
+    BoundCall,
+    Candidate,
+    SearchConfig,
+    SearchContext,
+    _looking_ahead,
+    candidate_orders,
+)
 from tests.planner.conftest import WALLS
 
 
@@ -184,3 +191,26 @@ def test_the_search_defers_the_end_that_leaves_the_blocks_stuck(channel: Design)
     ctx.way = WayIn(channel, ws.scene, ws.meshes, one.way_in)
     plain = [o for _, o, _ in _looking_ahead(ctx, ranked, placed, frozenset(), 1, one, [], never)]
     assert plain[0] == ("end_e",)
+
+
+def test_when_each_order_is_deferred_the_whole_b_prime_is_looked_at(channel: Design) -> None:
+    fleet = load_fleet(channel)
+    ws = Workspace(channel, fleet, Scene(channel, fleet))
+    ctx = SearchContext(channel, domain_of(channel), ws, None, WayIn(channel, ws.scene, ws.meshes))
+    search = SearchConfig(stab=StabConfig(check_statics=False))
+    placed = frozenset({"side_n", "side_s", "end_w", "roof", "far"})
+    never = Deadline.never()
+    found, _, _ = candidate_orders(ctx, placed, frozenset(), 1, search, never)
+    by = {item[1][0]: item for item in found}
+    cut = [by["end_e"]]  # what the ε rule let through: it shuts b in
+    asked: list[int] = []
+
+    def more() -> list[Candidate]:
+        asked.append(1)
+        return [by["end_e"], by["b"], by["a"]]
+
+    ahead = _looking_ahead(ctx, cut, placed, frozenset(), 1, search, [], never, more)
+    assert next(ahead)[1] == ("a",) and asked == [1]
+    # Without it, a deferred order goes all the same (the end, or b which shuts a in).
+    alone = _looking_ahead(ctx, cut, placed, frozenset(), 1, search, [], never)
+    assert [o for _, o, _ in alone] in ([("b",), ("end_e",)], [("end_e",), ("b",)])
