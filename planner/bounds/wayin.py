@@ -250,18 +250,31 @@ class WayIn:
 
     def stuck(self, placed: Collection[str], unplaced: Collection[str]) -> frozenset[str]:
         """The parts of ``unplaced`` that no order of them places each with a wide way in,
-        ``placed`` standing: what the greedy disassembly leaves (see the module's text).
-
-        Removes, pass after pass, every unplaced part that is :meth:`wide` with all others
-        standing; after the first pass only the parts around one just removed are tried
-        again. The last 64 answers are remembered."""
+        ``placed`` standing: what :meth:`disassemble` leaves. The last 64 answers are
+        remembered."""
         key = (frozenset(placed), frozenset(unplaced))
         if key in self._stuck:
             self._stuck.move_to_end(key)
             return self._stuck[key]
-        standing = set(key[0] | key[1])
-        left = set(key[1])
+        self._stuck[key] = out = self.disassemble(*key)[1]
+        if len(self._stuck) > 64:
+            self._stuck.popitem(last=False)
+        return out
+
+    def disassemble(
+        self, placed: Collection[str], unplaced: Collection[str]
+    ) -> tuple[list[str], frozenset[str]]:
+        """The greedy disassembly (see the module's text): the unplaced parts in the order
+        they come out, each :meth:`wide` with all others standing, ``placed`` staying; and the
+        parts left (stuck). Reversed, the first list is an order placing each part with a
+        wide way in.
+
+        Pass after pass; after the first only the parts around one just removed are tried
+        again."""
+        standing = set(placed) | set(unplaced)
+        left = set(unplaced)
         todo = sorted(left)
+        out: list[str] = []
         while todo:
             gone = []
             for u in todo:
@@ -269,11 +282,9 @@ class WayIn:
                     left.discard(u)
                     standing.discard(u)
                     gone.append(u)
+            out += gone
             todo = sorted({v for u in gone for v in self.around(u)} & left)
-        self._stuck[key] = out = frozenset(left)
-        if len(self._stuck) > 64:
-            self._stuck.popitem(last=False)
-        return out
+        return out, frozenset(left)
 
     def near(self, order: Collection[str], candidates: Iterable[str]) -> list[str]:
         """Of ``candidates``, the parts whose way in the placement of ``order`` may take:

@@ -147,7 +147,12 @@ def test_the_disassembly_sees_two_parts_that_will_shut_each_other_in(channel: De
     way = WayIn(channel, ws.scene, ws.meshes)
     blocks = frozenset({"a", "b"})
     everything = frozenset(e.id for e in channel.elements)
-    # Nothing placed: the whole comes apart (the roof, a wall, the blocks).
+    # Nothing placed: the whole comes apart (the roof, a wall, the blocks), and in reverse
+    # each part has its way in.
+    removed, left = way.disassemble(frozenset(), everything)
+    assert left == frozenset() and sorted(removed) == sorted(everything)
+    build = removed[::-1]
+    assert all(way.wide(u, build[:k]) for k, u in enumerate(build))
     assert way.stuck(frozenset(), everything) == frozenset()
     open_end = frozenset({"side_n", "side_s", "end_w", "roof"})
     assert way.stuck(open_end, everything - open_end) == frozenset()  # b, then a, out east
