@@ -6,9 +6,11 @@ Run from the repository root: ``python bench/wayin.py [DESIGN] [--steps N]``; wr
 1. The whole structure taken apart (nothing placed): wall time, queries, what is stuck.
 2. Its reverse as a construction order, checked: each part has at least ``narrow`` ways in
    with the parts before it standing.
-3. The search's pattern along that order: at each of the first N steps, the stuck set with
-   the parts so far placed (one look-ahead per step, the answers of the steps before
-   remembered as in a run); wall time per step (median, p95) and queries per step.
+3. The search's pattern along two orders — that one, and the growth order of
+   ``bench/stability.py`` (supports first, then breadth first over the contacts, lowest first:
+   an order that knows nothing of the ways in) — at each of the first N steps, the stuck set
+   with the parts so far placed (the verdicts of the steps before kept, as in a run): wall
+   time per step (median, p95), queries per step, the largest stuck set.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _common import machine, write
+from stability import build_order
 
 from planner import load_design
 from planner.bounds.wayin import WayIn, WayInConfig
@@ -42,18 +45,14 @@ def main() -> None:
     way = WayIn(design, ws.scene, ws.meshes, WayInConfig())
     ids = frozenset(e.id for e in design.elements)
     t0 = time.perf_counter()
-    removed, stuck = way.disassemble(frozenset(), ids)
+    done = way.disassemble(frozenset(), ids)
+    assert done is not None  # no deadline
+    removed, stuck = done
     whole_s, whole_queries = time.perf_counter() - t0, way.queries
     order = removed[::-1]
     ok = sum(way.wide(u, order[:k]) for k, u in enumerate(order))
-    per_step, queries, stuck_sizes = [], [], []
-    for k in range(1, min(args.steps, len(order)) + 1):
-        placed = frozenset(order[:k])
-        q, t = way.queries, time.perf_counter()
-        stuck_sizes.append(len(way.stuck(placed, ids - placed)))
-        per_step.append(time.perf_counter() - t)
-        queries.append(way.queries - q)
-    p95 = sorted(per_step)[int(0.95 * (len(per_step) - 1))]
+    orders = {"reverse disassembly": order, "growth": build_order(design)}
+    steps = {name: along(way, ids, o, args.steps) for name, o in orders.items()}
     write(
         args.name,
         {
@@ -69,20 +68,34 @@ def main() -> None:
                 "stuck": sorted(stuck),
                 "reverse_order_wide": f"{ok} of {len(order)}",
             },
-            "per_step": {
-                "steps": len(per_step),
-                "seconds_median": statistics.median(per_step),
-                "seconds_p95": p95,
-                "queries_median": statistics.median(queries),
-                "stuck_max": max(stuck_sizes),
-            },
+            "per_step": steps,
         },
     )
-    print(
-        f"whole: {whole_s:.1f} s, {whole_queries} queries, {len(stuck)} stuck; reverse order "
-        f"wide {ok}/{len(order)}; per step {statistics.median(per_step) * 1e3:.0f} ms median "
-        f"(p95 {p95 * 1e3:.0f} ms), {statistics.median(queries)} queries"
-    )
+    print(f"whole: {whole_s:.1f} s, {whole_queries} queries, {len(stuck)} stuck; reverse wide {ok}")
+    for name, r in steps.items():
+        print(
+            f"{name}: {r['seconds_median'] * 1e3:.0f} ms median per step, p95 "
+            f"{r['seconds_p95'] * 1e3:.0f} ms, {r['queries_median']} queries, "
+            f"stuck ≤ {r['stuck_max']}"
+        )
+
+
+def along(way: WayIn, ids: frozenset[str], order: list[str], n: int) -> dict[str, float]:
+    """The look-ahead's disassembly at each of the first ``n`` steps of ``order``."""
+    per_step, queries, sizes = [], [], []
+    for k in range(1, min(n, len(order)) + 1):
+        placed = frozenset(order[:k])
+        q, t = way.queries, time.perf_counter()
+        sizes.append(len(way.stuck(placed, ids - placed) or ()))
+        per_step.append(time.perf_counter() - t)
+        queries.append(way.queries - q)
+    return {
+        "steps": len(per_step),
+        "seconds_median": statistics.median(per_step),
+        "seconds_p95": sorted(per_step)[int(0.95 * (len(per_step) - 1))],
+        "queries_median": statistics.median(queries),
+        "stuck_max": max(sizes),
+    }
 
 
 if __name__ == "__main__":

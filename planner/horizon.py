@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from planner.bounds.base import Deadline
+from planner.bounds.base import BoundStatus, Deadline
 from planner.bounds.pose import pose_bound
 from planner.bounds.stab import shoring
 from planner.bounds.wayin import WayIn
@@ -97,6 +97,8 @@ class _Run:
     subgoal: int = 0
     retries: dict[str, int] = field(default_factory=dict)
     backtracks: list[Backtrack] = field(default_factory=list)
+    stalls: int = 0
+    """Subgoals in a row whose budget ran out before any order reached the geometric bounds."""
 
 
 def _resume(run: _Run, plan: Plan, fleet_home: Mapping[str, np.ndarray]) -> None:
@@ -165,6 +167,11 @@ def plan_design(
     total = len(design.elements)
     status = "complete"
     emit({"type": "started", "parts_total": total, "parts_placed": len(run.placed)})
+    if way is not None and search.way_in.disassembly:
+        # The look-ahead's first disassembly takes the whole structure apart (about a minute
+        # on the pavilion); the later ones reuse its verdicts. Done here, it is counted in
+        # the run's time, not in the first subgoal's budget.
+        way.stuck(frozenset(run.placed), frozenset(domain.elements) - run.placed, overall)
     while True:
         if len(run.placed) + len(run.skipped) >= total and not _retry(run, emit):
             break
@@ -201,6 +208,7 @@ def plan_design(
         seconds = time.perf_counter() - t0
         tried_on = len(run.steps)
         if result.feasible:
+            run.stalls = 0
             steps = _steps(ctx, run, result, workspace)
             run.steps += steps
             run.placed |= set(result.order)
@@ -256,6 +264,21 @@ def plan_design(
         ):
             continue
         run.streak = 0
+        if result.status is BoundStatus.TIMEOUT and not result.failed:
+            # The budget ran out before any order reached the geometric bounds: nothing is
+            # known against any part. Try again, twice; then stop, saying so.
+            run.stalls += 1
+            if run.stalls <= MAX_STALLS:
+                continue
+            why = (
+                f"subgoal {run.subgoal} ran out of its {horizon.t_subgoal:g} s "
+                f"{run.stalls} times before any order reached the geometric bounds (in P_stab "
+                "and the look-ahead): give the subgoals more time"
+            )
+            for element in sorted(remaining):
+                run.skipped[element] = Failure(element=element, bound="stab", reason=why)
+            status = "failed"
+            break
         if run.n_h > 1:
             run.n_h -= 1
             emit({"type": "horizon", "n_h": run.n_h, "why": "the subgoal failed within its budget"})
@@ -470,6 +493,10 @@ def pose_probe(
 #: (the structure and the robots' start have changed by then, and a budget that ran out on a
 #: busy machine may suffice the second time).
 MAX_RETRIES = 1
+
+#: Subgoals in a row a run tries again when their budget ran out before any order reached
+#: the geometric bounds, before it stops.
+MAX_STALLS = 2
 
 
 def _retry(run: _Run, emit: Callable[[Event], None]) -> list[str]:

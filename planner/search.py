@@ -208,8 +208,19 @@ def solve_subgoal(
     if not found:
         left = sorted(set(ctx.domain.elements) - placed)
         listed = ", ".join(left[:8]) + (" …" if len(left) > 8 else "")
+        if deadline.expired():
+            return SubgoalResult(
+                BoundStatus.TIMEOUT,
+                (),
+                None,
+                None,
+                None,
+                tuple(calls),
+                0,
+                "the subgoal's budget ran out in P_stab before any order passed it",
+            )
         return SubgoalResult(
-            BoundStatus.TIMEOUT if deadline.expired() else BoundStatus.INFEASIBLE,
+            BoundStatus.INFEASIBLE,
             (),
             None,
             None,
@@ -391,7 +402,7 @@ def _looking_ahead(
     def shuts(order: tuple[str, ...]) -> tuple[str, ...]:
         if order not in shut:
             t0 = way.seconds
-            shut[order] = shut_in(way, placed, order, unplaced - set(order))
+            shut[order] = shut_in(way, placed, order, unplaced - set(order), deadline)
             words = f"placing it shuts in {', '.join(shut[order])}" if shut[order] else ""
             status = BoundStatus.INFEASIBLE if shut[order] else BoundStatus.FEASIBLE
             calls.append(BoundCall("wayin", order, status, way.seconds - t0, reason=words))

@@ -52,6 +52,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from planner.bounds.base import Deadline
 from planner.design import Design
 from planner.scene import Scene
 from planner.verify import ElementMeshes
@@ -248,26 +249,37 @@ class WayIn:
         standing (fewer: as good as shut in)."""
         return self.ways(eid, frozenset(placed)) >= self.config.narrow
 
-    def stuck(self, placed: Collection[str], unplaced: Collection[str]) -> frozenset[str]:
+    def stuck(
+        self,
+        placed: Collection[str],
+        unplaced: Collection[str],
+        deadline: Deadline | None = None,
+    ) -> frozenset[str] | None:
         """The parts of ``unplaced`` that no order of them places each with a wide way in,
-        ``placed`` standing: what :meth:`disassemble` leaves. The last 64 answers are
-        remembered."""
+        ``placed`` standing: what :meth:`disassemble` leaves (None: the deadline passed
+        first). The last 64 answers are remembered."""
         key = (frozenset(placed), frozenset(unplaced))
         if key in self._stuck:
             self._stuck.move_to_end(key)
             return self._stuck[key]
-        self._stuck[key] = out = self.disassemble(*key)[1]
+        done = self.disassemble(*key, deadline=deadline)
+        if done is None:
+            return None
+        self._stuck[key] = done[1]
         if len(self._stuck) > 64:
             self._stuck.popitem(last=False)
-        return out
+        return done[1]
 
     def disassemble(
-        self, placed: Collection[str], unplaced: Collection[str]
-    ) -> tuple[list[str], frozenset[str]]:
+        self,
+        placed: Collection[str],
+        unplaced: Collection[str],
+        deadline: Deadline | None = None,
+    ) -> tuple[list[str], frozenset[str]] | None:
         """The greedy disassembly (see the module's text): the unplaced parts in the order
         they come out, each :meth:`wide` with all others standing, ``placed`` staying; and the
         parts left (stuck). Reversed, the first list is an order placing each part with a
-        wide way in.
+        wide way in. None when ``deadline`` passed first (looked at between queries).
 
         Pass after pass; after the first only the parts around one just removed are tried
         again."""
@@ -278,6 +290,8 @@ class WayIn:
         while todo:
             gone = []
             for u in todo:
+                if deadline is not None and deadline.expired():
+                    return None
                 if u in left and self.wide(u, standing - {u}):
                     left.discard(u)
                     standing.discard(u)
@@ -302,14 +316,18 @@ class WayIn:
 
 
 def shut_in(
-    way: WayIn, placed: frozenset[str], order: tuple[str, ...], unplaced: Iterable[str]
+    way: WayIn,
+    placed: frozenset[str],
+    order: tuple[str, ...],
+    unplaced: Iterable[str],
+    deadline: Deadline | None = None,
 ) -> tuple[str, ...]:
     """The parts of ``unplaced`` near ``order`` that placing ``order`` would shut in: left
     fewer than :attr:`WayInConfig.narrow` ways in where they had as many with ``placed``
     standing (a part left a few of the directions is as good as shut in: its motion fails), or
     none where they had some; and, with :attr:`WayInConfig.disassembly`, those it leaves
     :meth:`~WayIn.stuck` that were not (shut in by the parts still to come, whatever their
-    order)."""
+    order) — unless ``deadline`` passes first."""
     near = way.near(order, unplaced)
     if not near:
         return ()
@@ -323,6 +341,8 @@ def shut_in(
             out.append(u)
     if way.config.disassembly:
         rest = frozenset(unplaced)
-        newly = way.stuck(after, rest) - way.stuck(placed, rest | frozenset(order))
-        out += [u for u in near if u in newly and u not in out]
+        now = way.stuck(after, rest, deadline)
+        then = way.stuck(placed, rest | frozenset(order), deadline) if now is not None else None
+        if now is not None and then is not None:
+            out += [u for u in near if u in now - then and u not in out]
     return tuple(out)

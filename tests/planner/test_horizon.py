@@ -81,6 +81,18 @@ def test_cancel_stops_the_run(tower: Design) -> None:
     assert plan.status == "cancelled" and len(plan.steps) == 1
 
 
+def test_a_run_whose_subgoals_run_out_of_time_says_so(tower: Design) -> None:
+    events: list[dict] = []
+    hurried = replace(HORIZON, t_subgoal=1e-9)  # out of time before P_stab
+    plan = plan_design(tower, PlannerConfig(), SearchConfig(), hurried, on_event=events.append)
+    assert plan.status == "failed" and not plan.steps
+    # Tried three times, not set aside as unstable; every part told why.
+    failed = [e for e in events if e["type"] == "subgoal_failed"]
+    assert len(failed) == 3 and all("budget ran out in P_stab" in e["reason"] for e in failed)
+    assert {f.element for f in plan.summary.failures} == {"a", "b", "c", "d"}
+    assert all("give the subgoals more time" in f.reason for f in plan.summary.failures)
+
+
 def test_an_element_out_of_reach_is_diagnosed(tmp_path: Path) -> None:
     import json
 
