@@ -170,8 +170,13 @@ def plan_design(
     if way is not None and search.way_in.disassembly:
         # The look-ahead's first disassembly takes the whole structure apart (about a minute
         # on the pavilion); the later ones reuse its verdicts. Done here, it is counted in
-        # the run's time, not in the first subgoal's budget.
-        way.stuck(frozenset(run.placed), frozenset(domain.elements) - run.placed, overall)
+        # the run's time, not in the first subgoal's budget; a run with a time limit gives it
+        # a quarter of that at most (the search then finishes it a few seconds at a time).
+        share = Deadline.after(
+            WARM_UP_SECONDS if overall.at == float("inf") else 0.25 * overall.remaining(),
+            overall.token,
+        )
+        way.stuck(frozenset(run.placed), frozenset(domain.elements) - run.placed, share)
     while True:
         if len(run.placed) + len(run.skipped) >= total and not _retry(run, emit):
             break
@@ -493,6 +498,9 @@ def pose_probe(
 #: (the structure and the robots' start have changed by then, and a budget that ran out on a
 #: busy machine may suffice the second time).
 MAX_RETRIES = 1
+
+#: Longest the look-ahead's first disassembly may take in a run without a time limit, s.
+WARM_UP_SECONDS = 600.0
 
 #: Subgoals in a row a run tries again when their budget ran out before any order reached
 #: the geometric bounds, before it stops.

@@ -76,6 +76,10 @@ class WayInConfig:
             place motion (RRT-Connect, 60 s), and were placed from where they had 7 to 29.
         disassembly: also defer an order that leaves a nearby part stuck (:meth:`WayIn.stuck`:
             no order of the rest gives it a wide way in), not only one that shuts it in at once.
+        seconds: budget (s) of the disassemblies of one order; past it, that order is looked
+            at one step ahead only, and the verdicts found so far serve the next. A run takes
+            the structure apart once before its first subgoal (about a minute on the pavilion);
+            after that an order's disassembly costs milliseconds to a second.
     """
 
     enabled: bool = True
@@ -84,6 +88,7 @@ class WayInConfig:
     step: float = 0.01
     narrow: int = 5
     disassembly: bool = True
+    seconds: float = 5.0
 
 
 def sphere_directions(n: int) -> Array:
@@ -327,7 +332,7 @@ def shut_in(
     standing (a part left a few of the directions is as good as shut in: its motion fails), or
     none where they had some; and, with :attr:`WayInConfig.disassembly`, those it leaves
     :meth:`~WayIn.stuck` that were not (shut in by the parts still to come, whatever their
-    order) — unless ``deadline`` passes first."""
+    order) — unless ``deadline`` or :attr:`WayInConfig.seconds` passes first."""
     near = way.near(order, unplaced)
     if not near:
         return ()
@@ -341,8 +346,11 @@ def shut_in(
             out.append(u)
     if way.config.disassembly:
         rest = frozenset(unplaced)
-        now = way.stuck(after, rest, deadline)
-        then = way.stuck(placed, rest | frozenset(order), deadline) if now is not None else None
+        budget = Deadline.after(way.config.seconds, deadline.token if deadline else None)
+        if deadline is not None:
+            budget = Deadline(min(budget.at, deadline.at), deadline.token)
+        now = way.stuck(after, rest, budget)
+        then = way.stuck(placed, rest | frozenset(order), budget) if now is not None else None
         if now is not None and then is not None:
             out += [u for u in near if u in now - then and u not in out]
     return tuple(out)

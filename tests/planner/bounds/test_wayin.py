@@ -219,3 +219,19 @@ def test_when_each_order_is_deferred_the_whole_b_prime_is_looked_at(channel: Des
     # Without it, a deferred order goes all the same (the end, or b which shuts a in).
     alone = _looking_ahead(ctx, cut, placed, frozenset(), 1, search, [], never)
     assert [o for _, o, _ in alone] in ([("b",), ("end_e",)], [("end_e",), ("b",)])
+
+
+def test_out_of_its_budget_the_disassembly_leaves_the_order_to_the_one_step_look(
+    channel: Design,
+) -> None:
+    fleet = load_fleet(channel)
+    ws = Workspace(channel, fleet, Scene(channel, fleet))
+    open_end = frozenset({"side_n", "side_s", "end_w", "roof"})
+    blocks = frozenset({"a", "b", "far"})
+    hurried = WayIn(channel, ws.scene, ws.meshes, WayInConfig(seconds=0.0))
+    assert shut_in(hurried, open_end, ("end_e",), blocks) == ()  # no time: nothing seen
+    assert hurried.stuck(open_end | {"end_e"}, blocks, Deadline.after(0.0)) is None
+    # What it found is kept: given the time once, it answers within none after.
+    assert hurried.stuck(open_end | {"end_e"}, blocks) == {"a", "b"}
+    assert hurried.stuck(open_end, blocks | {"end_e"}) == frozenset()
+    assert shut_in(hurried, open_end, ("end_e",), blocks) == ("b",)
