@@ -174,39 +174,40 @@ def test_the_disassembly_sees_two_parts_that_will_shut_each_other_in(channel: De
     assert way.stuck(closed, blocks) == blocks and way.queries == n
 
 
-def test_the_search_defers_the_end_that_leaves_the_blocks_stuck(channel: Design) -> None:
+def _channel_search(
+    channel: Design,
+) -> tuple[SearchContext, SearchConfig, frozenset[str], dict[str, Candidate]]:
+    """The search on the channel with all but its east end and the blocks placed: its
+    context, settings, placed set and B' by the part each order places."""
     fleet = load_fleet(channel)
     ws = Workspace(channel, fleet, Scene(channel, fleet))
     ctx = SearchContext(channel, domain_of(channel), ws, None, WayIn(channel, ws.scene, ws.meshes))
     search = SearchConfig(stab=StabConfig(check_statics=False))
     placed = frozenset({"side_n", "side_s", "end_w", "roof", "far"})
+    found, _, _ = candidate_orders(ctx, placed, frozenset(), 1, search, Deadline.never())
+    return ctx, search, placed, {item[1][0]: item for item in found}
+
+
+def test_the_search_defers_the_end_that_leaves_the_blocks_stuck(channel: Design) -> None:
+    ctx, search, placed, by = _channel_search(channel)
     never = Deadline.never()
-    found, _, _ = candidate_orders(ctx, placed, frozenset(), 1, search, never)
-    by = {item[1][0]: item for item in found}
     assert {"a", "b", "end_e"} <= set(by)
     ranked = [by["end_e"], by["b"], by["a"]]
     calls: list[BoundCall] = []
-    tried = [
-        o for _, o, _ in _looking_ahead(ctx, ranked, placed, frozenset(), 1, search, calls, never)
-    ]
+    ahead = _looking_ahead(ctx, ranked, placed, frozenset(), 1, search, calls, never)
+    tried = [o for _, o, _ in ahead]
     assert tried[0] == ("a",) and set(tried) == {("a",), ("b",), ("end_e",)}
     assert "shuts in b" in calls[0].reason
     # Looking one step ahead only, the end goes first: nothing is shut in at once.
     one = replace(search, way_in=WayInConfig(disassembly=False))
-    ctx.way = WayIn(channel, ws.scene, ws.meshes, one.way_in)
+    ctx.way = WayIn(channel, ctx.workspace.scene, ctx.workspace.meshes, one.way_in)
     plain = [o for _, o, _ in _looking_ahead(ctx, ranked, placed, frozenset(), 1, one, [], never)]
     assert plain[0] == ("end_e",)
 
 
 def test_when_each_order_is_deferred_the_whole_b_prime_is_looked_at(channel: Design) -> None:
-    fleet = load_fleet(channel)
-    ws = Workspace(channel, fleet, Scene(channel, fleet))
-    ctx = SearchContext(channel, domain_of(channel), ws, None, WayIn(channel, ws.scene, ws.meshes))
-    search = SearchConfig(stab=StabConfig(check_statics=False))
-    placed = frozenset({"side_n", "side_s", "end_w", "roof", "far"})
+    ctx, search, placed, by = _channel_search(channel)
     never = Deadline.never()
-    found, _, _ = candidate_orders(ctx, placed, frozenset(), 1, search, never)
-    by = {item[1][0]: item for item in found}
     cut = [by["end_e"]]  # what the ε rule let through: it shuts b in
     asked: list[int] = []
 
