@@ -102,6 +102,11 @@ def sphere_directions(n: int) -> Array:
     )
 
 
+def _meet(a: Array, b: Array, grow: float = 0.0) -> bool:
+    """Whether two (2, 3) boxes meet, ``a`` grown by ``grow`` on every side."""
+    return bool(np.all(a[0] - grow <= b[1]) and np.all(a[1] + grow >= b[0]))
+
+
 @dataclass(eq=False)
 class WayIn:
     """Way-in queries of one design's parts (not thread-safe).
@@ -175,11 +180,7 @@ class WayIn:
                 site[j] = i + 1
             shift = (i + 1) * self.config.step * self._dirs[j]
             now = [k for k in todo if done[k] == i]  # the others are known clear further
-            meet = [
-                k
-                for k in now
-                if np.all(box[0] + shift <= boxes[k][1]) and np.all(box[1] + shift >= boxes[k][0])
-            ]
+            meet = [k for k in now if _meet(box + shift, boxes[k])]
             hit = set(self.scene.hull_hits(eid, T, [others[k] for k in meet]))
             for k in now:
                 other = others[k]
@@ -224,9 +225,7 @@ class WayIn:
             self._around[eid] = tuple(
                 e.id
                 for e in self.design.elements
-                if e.id != eid
-                and np.all((o := self.scene.element_box(e.id))[0] <= b[1] + d)
-                and np.all(o[1] >= b[0] - d)
+                if e.id != eid and _meet(b, self.scene.element_box(e.id), d)
             )
             shape = (len(self._dirs), len(self._around[eid]))
             self._pairs[eid] = np.zeros(shape, dtype=np.int16)
@@ -315,7 +314,7 @@ class WayIn:
             if u in order:
                 continue
             b = self.scene.element_box(u)
-            if any(np.all(b[0] <= o[1] + d) and np.all(b[1] >= o[0] - d) for o in boxes):
+            if any(_meet(b, o, d) for o in boxes):
                 out.append(u)
         return out
 
