@@ -58,6 +58,23 @@ class NlpConfig:
     element_capsules: int = 4
     """Robot capsules per waypoint kept clear of each element that is held or being placed."""
 
+    lean_obstacle_slots: int = 3
+    """The bounds solve first with this many (capsule, obstacle) slots per waypoint and agent
+    and ``lean_element_slots`` per carried element (a smaller NLP: fewer rows for IPOPT to
+    carry), and again with the full counts above once coal finds a collision with a pair
+    the lean NLP did not carry. 0 in either: always the full counts. Side by side over the
+    whole pavilion in build order (``bench/seq_options.py``): P_seq 46 against 85 ms CPU
+    median, 21 against 24 iterations, the same parts feasible (234 rows instead of 413)."""
+
+    lean_element_slots: int = 1
+    """See ``lean_obstacle_slots``."""
+
+    lean_robot_pairs: int = 1
+    """(Crane capsule, mobile robot capsule) pairs of the lean NLP (``lean_obstacle_slots``)."""
+
+    lean_element_capsules: int = 1
+    """Robot capsules kept clear of each element in the lean NLP (``lean_obstacle_slots``)."""
+
     prefilter_radius: float = 1.0
     """A pair enters a slot when its two parts are within this distance (m) in the initial
     guess; coal re-checks everything on the solution and adds the pairs that collide before
@@ -122,6 +139,10 @@ class NlpConfig:
     the Hessian costs 22k instructions instead of 748k (P_seq; P_pose 478 instead of 222k). Side
     by side on the pavilion's first 60 parts (``bench/seq_options.py``): P_seq 77 against 129 ms
     median, 24 against 27 iterations, all 60 feasible either way."""
+
+    separation_curvature: bool = True
+    """Give IPOPT the curvature of the carried elements' separating-plane rows (plane normal
+    times vertex, bilinear: an indefinite Hessian block)."""
 
     path_weight: float = 1.0
     """Weight of f_path, the squared joint steps between consecutive switching configurations."""

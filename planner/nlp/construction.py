@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -59,6 +59,10 @@ class NlpShape:
         element_capsules: robot capsules per waypoint and element present kept clear of it.
         steps_per_phase: waypoints per phase (1 for P_seq).
         slot_faces: face planes of the obstacle in each (capsule, obstacle) slot (0: n_faces).
+        lift_keeps_off_ground: postLift and preHandover keep every vertex of the element
+            above the ground by themselves (the stock floor, and every target's lowest point,
+            lie less than their clearance below it): the element's rows above the ground at
+            those two switches would repeat them, and are left out.
     """
 
     kind: BoundKind
@@ -71,6 +75,7 @@ class NlpShape:
     element_capsules: int
     steps_per_phase: int = 1
     slot_faces: int = 0
+    lift_keeps_off_ground: bool = False
 
 
 @dataclass(frozen=True)
@@ -423,8 +428,16 @@ def build_construction_nlp(fleet: Fleet, shape: NlpShape, cfg: NlpConfig) -> Con
                 rows.append(on[s_] * ca.vec(block) + (1 - on[s_]) * PAD)
                 norms.append(ca.dot(w, w))
             kb.constrain(f"sepnorm/{t}/{pr.index}", ca.vertcat(*norms), -math.inf, 1.0)
-            kb.constrain(f"separate/{t}/{pr.index}", ca.vertcat(*rows))
-            kb.constrain(f"above_ground/{t}/{pr.index}", verts_w[2, :] - ground)
+            kb.constrain(
+                f"separate/{t}/{pr.index}", ca.vertcat(*rows), curvature=cfg.separation_curvature
+            )
+            implied = (
+                shape.lift_keeps_off_ground
+                and wp.element == pr.index
+                and wp.action in ("liftUp", "handover")
+            )
+            if not implied:
+                kb.constrain(f"above_ground/{t}/{pr.index}", verts_w[2, :] - ground)
 
         # (c) robot capsules vs the elements present: the nearest capsules (tool shapes of a
         # holder excepted, chosen by the host) in the element's frame.
@@ -524,6 +537,19 @@ def build_construction_nlp(fleet: Fleet, shape: NlpShape, cfg: NlpConfig) -> Con
     outs += [ca.vertcat(*geo_caps[nm]) for nm in robots]
     geometry = ca.Function("geometry", [kb.x_vector(), kb.p_vector()], outs)
     return ConstructionNlp(shape, fleet, komo, waypoints, caps, geometry, idle)
+
+
+def lean_shape(shape: NlpShape, cfg: NlpConfig) -> NlpShape:
+    """The shape with the lean slot counts of ``cfg`` (the same shape when they are 0)."""
+    if not (cfg.lean_obstacle_slots and cfg.lean_element_slots):
+        return shape
+    return replace(
+        shape,
+        robot_slots=min(shape.robot_slots, cfg.lean_obstacle_slots),
+        element_slots=min(shape.element_slots, cfg.lean_element_slots),
+        robot_pairs=min(shape.robot_pairs, max(1, cfg.lean_robot_pairs)),
+        element_capsules=min(shape.element_capsules, max(1, cfg.lean_element_capsules)),
+    )
 
 
 def slot_faces(shape: NlpShape) -> int:

@@ -26,6 +26,7 @@ from planner.nlp.construction import (
     ConstructionNlp,
     NlpShape,
     Waypoint,
+    lean_shape,
     pair_slots,
     slot_faces,
 )
@@ -221,8 +222,12 @@ class ConstructionAttempt:
         """Prepare the compiled NLP and the element data of a task."""
         self.ws, self.task, self.config = ws, task, config
         cfg = config.nlp
-        self.shape: NlpShape = ws.shape(task.kind, len(task.elements), cfg)
-        self.cnlp: ConstructionNlp = ws.construction(self.shape, cfg)
+        full = ws.shape(task.kind, len(task.elements), cfg)
+        lean = lean_shape(full, cfg)
+        # The shapes tried in turn: the lean one first, the full one once coal finds a
+        # collision the lean one did not carry (see ``NlpConfig.lean_element_slots``).
+        self.shapes: list[NlpShape] = [lean, full] if lean != full else [full]
+        self._use(self.shapes[0])
         self.data: list[ElementData] = [
             element_data(ws.design, ws.scene, eid, self.shape, cfg.smooth_k)
             for eid in task.elements
@@ -235,11 +240,23 @@ class ConstructionAttempt:
             base.update(element_params(j, d))
         self.base_params = base
         self.skeleton_place = self._place_waypoints()
-        self._p_blocks = self.cnlp.komo.p.index()
         # touch name → faces (plane indices) where the exact check found the tool above the
         # mesh: a face merged over a dished faceted surface stands clear of it in the middle.
         self._not_here: dict[str, set[int]] = {}
         self._face_of: dict[str, int] = {}  # touch name → the face ``_touch_face`` put it on
+
+    def _use(self, shape: NlpShape) -> None:
+        """Solve with the compiled NLP of ``shape`` from now on."""
+        self.shape = shape
+        self.cnlp: ConstructionNlp = self.ws.construction(shape, self.config.nlp)
+        self._p_blocks = self.cnlp.komo.p.index()
+
+    def _grow(self, x: Array) -> Array:
+        """Move to the next larger shape; ``x`` carried over (joint values; the separating
+        planes are guessed afresh by ``_slots``)."""
+        old = self.cnlp.komo.x.unpack(x)
+        self._use(self.shapes[self.shapes.index(self.shape) + 1])
+        return self.cnlp.komo.x.pack({k: v for k, v in old.items() if k.startswith("q/")})
 
     def _place_waypoints(self) -> list[int]:
         if self.shape.kind == "pose":
@@ -274,6 +291,7 @@ class ConstructionAttempt:
             self._placing_valid,
             None if hint is None else hint.get(self.mobile),
         )
+        self._use(self.shapes[0])
         xv: dict[str, Array] = {}
         for name in (self.crane, self.mobile):
             for t in range(1, self.cnlp.komo_steps + 1):
@@ -282,7 +300,7 @@ class ConstructionAttempt:
         forced: dict[tuple[int, str], set[tuple[str, str]]] = {}
         iterations = 0
         report = AttemptReport(False, "not solved", base_xy=guess.base_xy)
-        for solves in range(1, MAX_REFINEMENTS + 2):
+        for solves in range(1, MAX_REFINEMENTS + len(self.shapes) + 1):
             p, x, fixed = self._slots(x, forced)
             if should_stop():
                 return AttemptReport(False, "stopped", solves=solves - 1, base_xy=guess.base_xy)
@@ -304,10 +322,14 @@ class ConstructionAttempt:
                 )
             report, missing, retry = self._verify(sol, p)
             report = replace(report, solves=solves, iterations=iterations, base_xy=guess.base_xy)
-            if report.ok or not (missing or retry):
+            # A collision in the lean NLP's solution: the full one may carry the pair.
+            grow = self.shape != self.shapes[-1] and bool(missing or report.collisions)
+            if report.ok or not (missing or retry or grow):
                 return report
             for key, names in missing.items():
                 forced.setdefault(key, set()).update(names)
+            if grow:
+                x = self._grow(x)
         return report
 
     def _placing_valid(self, q: Array, element_id: str) -> bool:

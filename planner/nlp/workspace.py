@@ -63,7 +63,16 @@ class Workspace:
             cfg.robot_pairs,
             cfg.element_capsules,
             slot_faces=cfg.slot_faces,
+            lift_keeps_off_ground=self._lift_keeps_off_ground(cfg),
         )
+
+    def _lift_keeps_off_ground(self, cfg: NlpConfig) -> bool:
+        """Do postLift (every vertex this high above the stock floor) and preHandover (this
+        high above its place at the target) keep a carried element above the ground?"""
+        ground = self.scene.ground_z
+        lowest = min(float(e.aabb_world[0, 2]) for e in self.design.elements)
+        stock = float(self.design.site.stock_center[2])
+        return stock + cfg.lift_clearance >= ground and lowest + cfg.handover_clearance >= ground
 
     def construction(self, shape: NlpShape, cfg: NlpConfig) -> ConstructionNlp:
         """The compiled NLP of a shape (compiled on first use)."""

@@ -176,3 +176,73 @@ def test_a_touch_on_a_recessed_face_moves_to_another_face(recessed: Design, monk
     without = seq_bound(problem, one, Deadline.after(30))
     assert not without.feasible
     assert "mm from the surface of 'd'" in without.reason
+
+
+def test_the_lean_nlp_grows_to_the_full_one_where_coal_finds_a_collision(
+    stack, stack_workspace, monkeypatch
+) -> None:
+    """The bounds solve first with a leaner NLP (fewer slots: fewer rows) and move to the full
+    one when coal finds a collision in the lean solution. With one slot of each kind the lean
+    NLP misses pairs on the stack: those attempts grow, and every answer is still exact."""
+    import planner.nlp.solve
+    from planner.nlp.construction import lean_shape
+
+    nlp = replace(
+        CONFIG.nlp,
+        lean_obstacle_slots=1,
+        lean_element_slots=1,
+        lean_robot_pairs=1,
+        lean_element_capsules=1,
+    )
+    config = replace(CONFIG, nlp=nlp)
+    full = stack_workspace.shape("seq", 1, nlp)
+    lean = lean_shape(full, nlp)
+    rows = [stack_workspace.construction(s, nlp).komo.g.size for s in (lean, full)]
+    assert rows[0] < rows[1], rows
+    grown: list[str] = []
+    original = planner.nlp.solve.ConstructionAttempt._grow
+
+    def grow(self, x):  # type: ignore[no-untyped-def]
+        grown.append(self.task.elements[0])
+        out = original(self, x)
+        assert self.shape == full
+        return out
+
+    monkeypatch.setattr(planner.nlp.solve.ConstructionAttempt, "_grow", grow)
+    order = build_order(stack)
+    start = stack_workspace.fleet.home()
+    for i, eid in enumerate(order):
+        problem = make_problem(stack, [eid], order[:i], workspace=stack_workspace, start=start)
+        seq = seq_bound(problem, config, Deadline.never())
+        assert seq.feasible, seq.reason
+        replay(problem, seq)
+        start = seq.final_configuration()
+    assert grown, "no lean solution collided: the test no longer tests the growth"
+
+
+def test_the_element_ground_rows_are_left_out_only_where_the_lift_implies_them(
+    stack, stack_workspace, tmp_path
+) -> None:
+    """postLift and preHandover hold every vertex of the carried element above the stock floor
+    and above its target: with the stock and every target above the ground, the rows keeping
+    the element off the ground at those two switches repeat them. A design with a part sunk
+    deeper than the handover clearance below the ground keeps them."""
+    from helpers import box
+
+    from tests.planner.bounds.conftest import write_bundle
+
+    nlp = CONFIG.nlp
+    shape = stack_workspace.shape("seq", 1, nlp)
+    assert shape.lift_keeps_off_ground
+    names = [b.name for b in stack_workspace.construction(shape, nlp).komo.g.blocks]
+    assert not [n for n in names if n.startswith("above_ground/")], names
+    sunk = write_bundle(
+        tmp_path / "sunk",
+        {"pile": box((0.4, 0.4, 1.0), (0.0, 0.0, -0.2)), "cap": box((0.8, 0.4, 0.2), (0, 0, 0.4))},
+        {"pile"},
+    )
+    ws = make_problem(sunk, ["pile"]).workspace
+    shape = ws.shape("seq", 1, nlp)
+    assert not shape.lift_keeps_off_ground
+    names = [b.name for b in ws.construction(shape, nlp).komo.g.blocks]
+    assert {"above_ground/2/0", "above_ground/3/0"} <= set(names), names
