@@ -5,7 +5,10 @@ run in the background (progress goes to the log, the results file is rewritten e
 elements). Writes ``bench/results/bounds.json``.
 
 The design is ``samples/pavilion-376.zip`` when it exists, else ``shared/designs/wall_52``.
-Elements are taken in build order by height (lowest first; ties by x, then y). For each, one
+Elements are taken in build order by height (lowest first; ties by x, then y), or with
+``--order ways-in`` in the reverse of the way-in look-ahead's disassembly of the whole design
+(``planner.bounds.wayin``: an order in which every part has at least ``narrow`` straight ways
+in when its turn comes; by height, the pavilion's last part is shut in). For each, one
 subgoal with a single-element skeleton (pick, liftUp, handover, place): the elements before
 it are placed (obstacles), the agents start where the previous solved subgoal ended (warm
 start), or from home when that configuration collides with elements placed since (elements
@@ -64,6 +67,25 @@ def build_order(design: Design) -> list[str]:
             ),
         )
     ]
+
+
+ORDERS = {
+    "height": "build order by height (bounding-box bottom, then x, then y)",
+    "ways-in": "the reverse of the way-in disassembly (every part with a way in at its turn)",
+}
+
+
+def ways_in_order(design: Design) -> list[str]:
+    """The reverse of the way-in look-ahead's disassembly of the whole design."""
+    from planner.bounds.wayin import WayIn, WayInConfig
+
+    ws = make_problem(design, ()).workspace
+    way = WayIn(design, ws.scene, ws.meshes, WayInConfig())
+    done = way.disassemble(frozenset(), frozenset(e.id for e in design.elements))
+    assert done is not None  # no deadline
+    removed, stuck = done
+    log.info("way-in order: %d parts taken apart, %d stuck (placed last)", len(removed), len(stuck))
+    return removed[::-1] + sorted(stuck)
 
 
 def element_problem(
@@ -168,6 +190,7 @@ def main(argv: list[str] | None = None) -> int:
         default=str(Path.home() / ".cache" / "montage" / "nlp"),
         help="where compiled NLPs are cached ('' to run in CasADi's virtual machine)",
     )
+    parser.add_argument("--order", choices=sorted(ORDERS), default="height")
     parser.add_argument("--verbose", action="store_true", help="log every failed attempt")
     parser.add_argument(
         "--nlp", default="{}", help="NlpConfig fields as JSON, e.g. '{\"margin\": 0.03}'"
@@ -194,7 +217,7 @@ def main(argv: list[str] | None = None) -> int:
         pose=dataclasses.replace(base.pose, **restarts),
         seq=dataclasses.replace(base.seq, **restarts),
     )
-    order = build_order(design)
+    order = ways_in_order(design) if args.order == "ways-in" else build_order(design)
     if args.limit:
         order = order[: args.limit]
     problem = make_problem(design, [order[0]], [])
@@ -273,7 +296,7 @@ def _write(
     doc = {
         "benchmark": "bounds",
         "design": {"name": design.name, "path": str(args.design), "elements": len(design.elements)},
-        "order": "build order by height (bounding-box bottom, then x, then y)",
+        "order": ORDERS[args.order],
         "skeleton": "one element per subgoal: pick, liftUp, handover, place",
         "machine": {
             "platform": platform.platform(),

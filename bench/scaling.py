@@ -34,6 +34,12 @@ def main() -> int:
     ap.add_argument(
         "--replot", action="store_true", help="recompute the slopes and the plot of the results"
     )
+    ap.add_argument(
+        "--append",
+        action="store_true",
+        help="keep the rows of the other sizes in the results file (a size run apart, e.g. "
+        "750 on a second core while the smaller ones run)",
+    )
     args = ap.parse_args()
     name = "scaling" + ("-no-paths" if args.no_paths else "")
     if args.replot:
@@ -44,7 +50,7 @@ def main() -> int:
         _plot(doc["runs"], RESULTS / f"{name}.png")
         return 0
     sizes = [int(s) for s in args.sizes.split(",")]
-    rows = []
+    rows: list[dict] = []
     with tempfile.TemporaryDirectory() as tmp:
         for n in sizes:
             path = Path(tmp) / f"pavilion-{n}.zip"
@@ -52,9 +58,12 @@ def main() -> int:
             design = load_design(path)
             _plan, figures = run(design, {"stability": args.stability, "paths": not args.no_paths})
             rows.append(figures)
-            slope, cpu_slope = _slope(rows, "wall_seconds"), _slope(rows, "cpu_seconds")
+            # Read the file again at each write: another process may have added its size.
+            kept = _other_sizes(name, sizes) if args.append else []
+            table = sorted([*kept, *rows], key=lambda r: r["elements"])
+            slope, cpu_slope = _slope(table, "wall_seconds"), _slope(table, "cpu_seconds")
             write(
-                "scaling" + ("-no-paths" if args.no_paths else ""),
+                name,
                 {
                     "benchmark": "planning time against design size (pavilions)",
                     "command": "python bench/scaling.py " + " ".join(sys.argv[1:]),
@@ -62,7 +71,7 @@ def main() -> int:
                     "target_slope": 1.2,
                     "slope": slope,
                     "cpu_slope": cpu_slope,
-                    "runs": rows,
+                    "runs": table,
                 },
             )
             print(
@@ -70,8 +79,16 @@ def main() -> int:
                 f"{figures['wall_seconds']:.1f} s; slope so far {slope}",
                 flush=True,
             )
-    _plot(rows, RESULTS / ("scaling" + ("-no-paths" if args.no_paths else "") + ".png"))
+    _plot(table, RESULTS / f"{name}.png")
     return 0
+
+
+def _other_sizes(name: str, sizes: list[int]) -> list[dict]:
+    """The rows of the results file for sizes other than these."""
+    path = RESULTS / f"{name}.json"
+    if not path.exists():
+        return []
+    return [r for r in json.loads(path.read_text())["runs"] if r["elements"] not in sizes]
 
 
 def _slope(rows: list[dict], key: str) -> float | None:
