@@ -6,9 +6,9 @@ elements). Writes ``bench/results/bounds.json``.
 
 The design is ``samples/pavilion-376.zip`` when it exists, else ``shared/designs/wall_52``.
 Elements are taken in build order by height (lowest first; ties by x, then y), or with
-``--order ways-in`` in the reverse of the way-in look-ahead's disassembly of the whole design
-(``planner.bounds.wayin``: an order in which every part has at least ``narrow`` straight ways
-in when its turn comes; by height, the pavilion's last part is shut in). For each, one
+``--order-from PLAN.json`` in the order of a plan ``montage plan`` made (an order in which
+every part had a way in and every partial structure stood; by height, the pavilion's last
+part is shut in by the others). For each, one
 subgoal with a single-element skeleton (pick, liftUp, handover, place): the elements before
 it are placed (obstacles), the agents start where the previous solved subgoal ended (warm
 start), or from home when that configuration collides with elements placed since (elements
@@ -69,23 +69,10 @@ def build_order(design: Design) -> list[str]:
     ]
 
 
-ORDERS = {
-    "height": "build order by height (bounding-box bottom, then x, then y)",
-    "ways-in": "the reverse of the way-in disassembly (every part with a way in at its turn)",
-}
-
-
-def ways_in_order(design: Design) -> list[str]:
-    """The reverse of the way-in look-ahead's disassembly of the whole design."""
-    from planner.bounds.wayin import WayIn, WayInConfig
-
-    ws = make_problem(design, ()).workspace
-    way = WayIn(design, ws.scene, ws.meshes, WayInConfig())
-    done = way.disassemble(frozenset(), frozenset(e.id for e in design.elements))
-    assert done is not None  # no deadline
-    removed, stuck = done
-    log.info("way-in order: %d parts taken apart, %d stuck (placed last)", len(removed), len(stuck))
-    return removed[::-1] + sorted(stuck)
+def plan_order(path: Path) -> list[str]:
+    """The elements in the order of a plan's steps."""
+    steps = json.loads(path.read_text())["steps"]
+    return [st["element"] for st in sorted(steps, key=lambda st: st["order"])]
 
 
 def element_problem(
@@ -190,7 +177,9 @@ def main(argv: list[str] | None = None) -> int:
         default=str(Path.home() / ".cache" / "montage" / "nlp"),
         help="where compiled NLPs are cached ('' to run in CasADi's virtual machine)",
     )
-    parser.add_argument("--order", choices=sorted(ORDERS), default="height")
+    parser.add_argument(
+        "--order-from", type=Path, help="take the elements in this plan's order (montage.plan/1)"
+    )
     parser.add_argument("--verbose", action="store_true", help="log every failed attempt")
     parser.add_argument(
         "--nlp", default="{}", help="NlpConfig fields as JSON, e.g. '{\"margin\": 0.03}'"
@@ -217,7 +206,7 @@ def main(argv: list[str] | None = None) -> int:
         pose=dataclasses.replace(base.pose, **restarts),
         seq=dataclasses.replace(base.seq, **restarts),
     )
-    order = ways_in_order(design) if args.order == "ways-in" else build_order(design)
+    order = plan_order(args.order_from) if args.order_from else build_order(design)
     if args.limit:
         order = order[: args.limit]
     problem = make_problem(design, [order[0]], [])
@@ -296,7 +285,11 @@ def _write(
     doc = {
         "benchmark": "bounds",
         "design": {"name": design.name, "path": str(args.design), "elements": len(design.elements)},
-        "order": ORDERS[args.order],
+        "order": (
+            f"the order of the plan {args.order_from}"
+            if args.order_from
+            else "build order by height (bounding-box bottom, then x, then y)"
+        ),
         "skeleton": "one element per subgoal: pick, liftUp, handover, place",
         "machine": {
             "platform": platform.platform(),

@@ -62,12 +62,14 @@ class NlpConfig:
     """The bounds solve first with this many (capsule, obstacle) slots per waypoint and agent
     and ``lean_element_slots`` per carried element (a smaller NLP: fewer rows for IPOPT to
     carry), and again with the full counts above once coal finds a collision with a pair
-    the lean NLP did not carry. 0 in either: always the full counts. Side by side over the
-    whole pavilion in build order (``bench/seq_options.py``): P_seq 46 against 85 ms CPU
-    median, 21 against 24 iterations, the same parts feasible (234 rows instead of 413)."""
+    the lean NLP did not carry. 0 in either: always the full counts. Over the pavilion in
+    build order (``bench/bounds.py``), old and new code one after the other: P_seq 71 against
+    148 ms median, the same 375 parts feasible (292 rows instead of 443)."""
 
-    lean_element_slots: int = 1
-    """See ``lean_obstacle_slots``."""
+    lean_element_slots: int = 2
+    """See ``lean_obstacle_slots``. One slot grew to the full NLP in 147 of the pavilion's 376
+    P_seq solves in a plan's order (the carried element met a second obstacle), two in 42,
+    and the median was no higher."""
 
     lean_robot_pairs: int = 1
     """(Crane capsule, mobile robot capsule) pairs of the lean NLP (``lean_obstacle_slots``)."""
