@@ -36,12 +36,14 @@ PAPER = {
     ("neighbors", 3): (29.2, 75.1, 0.01, 0.07, 3.95, 1.70, 5.7),
 }
 GRID = [(psi, n) for psi in ("neighbors", "statics") for n in (1, 2, 3)]
+#: The bounds the columns of the table count (of the kept steps).
+_COUNTED = ("stab", "pose", "seq", "full", "rrt")
 
 
 def _markdown(rows: list[dict]) -> str:
     head = (
         "| ψ | n_max | paths | placed | restarts % | RRT % | logic & P_stab | P_pose | P_seq | "
-        "P_RRT & P_full | total | paper total |\n" + "|---" * 12 + "|\n"
+        "P_RRT & P_full | rest | total | paper total |\n" + "|---" * 13 + "|\n"
     )
     lines = []
     for r in rows:
@@ -58,6 +60,9 @@ def _markdown(rows: list[dict]) -> str:
             f"{b.get('pose', 0):.1f} min",
             f"{b.get('seq', 0):.1f} min",
             f"{b.get('full', 0) + b.get('rrt', 0):.1f} min",
+            # The columns before count the bounds of the steps the plan kept; the rest is
+            # the way-in look-ahead, failed subgoals and steps undone, and the search's own work.
+            f"{r['wall_seconds'] / 60 - sum(b.get(k, 0) for k in _COUNTED):.1f} min",
             f"{r['wall_seconds'] / 60:.1f} min",
             f"{PAPER[(psi, n_max)][-1]} h",
         ]

@@ -144,7 +144,9 @@ class NlpConfig:
 
     separation_curvature: bool = True
     """Give IPOPT the curvature of the carried elements' separating-plane rows (plane normal
-    times vertex, bilinear: an indefinite Hessian block)."""
+    times vertex, bilinear: an indefinite Hessian block). Left out, P_seq took 4 % less CPU
+    over the pavilion's first 40 parts (22 against 24 iterations, ``bench/seq_options.py``):
+    within the noise, so kept."""
 
     path_weight: float = 1.0
     """Weight of f_path, the squared joint steps between consecutive switching configurations."""
