@@ -68,6 +68,7 @@ VARIANTS: dict[str, tuple[tuple[str, Any], ...]] = {
     "lean 1 and 2": (),
     "lean element capsules 1": (),
     "lean obstacle slots 2": (),
+    "lean without self rows": (),
 }
 
 #: name → NlpConfig fields of a variant (the others keep the defaults).
@@ -85,6 +86,7 @@ NLP: dict[str, dict[str, Any]] = {
     "lean 1 and 2": {"lean_robot_pairs": 1, "lean_element_capsules": 2},
     "lean element capsules 1": {"lean_element_capsules": 1},
     "lean obstacle slots 2": {"lean_obstacle_slots": 2},
+    "lean without self rows": {"lean_self_rows": False},
     "no lam_p": {"solver_options": (("calc_lam_p", False),)},
     "no lam_p + callback 1000": {
         "solver_options": (("calc_lam_p", False), ("iteration_callback_step", 1000)),

@@ -74,6 +74,11 @@ class NlpConfig:
     lean_robot_pairs: int = 1
     """(Crane capsule, mobile robot capsule) pairs of the lean NLP (``lean_obstacle_slots``)."""
 
+    lean_self_rows: bool = False
+    """Keep each robot's self-collision rows in the lean NLP (``lean_obstacle_slots``). Left
+    out, a lean solution in which a robot meets itself grows to the full NLP, which has them:
+    over the pavilion, side by side, 8 % less CPU, the same iterations and parts feasible."""
+
     lean_element_capsules: int = 1
     """Robot capsules kept clear of each element in the lean NLP (``lean_obstacle_slots``)."""
 

@@ -63,6 +63,8 @@ class NlpShape:
             above the ground by themselves (the stock floor, and every target's lowest point,
             lie less than their clearance below it): the element's rows above the ground at
             those two switches would repeat them, and are left out.
+        self_rows: each robot's self-collision rows are in the NLP (the lean one leaves them
+            to the exact check, see ``NlpConfig.lean_self_rows``).
     """
 
     kind: BoundKind
@@ -76,6 +78,7 @@ class NlpShape:
     steps_per_phase: int = 1
     slot_faces: int = 0
     lift_keeps_off_ground: bool = False
+    self_rows: bool = True
 
 
 @dataclass(frozen=True)
@@ -494,7 +497,7 @@ def build_construction_nlp(fleet: Fleet, shape: NlpShape, cfg: NlpConfig) -> Con
         for name in sorted(active):
             A, B = ends[name]
             rows = []
-            for i, j2 in self_pairs[name]:
+            for i, j2 in self_pairs[name] if shape.self_rows else ():
                 need = (caps[name][i].radius + caps[name][j2].radius + margin) ** 2
                 # The shorter capsule's sampled points against the longer one's axis.
                 li = float(np.linalg.norm(caps[name][i].b - caps[name][i].a))
@@ -549,6 +552,7 @@ def lean_shape(shape: NlpShape, cfg: NlpConfig) -> NlpShape:
         element_slots=min(shape.element_slots, cfg.lean_element_slots),
         robot_pairs=min(shape.robot_pairs, max(1, cfg.lean_robot_pairs)),
         element_capsules=min(shape.element_capsules, max(1, cfg.lean_element_capsules)),
+        self_rows=cfg.lean_self_rows,
     )
 
 
