@@ -64,7 +64,8 @@ class NlpConfig:
     carry), and again with the full counts above once coal finds a collision with a pair
     the lean NLP did not carry. 0 in either: always the full counts. Over the pavilion in
     build order (``bench/bounds.py``), old and new code one after the other: P_seq 71 against
-    148 ms median, the same 375 parts feasible (292 rows instead of 443)."""
+    148 ms median, the same 375 parts feasible (292 rows instead of 443; 256 since the self
+    rows went, ``lean_self_rows``)."""
 
     lean_element_slots: int = 2
     """See ``lean_obstacle_slots``. One slot grew to the full NLP in 147 of the pavilion's 376

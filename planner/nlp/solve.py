@@ -225,7 +225,7 @@ class ConstructionAttempt:
         full = ws.shape(task.kind, len(task.elements), cfg)
         lean = lean_shape(full, cfg)
         # The shapes tried in turn: the lean one first, the full one once coal finds a
-        # collision the lean one did not carry (see ``NlpConfig.lean_element_slots``).
+        # collision the lean one did not carry (see ``NlpConfig.lean_obstacle_slots``).
         self.shapes: list[NlpShape] = [lean, full] if lean != full else [full]
         self._use(self.shapes[0])
         self.data: list[ElementData] = [
