@@ -63,12 +63,9 @@ VARIANTS: dict[str, tuple[tuple[str, Any], ...]] = {
     "no separation curvature": (),
     "fewest slots": (),
     "full slots only": (),
-    "lean robot pairs 1": (),
     "lean element capsules 2": (),
-    "lean 1 and 2": (),
-    "lean element capsules 1": (),
     "lean obstacle slots 2": (),
-    "lean without self rows": (),
+    "lean with self rows": (),
 }
 
 #: name → NlpConfig fields of a variant (the others keep the defaults).
@@ -81,12 +78,9 @@ NLP: dict[str, dict[str, Any]] = {
     "no separation curvature": {"separation_curvature": False},
     "fewest slots": {"element_slots": 1, "obstacle_slots": 3},
     "full slots only": {"lean_obstacle_slots": 0},
-    "lean robot pairs 1": {"lean_robot_pairs": 1},
     "lean element capsules 2": {"lean_element_capsules": 2},
-    "lean 1 and 2": {"lean_robot_pairs": 1, "lean_element_capsules": 2},
-    "lean element capsules 1": {"lean_element_capsules": 1},
     "lean obstacle slots 2": {"lean_obstacle_slots": 2},
-    "lean without self rows": {"lean_self_rows": False},
+    "lean with self rows": {"lean_self_rows": True},
     "no lam_p": {"solver_options": (("calc_lam_p", False),)},
     "no lam_p + callback 1000": {
         "solver_options": (("calc_lam_p", False), ("iteration_callback_step", 1000)),
