@@ -73,11 +73,22 @@ def replay(problem: BoundProblem, result: BoundResult) -> None:
     assert np.all(above[:, 2] >= at_target[:, 2] + CONFIG.nlp.handover_clearance - 1e-5)
 
 
-def test_every_element_of_a_small_design_in_build_order(stack, stack_workspace) -> None:
-    order = build_order(stack)
-    start = stack_workspace.fleet.home()
+def in_build_order(design: Design, workspace, solve) -> None:  # type: ignore[no-untyped-def]
+    """Each element in build order, the elements before it placed, the agents starting where
+    the last solution ended: ``solve(problem, eid)`` must be feasible and replay exactly."""
+    order = build_order(design)
+    start = workspace.fleet.home()
     for i, eid in enumerate(order):
-        problem = make_problem(stack, [eid], order[:i], workspace=stack_workspace, start=start)
+        problem = make_problem(design, [eid], order[:i], workspace=workspace, start=start)
+        seq = solve(problem, eid)
+        assert seq.feasible, seq.reason
+        replay(problem, seq)
+        start = seq.final_configuration()
+        assert start is not None
+
+
+def test_every_element_of_a_small_design_in_build_order(stack, stack_workspace) -> None:
+    def solve(problem: BoundProblem, eid: str) -> BoundResult:
         pose = pose_bound(problem, CONFIG, Deadline.never())
         assert pose.feasible, pose.reason
         hint = {"mobile": pose.configurations["mobile"][-1]}  # type: ignore[index]
@@ -90,9 +101,9 @@ def test_every_element_of_a_small_design_in_build_order(stack, stack_workspace) 
         assert seq.waypoints == tuple(f"{a} {eid}" for a in ("pick", "liftUp", "handover", "place"))
         assert set(seq.grasps[eid]) == {"crane", "mobile"}
         assert seq.cost == seq.cost and seq.attempts >= 1 and seq.wall_time > 0
-        replay(problem, seq)
-        start = seq.final_configuration()
-        assert start is not None
+        return seq
+
+    in_build_order(stack, stack_workspace, solve)
 
 
 def test_seq_without_a_pose_hint(stack, stack_workspace) -> None:
@@ -209,14 +220,9 @@ def test_the_lean_nlp_grows_to_the_full_one_where_coal_finds_a_collision(
         return out
 
     monkeypatch.setattr(planner.nlp.solve.ConstructionAttempt, "_grow", grow)
-    order = build_order(stack)
-    start = stack_workspace.fleet.home()
-    for i, eid in enumerate(order):
-        problem = make_problem(stack, [eid], order[:i], workspace=stack_workspace, start=start)
-        seq = seq_bound(problem, config, Deadline.never())
-        assert seq.feasible, seq.reason
-        replay(problem, seq)
-        start = seq.final_configuration()
+    in_build_order(
+        stack, stack_workspace, lambda problem, _eid: seq_bound(problem, config, Deadline.never())
+    )
     assert grown, "no lean solution collided: the test no longer tests the growth"
 
 
