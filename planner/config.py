@@ -154,6 +154,14 @@ class NlpConfig:
     over the pavilion's first 40 parts (22 against 24 iterations, ``bench/seq_options.py``):
     within the noise, so kept."""
 
+    separation_weight: float = 10.0
+    """Weight of a pull of each separating plane (carried element against an obstacle) to
+    its guess, ``w · |plane − guess|²``: the planes are free variables with no cost of their
+    own, and without it IPOPT moved them far along directions their rows leave flat (an
+    offset from 2.2 to 7.3 m within one solve), iterations that bought nothing. Side by side
+    over the pavilion's first 120 parts (``bench/seq_options.py``): P_seq CPU −13 % with
+    weight 1, −17 % with 10 against none. 0 leaves it out."""
+
     path_weight: float = 1.0
     """Weight of f_path, the squared joint steps between consecutive switching configurations."""
 
@@ -177,6 +185,13 @@ class NlpConfig:
     ipopt_max_wall_time: float = 3.0
     """... and after this many seconds on the wall clock: a deadline or cancel token is
     honoured between solves, so this bounds how late a bound notices it on a busy machine."""
+
+    ipopt_constr_mult_init_max: float = 0.0
+    """IPOPT's ``constr_mult_init_max``: the constraints' first multipliers are its
+    least-squares estimate unless that exceeds this, else zero. Zero always: the guesses start
+    near feasibility, and the estimate's pull sent the first steps away from it (side by
+    side over the pavilion's first 160 parts, ``bench/seq_options.py``: P_seq −15 % CPU,
+    16 against 18 iterations; IPOPT's default is 1000)."""
 
     ipopt_tol: float = 1e-3
     """IPOPT's convergence tolerance on the scaled optimality error (the cost's optimality

@@ -419,6 +419,11 @@ def build_construction_nlp(fleet: Fleet, shape: NlpShape, cfg: NlpConfig) -> Con
             lo = [-1.0, -1.0, -1.0, -math.inf] * SE
             hi = [1.0, 1.0, 1.0, math.inf] * SE
             sep = kb.variable(f"sep/{t}/{pr.index}", (4, SE), lo, hi)
+            if cfg.separation_weight > 0:
+                # The planes are certificates with no cost of their own: without this pull
+                # to their guess they drift along the flat directions their rows leave.
+                ref = kb.parameter(f"sepref/{t}/{pr.index}", (4, SE))
+                kb.cost(sep - ref, cfg.separation_weight)
             rows = []
             norms = []
             for s_ in range(SE):
@@ -526,6 +531,7 @@ def build_construction_nlp(fleet: Fleet, shape: NlpShape, cfg: NlpConfig) -> Con
             "acceptable_constr_viol_tol": cfg.ipopt_constr_viol_tol,
             "mu_strategy": "monotone",
             "mu_init": cfg.ipopt_mu_init,
+            "constr_mult_init_max": cfg.ipopt_constr_mult_init_max,
             "max_wall_time": cfg.ipopt_max_wall_time,
             "max_cpu_time": cfg.ipopt_max_cpu_time,
             "print_level": cfg.ipopt_print_level,

@@ -30,6 +30,10 @@ Array = NDArray[np.float64]
 #: offered to the gripper: it is then not bearing on a placed neighbour or on the ground.
 FACE_PROBE = 0.03
 
+#: The guess's lift moves the element this fraction of postLift's radius (``lift_radius``)
+#: towards its handover (0: straight up).
+LIFT_TOWARD = 0.8
+
 
 def base_joints(robot: Robot) -> tuple[int, int]:
     """Indices of the joints that translate a mobile robot's base in x and y (§V-D.4)."""
@@ -165,15 +169,21 @@ def construction_guess(
         q_pick = ik[crane.name].solve(
             tcp_pick, c_prev, approach=down, approach_weight=1.0, weights=w_crane
         )
-        q_lift = ik[crane.name].solve(
-            tcp_pick + np.array([0.0, 0.0, cfg.lift_clearance + 0.2]), q_pick, weights=w_crane
-        )
         tgt = e.T_target
         rise = cfg.handover_clearance + 0.1
         T_hand = tgt.copy()
         T_hand[2, 3] += rise
         T_stock_inv = np.asarray(np.linalg.inv(e.T_stock), dtype=np.float64)
         tcp_local = apply(T_stock_inv, tcp_pick[None])[0]
+        # Lifted, and already a step towards the handover: f_path puts the lift between the
+        # pick and the handover, as far as postLift's radius lets it; a guess straight above
+        # the pick left IPOPT a first step across that radius to come back from.
+        toward = apply(T_hand, tcp_local[None])[0][:2] - tcp_pick[:2]
+        reach = float(np.linalg.norm(toward))
+        lift = np.array([0.0, 0.0, cfg.lift_clearance + 0.2])
+        if reach > 1e-9:
+            lift[:2] = toward / reach * min(LIFT_TOWARD * cfg.lift_radius, reach / 2)
+        q_lift = ik[crane.name].solve(tcp_pick + lift, q_pick, weights=w_crane)
         q_hand = ik[crane.name].solve(apply(T_hand, tcp_local[None])[0], q_lift, weights=w_crane)
         # The mobile robot takes the element where the crane really holds it, with the grasp
         # it will place it with.

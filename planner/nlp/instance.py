@@ -215,18 +215,35 @@ def element_slot_params(obstacles: list[Polytope], shape: NlpShape) -> tuple[Arr
 
 
 def separating_guess(
-    element_vertices_world: Array, obstacles: list[Polytope], shape: NlpShape
+    element_vertices_world: Array,
+    obstacles: list[Polytope],
+    shape: NlpShape,
+    element_normals_world: Array | None = None,
 ) -> Array:
-    """(4, SE) separating planes between a carried element and its obstacle slots: the plane
-    through the midpoint of the centroids, normal to their difference."""
+    """(4, SE) separating planes between a carried element and its obstacle slots.
+
+    For each obstacle the best of a few directions: the obstacle's face normals, the
+    element's own (reversed; ``element_normals_world``, (f, 3)) and the line between the
+    centroids — the one along which the element's vertices lie farthest beyond the
+    obstacle's (for two disjoint convex polytopes a face normal separates them unless an
+    edge–edge pair is nearest), the plane halfway between the two in that direction.
+    The centroids' line alone left a placed neighbour's corner across the plane in most
+    solves: rows IPOPT had to bring back first.
+    """
     out = np.zeros((4, shape.element_slots))
     c_e = element_vertices_world.mean(axis=0)
     out[2] = 1.0
+    own = np.zeros((0, 3)) if element_normals_world is None else -element_normals_world
     for s, ob in enumerate(obstacles[: shape.element_slots]):
         c_o = ob.vertices.mean(axis=0)
         w = c_e - c_o
         nw = np.linalg.norm(w)
         w = w / nw if nw > 1e-9 else np.array([0.0, 0.0, 1.0])
-        out[:3, s] = w
-        out[3, s] = w @ (c_e + c_o) / 2
+        W = np.concatenate([w[None], ob.planes[:, :3], own])
+        W = W / np.maximum(np.linalg.norm(W, axis=1, keepdims=True), 1e-12)
+        lo_e = (element_vertices_world @ W.T).min(axis=0)
+        hi_o = (ob.vertices @ W.T).max(axis=0)
+        best = int(np.argmax(lo_e - hi_o))
+        out[:3, s] = W[best]
+        out[3, s] = (lo_e[best] + hi_o[best]) / 2
     return out

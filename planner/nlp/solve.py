@@ -436,10 +436,8 @@ class ConstructionAttempt:
                 if not pr.moving:
                     continue
                 T_e = geo[f"element/{pr.index}"][t - 1]
-                V = (
-                    self.ws.scene.hulls[self.task.elements[pr.index]].vertices @ T_e[:3, :3].T
-                    + T_e[:3, 3]
-                )
+                hull = self.ws.scene.hulls[self.task.elements[pr.index]]
+                V = hull.vertices @ T_e[:3, :3].T + T_e[:3, 3]
                 box = np.stack([V.min(axis=0), V.max(axis=0)])
                 key = (t, f"element/{pr.index}")
                 want = {o for _, o in forced.get(key, set())}
@@ -448,7 +446,8 @@ class ConstructionAttempt:
                 values[f"eslots/{t}/{pr.index}/verts"] = verts
                 values[f"eslots/{t}/{pr.index}/active"] = active
                 name = f"sep/{t}/{pr.index}"
-                xv[name] = separating_guess(V, chosen, shape)
+                xv[name] = separating_guess(V, chosen, shape, hull.planes[:, :3] @ T_e[:3, :3].T)
+                values[f"sepref/{t}/{pr.index}"] = xv[name]
                 blk = xblocks[name]
                 mask = np.zeros(blk.shape, dtype=bool)
                 mask[:, len(chosen) :] = True  # empty slots: their planes are held

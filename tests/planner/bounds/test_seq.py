@@ -252,3 +252,72 @@ def test_the_element_ground_rows_are_left_out_only_where_the_lift_implies_them(
     assert not shape.lift_keeps_off_ground
     names = [b.name for b in ws.construction(shape, nlp).komo.g.blocks]
     assert {"above_ground/2/0", "above_ground/3/0"} <= set(names), names
+
+
+def test_the_guess_lifts_the_element_towards_its_handover(
+    stack, stack_workspace, monkeypatch
+) -> None:
+    """The crane's liftUp in the first guess: up by the clearance, and a step of
+    ``LIFT_TOWARD`` of postLift's radius towards the handover (where f_path puts it)."""
+    import planner.nlp.guess as guess_mod
+    import planner.nlp.solve as solve_mod
+
+    guesses = []
+
+    def spy(*args, **kwargs):  # type: ignore[no-untyped-def]
+        g = guess_mod.construction_guess(*args, **kwargs)
+        guesses.append(g)
+        return g
+
+    monkeypatch.setattr(solve_mod, "construction_guess", spy)
+    crane = stack_workspace.fleet.crane
+    order = build_order(stack)
+    for toward in (guess_mod.LIFT_TOWARD, 0.0):
+        monkeypatch.setattr(guess_mod, "LIFT_TOWARD", toward)
+        guesses.clear()
+        problem = make_problem(stack, [order[2]], order[:2], workspace=stack_workspace)
+        assert seq_bound(problem, CONFIG, Deadline.never()).feasible
+        q = guesses[0].q[crane.name]
+        pick, lift, hand = (crane.tool_pose(q[k])[:3, 3] for k in range(3))
+        step, ahead = lift[:2] - pick[:2], hand[:2] - pick[:2]
+        assert lift[2] - pick[2] == pytest.approx(CONFIG.nlp.lift_clearance + 0.2, abs=1e-3)
+        want = min(toward * CONFIG.nlp.lift_radius, np.linalg.norm(ahead) / 2)
+        assert np.linalg.norm(step) == pytest.approx(want, abs=1e-3)
+        if want > 0:
+            assert step @ ahead / (np.linalg.norm(step) * np.linalg.norm(ahead)) > 0.999
+
+
+def test_the_separating_planes_stay_near_their_guess(stack, stack_workspace, monkeypatch) -> None:
+    """The pull of ``NlpConfig.separation_weight``: without it the planes (free variables
+    with no cost) drift along the directions their rows leave flat."""
+    from planner.config import NlpConfig
+    from planner.nlp import komo
+
+    drift: list[float] = []
+    solve = komo.KomoNlp.solve
+
+    def spy(self, x0, p, should_stop=None, fixed=None):  # type: ignore[no-untyped-def]
+        out = solve(self, x0, p, should_stop, fixed)
+        for b in self.x.blocks:
+            if b.name.startswith("sep/") and (fixed is None or not fixed[b.start]):
+                drift.append(
+                    float(
+                        np.abs(
+                            out.x[b.start : b.start + b.size] - x0[b.start : b.start + b.size]
+                        ).max()
+                    )
+                )
+        return out
+
+    monkeypatch.setattr(komo.KomoNlp, "solve", spy)
+    medians = {}
+    for weight in (CONFIG.nlp.separation_weight, 0.0):
+        config = replace(CONFIG, nlp=NlpConfig(separation_weight=weight))
+        drift.clear()
+        in_build_order(
+            stack,
+            stack_workspace,
+            lambda problem, eid: seq_bound(problem, config, Deadline.never()),  # noqa: B023
+        )
+        medians[weight] = float(np.median(drift))
+    assert medians[CONFIG.nlp.separation_weight] < medians[0.0] / 2

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from planner.nlp.construction import CapsuleDef
-from planner.nlp.instance import Polytope
+from planner.nlp.construction import CapsuleDef, NlpShape
+from planner.nlp.instance import Polytope, separating_guess
 from planner.nlp.solve import _nearest_pairs, _select, facing_planes
 
 
@@ -96,3 +96,46 @@ def test_facing_planes_keep_the_distance_bound_below_the_exact_one() -> None:
             # The kept planes are those the segment is farthest in front of, so the bound over
             # them equals the full one; fewer planes can never raise it.
             assert _bound(ends[0], ends[1], kept) == full
+
+
+def _shape(slots: int) -> NlpShape:
+    return NlpShape("seq", 1, 8, 6, 3, slots, 1, 1)
+
+
+def _gaps(plane: np.ndarray, element: np.ndarray, obstacle: np.ndarray) -> tuple[float, float]:
+    """How far the element's vertices lie on the plane's positive side, the obstacle's on
+    its negative side (both > 0 when the plane separates them)."""
+    w, c = plane[:3], plane[3]
+    return float((element @ w - c).min()), float((c - obstacle @ w).min())
+
+
+def test_the_separating_guess_separates_a_long_element_lying_beside_a_block() -> None:
+    # A beam 6 m long 0.1 m beside a 1 m block: the plane halfway between the centroids
+    # cuts the beam (the first guess did so); the block's face separates them.
+    block = _box_polytope("element:b", np.zeros(3), np.ones(3))
+    beam = _box_polytope("element:beam", np.array([-3.0, 1.1, 0.0]), np.array([3.0, 1.3, 1.0]))
+    plane = separating_guess(beam.vertices, [block], _shape(1))[:, 0]
+    assert np.linalg.norm(plane[:3]) <= 1.0 + 1e-12
+    assert min(_gaps(plane, beam.vertices, block.vertices)) >= 0.05 - 1e-9
+    w = beam.vertices.mean(axis=0) - block.vertices.mean(axis=0)
+    w /= np.linalg.norm(w)
+    midway = np.append(w, w @ (beam.vertices.mean(axis=0) + block.vertices.mean(axis=0)) / 2)
+    assert min(_gaps(midway, beam.vertices, block.vertices)) < 0
+
+
+def test_the_separating_guess_separates_disjoint_boxes() -> None:
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        lo = rng.uniform(-1, 1, 3)
+        hi = lo + rng.uniform(0.1, 2, 3)
+        axis, gap = rng.integers(3), rng.uniform(0.01, 0.5)
+        olo = rng.uniform(-1, 1, 3)
+        ohi = olo + rng.uniform(0.1, 2, 3)
+        shift = np.zeros(3)
+        shift[axis] = hi[axis] + gap - olo[axis]
+        obstacles = [_box_polytope("element:o", lo, hi)]
+        element = _box_polytope("element:e", olo + shift, ohi + shift).vertices
+        # The element's own face normals offered as well (an axis-aligned box's).
+        planes = separating_guess(element, obstacles, _shape(2), np.vstack([np.eye(3), -np.eye(3)]))
+        assert min(_gaps(planes[:, 0], element, obstacles[0].vertices)) >= gap / 2 - 1e-9
+        assert np.allclose(planes[:, 1], [0, 0, 1, 0])  # the empty slot: a plane held still
