@@ -1,4 +1,5 @@
-"""P_seq under IPOPT option variants, side by side on the same elements (issue #3's 50 ms).
+"""P_seq (or P_pose) under IPOPT option variants, side by side on the same elements (issue #3's
+50 ms).
 
 The variants are IPOPT options, the threads of the BLAS under MUMPS, and fields of the NLPs'
 configuration (``NLP``: e.g. the Hessian without the clearance rows' curvature).
@@ -9,7 +10,9 @@ The elements are taken in build order (as ``bench/bounds.py``); for each, P_pose
 the default options and every variant solves P_seq from the same start and hint, in an order
 that rotates from element to element so that no variant always runs first on a noisy machine.
 The next element starts where the default variant's solution ended. A solution counts only
-when the independent replay (coal, at every switch) accepts it.
+when the independent replay (coal, at every switch) accepts it. With ``--bound pose`` the
+variants solve P_pose instead (each element's P_seq then solved once, with the first variant,
+for the next start).
 
 writes ``bench/results/seq_options.json``: per variant the median and p95 of wall and CPU time,
 IPOPT iterations, the success rate, and the ratio of each median to the default's.
@@ -62,6 +65,7 @@ VARIANTS: dict[str, tuple[tuple[str, Any], ...]] = {
     "theta_max_fact 10": (("theta_max_fact", 10.0),),
     "obj scaling 0.1": (("obj_scaling_factor", 0.1),),
     "least-squares multipliers at start": (("constr_mult_init_max", 1000.0),),
+    "zero multipliers at start": (("constr_mult_init_max", 0.0),),
     "MUMPS AMD ordering": (("mumps_pivot_order", 0),),
     "no plane pull": (),
     "plane pull 1": (),
@@ -115,6 +119,13 @@ def main() -> int:
     ap.add_argument("--compile-dir", default=str(Path.home() / ".cache" / "montage" / "nlp"))
     ap.add_argument("--variants", default=",".join(VARIANTS))
     ap.add_argument(
+        "--bound",
+        choices=("seq", "pose"),
+        default="seq",
+        help="the bound the variants solve (pose: P_pose, each element's P_seq then solved "
+        "once with the first variant, for the next start)",
+    )
+    ap.add_argument(
         "--out", type=Path, default=Path(__file__).resolve().parent / "results" / "seq_options.json"
     )
     args = ap.parse_args()
@@ -143,8 +154,12 @@ def main() -> int:
         ends: dict[str, Any] = {}
         for v in rotated:
             set_blas_threads(THREADS.get(v, BLAS_THREADS))
-            r = seq_bound(problem.with_hint(hint), configs[v], Deadline.never())
-            ok = r.feasible and replay(problem, r) == ""
+            if args.bound == "pose":
+                r = pose_bound(problem, configs[v], Deadline.never())
+                ok = r.feasible
+            else:
+                r = seq_bound(problem.with_hint(hint), configs[v], Deadline.never())
+                ok = r.feasible and replay(problem, r) == ""
             rows[v].append(
                 {
                     "element": eid,
@@ -156,8 +171,13 @@ def main() -> int:
                     "first": i == 0,
                 }
             )
-            if ok:
+            if ok and args.bound == "seq":
                 ends[v] = r.final_configuration()
+        if args.bound == "pose":
+            set_blas_threads(BLAS_THREADS)
+            r = seq_bound(problem.with_hint(hint), base, Deadline.never())
+            if r.feasible:
+                ends[names[0]] = r.final_configuration()
         if ends.get(names[0]) is not None:
             start = ends[names[0]]
         print(
@@ -183,7 +203,7 @@ def main() -> int:
             m, m0 = summary[v][key]["median"], ref[key]["median"]
             summary[v][f"{key}_median_ratio_to_default"] = m / m0 if m and m0 else None
     doc = {
-        "benchmark": "P_seq under IPOPT option variants, side by side",
+        "benchmark": f"P_{args.bound} under IPOPT option variants, side by side",
         "command": "python bench/seq_options.py " + " ".join(sys.argv[1:]),
         "compiled": bool(args.compile_dir),
         "design": str(args.design),

@@ -187,11 +187,12 @@ class NlpConfig:
     honoured between solves, so this bounds how late a bound notices it on a busy machine."""
 
     ipopt_constr_mult_init_max: float = 0.0
-    """IPOPT's ``constr_mult_init_max``: the constraints' first multipliers are its
-    least-squares estimate unless that exceeds this, else zero. Zero always: the guesses start
-    near feasibility, and the estimate's pull sent the first steps away from it (side by
-    side over the pavilion's first 160 parts, ``bench/seq_options.py``: P_seq −15 % CPU,
-    16 against 18 iterations; IPOPT's default is 1000)."""
+    """IPOPT's ``constr_mult_init_max`` for P_seq's NLP: the constraints' first multipliers
+    are IPOPT's least-squares estimate unless it exceeds this, else zero. Zero always: the
+    guesses start near feasibility, and the estimate's pull sent the first steps away from it
+    (side by side over the pavilion's first 160 parts, ``bench/seq_options.py``: P_seq −15 %
+    CPU, 16 against 18 iterations). P_pose keeps IPOPT's default, 1000: zero there cost it
+    +24 % CPU and five times the restarts over the first 150 parts."""
 
     ipopt_tol: float = 1e-3
     """IPOPT's convergence tolerance on the scaled optimality error (the cost's optimality

@@ -531,7 +531,9 @@ def build_construction_nlp(fleet: Fleet, shape: NlpShape, cfg: NlpConfig) -> Con
             "acceptable_constr_viol_tol": cfg.ipopt_constr_viol_tol,
             "mu_strategy": "monotone",
             "mu_init": cfg.ipopt_mu_init,
-            "constr_mult_init_max": cfg.ipopt_constr_mult_init_max,
+            "constr_mult_init_max": (
+                cfg.ipopt_constr_mult_init_max if shape.kind == "seq" else 1000.0  # IPOPT's
+            ),
             "max_wall_time": cfg.ipopt_max_wall_time,
             "max_cpu_time": cfg.ipopt_max_cpu_time,
             "print_level": cfg.ipopt_print_level,
