@@ -6,6 +6,7 @@ import json
 import os
 import platform
 import statistics
+import subprocess
 import time
 from pathlib import Path
 from typing import Any
@@ -25,6 +26,30 @@ def machine() -> dict[str, Any]:
         "platform": platform.platform(),
         "load_average": list(os.getloadavg()),
     }
+
+
+def code_version() -> str | None:
+    """The commit the planner ran from ("+changes" when ``planner/`` differs from it); None
+    outside a git checkout."""
+    root = Path(__file__).resolve().parents[1]
+    try:
+        head = subprocess.run(
+            ["git", "-C", str(root), "rev-parse", "--short", "HEAD"],
+            capture_output=True,
+            text=True,
+            check=True,
+            timeout=10,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", str(root), "status", "--porcelain", "--", "planner"],
+            capture_output=True,
+            text=True,
+            check=True,
+            timeout=10,
+        ).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return head + ("+changes" if dirty else "")
 
 
 def run(design: Design, params: dict[str, Any], *, verify: bool = False) -> tuple[Plan, dict]:
@@ -54,6 +79,7 @@ def run(design: Design, params: dict[str, Any], *, verify: bool = False) -> tupl
     figures: dict[str, Any] = {
         **plan_figures(plan),
         "params": params,
+        "code": code_version(),
         "elements": len(design.elements),
         "wall_seconds": wall,
         "cpu_seconds": cpu,

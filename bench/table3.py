@@ -43,7 +43,7 @@ _COUNTED = ("stab", "pose", "seq", "full", "rrt")
 def _markdown(rows: list[dict]) -> str:
     head = (
         "| ψ | n_max | paths | placed | restarts % | RRT % | logic & P_stab | P_pose | P_seq | "
-        "P_RRT & P_full | rest | total | paper total |\n" + "|---" * 13 + "|\n"
+        "P_RRT & P_full | rest | total | paper total | code |\n" + "|---" * 14 + "|\n"
     )
     lines = []
     for r in rows:
@@ -65,6 +65,7 @@ def _markdown(rows: list[dict]) -> str:
             f"{r['wall_seconds'] / 60 - sum(b.get(k, 0) for k in _COUNTED):.1f} min",
             f"{r['wall_seconds'] / 60:.1f} min",
             f"{PAPER[(psi, n_max)][-1]} h",
+            r.get("code") or "—",
         ]
         lines.append("| " + " | ".join(cells) + " |")
     return head + "\n".join(lines) + "\n"
