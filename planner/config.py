@@ -192,7 +192,7 @@ class NlpConfig:
     guesses start near feasibility, and the estimate's pull sent the first steps away from it
     (side by side over the pavilion's first 160 parts, ``bench/seq_options.py``: P_seq −15 %
     CPU, 16 against 18 iterations). P_pose keeps IPOPT's default, 1000: zero there cost it
-    +24 % CPU and five times the restarts over the first 150 parts."""
+    +17 % CPU over the first 150 parts (``bench/seq_options.py --bound pose``)."""
 
     ipopt_tol: float = 1e-3
     """IPOPT's convergence tolerance on the scaled optimality error (the cost's optimality
