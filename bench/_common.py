@@ -55,7 +55,7 @@ def code_version() -> str | None:
 def run(design: Design, params: dict[str, Any], *, verify: bool = False) -> tuple[Plan, dict]:
     """Plan a design and return the plan with its figures (wall and CPU time per element,
     Table III columns, and, with ``verify``, the replay's violations)."""
-    per_subgoal: list[dict[str, float]] = []
+    per_subgoal: list[dict[str, Any]] = []
     marks = {"wall": time.perf_counter(), "cpu": time.process_time()}
 
     def on_event(event: dict[str, Any]) -> None:
@@ -67,6 +67,8 @@ def run(design: Design, params: dict[str, Any], *, verify: bool = False) -> tupl
                     "cpu": now_cpu - marks["cpu"],
                     "placed": len(event.get("steps", [])),
                     "solved": event["type"] == "subgoal_solved",
+                    "n_h": int(event.get("n_h", 0)),
+                    "reason": str(event.get("reason", ""))[:400],
                 }
             )
             marks["wall"], marks["cpu"] = now_wall, now_cpu
@@ -85,10 +87,39 @@ def run(design: Design, params: dict[str, Any], *, verify: bool = False) -> tupl
         "cpu_seconds": cpu,
         "cpu_per_element_median": statistics.median(cpu_per_element) if solved else None,
         "cpu_per_element_p95": _p95(cpu_per_element),
+        "subgoals_by_horizon": _by_horizon(per_subgoal),
+        "failed_subgoals": [
+            {k: s[k] for k in ("n_h", "wall", "cpu", "reason")}
+            for s in per_subgoal
+            if not s["solved"]
+        ],
     }
     if verify:
         figures["verify"] = _verify(plan, design)
     return plan, figures
+
+
+def _by_horizon(per_subgoal: list[dict[str, Any]]) -> dict[str, dict[str, float]]:
+    """Per n_h: subgoals solved and failed, and the wall and CPU seconds each kind took
+    (where the time of a run with n_max > 1 goes)."""
+    out: dict[str, dict[str, float]] = {}
+    for s in per_subgoal:
+        row = out.setdefault(
+            str(s["n_h"]),
+            {
+                "solved": 0,
+                "failed": 0,
+                "solved_wall_s": 0.0,
+                "failed_wall_s": 0.0,
+                "solved_cpu_s": 0.0,
+                "failed_cpu_s": 0.0,
+            },
+        )
+        kind = "solved" if s["solved"] else "failed"
+        row[kind] += 1
+        row[f"{kind}_wall_s"] += s["wall"]
+        row[f"{kind}_cpu_s"] += s["cpu"]
+    return out
 
 
 def plan_figures(plan: Plan) -> dict[str, Any]:
