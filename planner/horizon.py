@@ -271,7 +271,20 @@ def plan_design(
         run.streak = 0
         if result.status is BoundStatus.TIMEOUT and not result.failed:
             # The budget ran out before any order reached the geometric bounds: nothing is
-            # known against any part. Try again, twice; then stop, saying so.
+            # known against any part. A smaller horizon is a smaller search (the logic's
+            # expansion and P_stab grow with n_h): try it first. At n_h = 1, try again,
+            # twice; then stop, saying so.
+            if run.n_h > 1:
+                run.n_h -= 1
+                emit(
+                    {
+                        "type": "horizon",
+                        "n_h": run.n_h,
+                        "why": "the subgoal's budget ran out before any order reached the "
+                        "geometric bounds",
+                    }
+                )
+                continue
             run.stalls += 1
             if run.stalls <= MAX_STALLS:
                 continue

@@ -23,7 +23,6 @@ The subgoal of eq. (3) is reached when at least ``n_h`` more elements are placed
 
 from __future__ import annotations
 
-from collections import deque
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field, replace
 from typing import Literal
@@ -179,35 +178,47 @@ def expand(
     max_skeletons: int = 20,
     max_nodes: int = 100_000,
 ) -> Iterator[Skeleton]:
-    """Breadth-first expansion of the logic tree to skeletons reaching the subgoal (§IV-F).
+    """The logic tree's skeletons reaching the subgoal (§IV-F), in breadth-first order.
 
     Yields at most one skeleton per placement order (the first, shortest interleaving found),
     at most ``max_skeletons`` of them, expanding at most ``max_nodes`` tree nodes.
+
+    Every skeleton of a subgoal has the same length (four actions per element), so the
+    breadth-first order of the complete ones is the lexicographic order of their actions
+    (each state's actions in ``Domain.applicable``'s order). The walk is depth-first in that
+    order, which meets them in the same sequence without first visiting every shorter
+    sequence: breadth first, n_h = 3 on the pavilion spent its whole budget of 20 000 nodes on
+    the partial sequences of 40 candidate picks and never reached a third placement.
     """
     n_h = min(n_h, len(set(domain.elements) - start.placed))
-    queue: deque[tuple[SymbolicState, tuple[Action, ...]]] = deque([(start, ())])
+    stack: list[tuple[SymbolicState, tuple[Action, ...]]] = [(start, ())]
     seen_orders: set[tuple[str, ...]] = set()
     visited: set[tuple[SymbolicState, tuple[str, ...]]] = set()
     nodes = 0
-    while queue and nodes < max_nodes and len(seen_orders) < max_skeletons:
-        state, actions = queue.popleft()
-        nodes += 1
+    while stack and nodes < max_nodes and len(seen_orders) < max_skeletons:
+        state, actions = stack.pop()
         order = tuple(a.element for a in actions if a.name == "place")
+        # Marked when expanded, not when met: the lexicographically first path to a
+        # (state, order) is the one expanded.
+        if (state, order) in visited:
+            continue
+        visited.add((state, order))
+        nodes += 1
         if subgoal_reached(start, state, n_h):
             if order not in seen_orders:
                 seen_orders.add(order)
                 yield Skeleton(actions, order, state)
             continue
         committed = len(state.placed - start.placed) + len(state.in_hand)
+        children = []
         for action in domain.applicable(state):
             if action.name == "pick" and committed >= n_h:
                 continue  # the subgoal's elements are all on their way
             nxt = domain.succ(state, action)
-            key = (nxt, order + ((action.element,) if action.name == "place" else ()))
-            if key in visited:
-                continue
-            visited.add(key)
-            queue.append((nxt, (*actions, action)))
+            child = order + ((action.element,) if action.name == "place" else ())
+            if (nxt, child) not in visited:
+                children.append((nxt, (*actions, action)))
+        stack.extend(reversed(children))
 
 
 def domain_of(

@@ -219,17 +219,14 @@ def solve_subgoal(
                 0,
                 "the subgoal's budget ran out in P_stab before any order passed it",
             )
-        return SubgoalResult(
-            BoundStatus.INFEASIBLE,
-            (),
-            None,
-            None,
-            None,
-            tuple(calls),
-            0,
+        why = (
             "no order of the remaining elements passes the stability bound: each would touch "
-            f"nothing that holds it (remaining: {listed})",
+            f"nothing that holds it (remaining: {listed})"
+            if rejected
+            else f"the logic's expansion found no order of {n_h} parts within its "
+            f"{search.expansion_nodes} nodes (remaining: {listed})"
         )
+        return SubgoalResult(BoundStatus.INFEASIBLE, (), None, None, None, tuple(calls), 0, why)
     cfg = replace(
         config,
         pose=replace(config.pose, seed=config.pose.seed + seed),

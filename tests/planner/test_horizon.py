@@ -356,3 +356,17 @@ def test_a_checkpoint_undoes_the_steps_the_run_went_back_over(tmp_path: Path) ->
     again = partial_plan(read_events(carried))
     assert [s.element for s in again.steps] == ["a", "u"]
     assert again.summary.retries == {"x": 1} and again.summary.backtracks == [back]
+
+
+def test_a_budget_running_out_in_p_stab_lowers_the_horizon_before_the_run_stops(
+    tower: Design,
+) -> None:
+    events: list[dict] = []
+    hurried = replace(HORIZON, t_subgoal=1e-9, n_max=3)
+    plan = plan_design(tower, PlannerConfig(), SearchConfig(), hurried, on_event=events.append)
+    drops = [e["n_h"] for e in events if e["type"] == "horizon"]
+    assert drops[:2] == [2, 1]  # n_h 3 → 2 → 1, then the three tries at n_h = 1
+    failed = [e for e in events if e["type"] == "subgoal_failed"]
+    assert [e["n_h"] for e in failed] == [3, 2, 1, 1, 1]
+    assert plan.status == "failed"
+    assert all("give the subgoals more time" in f.reason for f in plan.summary.failures)

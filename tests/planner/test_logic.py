@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import pytest
 from helpers import SHARED_DESIGNS
 
@@ -88,3 +90,31 @@ def test_domain_of_the_wall() -> None:
     domain = domain_of(design)
     first = domain.placeable_set(frozenset())
     assert set(first) == set(design.supports) and len(first) == 10
+
+
+def _lexicographic_orders(domain: Domain, placed: frozenset[str], n: int):  # type: ignore[no-untyped-def]
+    """Every placement order of n parts, each placeable after the ones before it, the picks
+    at each step in ``applicable``'s order: the orders of the breadth-first expansion's
+    skeletons, in its sequence (all skeletons are equally long; the sequential interleaving
+    of an order is its first)."""
+    if n == 0:
+        yield ()
+        return
+    for a in domain.applicable(SymbolicState(placed=placed)):
+        for rest in _lexicographic_orders(domain, placed | {a.element}, n - 1):
+            yield (a.element, *rest)
+
+
+def test_three_part_skeletons_are_found_on_a_wide_front() -> None:
+    """40 parts on the ground, each with one on top: breadth first, the 20 000-node budget went
+    to the partial sequences of the first two placements and no skeleton of three was found."""
+    ground = [f"g{i:02d}" for i in range(40)]
+    top = [f"t{i:02d}" for i in range(40)]
+    neighbors = {g: (t,) for g, t in zip(ground, top, strict=True)}
+    neighbors |= {t: (g,) for g, t in zip(ground, top, strict=True)}
+    domain = Domain(tuple(ground + top), neighbors, frozenset(ground))
+    for n_h in (2, 3):
+        found = [sk.order for sk in expand(domain, SymbolicState(), n_h, max_nodes=20_000)]
+        want = list(itertools.islice(_lexicographic_orders(domain, frozenset(), n_h), 20))
+        assert found == want
+    assert found[0] == ("g00", "g01", "g02") and found[1] == ("g00", "g01", "g03")
