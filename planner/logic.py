@@ -23,7 +23,7 @@ The subgoal of eq. (3) is reached when at least ``n_h`` more elements are placed
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Collection, Iterator, Mapping
 from dataclasses import dataclass, field, replace
 from typing import Literal
 
@@ -101,6 +101,8 @@ class Domain:
         agents: the two agents' names.
         priority: orders the ``pick`` candidates (lower first) given the elements placed or
             about to be; the breadth-first expansion then meets the promising orders first.
+        last: picked after every other candidate, whatever their priority (see
+            :meth:`demoting`).
     """
 
     elements: tuple[str, ...]
@@ -108,6 +110,18 @@ class Domain:
     grounded: frozenset[str]
     agents: Agents = field(default_factory=Agents)
     priority: Callable[[str, frozenset[str]], float] | None = None
+    last: frozenset[str] = frozenset()
+
+    def demoting(self, elements: Collection[str]) -> Domain:
+        """This domain with ``elements`` picked after all others: the expansion's first
+        skeletons then place none of them while another element can go in their place.
+
+        The expansion yields at most 20 orders, lexicographically first; with the priority
+        alone, the best-ranked part is in nearly all of them at n_h ≥ 2 (first, or second after
+        each of the others). On the pavilion (ψ_neighbors, n_max = 2, with paths), seg-264, with
+        no pose left after step 255, was in every order tried by 57 subgoals with n_h = 2, and
+        each of them failed on it: 18 of the run's 62 minutes."""
+        return replace(self, last=frozenset(elements))
 
     def placeable(self, element: str, placed: frozenset[str]) -> bool:
         """Can the element be placed given the placed set (ground or a placed neighbour)?"""
@@ -139,6 +153,8 @@ class Domain:
             if self.priority is not None:
                 key = self.priority
                 picks.sort(key=lambda e: key(e, soon))
+            if self.last:
+                picks.sort(key=lambda e: e in self.last)  # stable: the priority's order kept
             out += [Action("pick", a.lifter, e) for e in picks]
         return out
 

@@ -138,14 +138,17 @@ def candidate_orders(
     n_h: int,
     config: SearchConfig,
     deadline: Deadline,
+    demoted: frozenset[str] = frozenset(),
 ) -> tuple[list[tuple[float, tuple[str, ...], StabResult]], float, int]:
     """B': the orders P_stab lets through, best first; and the seconds spent and the count of
-    orders it rejected."""
+    orders it rejected. The expansion picks the ``demoted`` elements after all others
+    (:meth:`planner.logic.Domain.demoting`), so that B' holds orders without them wherever
+    there are such orders."""
     t0 = time.perf_counter()
     found: list[tuple[float, tuple[str, ...], StabResult]] = []
     rejected = 0
     for sk in expand(
-        ctx.domain,
+        ctx.domain.demoting(demoted) if demoted else ctx.domain,
         SymbolicState(placed=placed),
         n_h,
         max_skeletons=config.max_candidates,
@@ -189,13 +192,16 @@ def solve_subgoal(
     Orders that place an element of ``demoted`` (its motions failed in a recent subgoal, see
     :func:`planner.horizon.demoted`) are tried after the others, in their P_stab order: the
     best-scored candidate whose paths cannot be found would otherwise cost every subgoal the
-    same failed P_full and P_RRT before the next candidate runs.
+    same failed P_full and P_RRT before the next candidate runs. The expansion meets them last
+    too, so that B' holds the orders without them where there are any.
 
     Orders that place an element of ``urgent`` first (the run went back to place it, see
     :func:`planner.horizon.going_back`) are tried before all others, demoted or not, and
     without the look-ahead's deferral; when B' holds none, the order is scored on its own."""
     calls: list[BoundCall] = []
-    found, stab_seconds, rejected = candidate_orders(ctx, placed, held, n_h, search, deadline)
+    found, stab_seconds, rejected = candidate_orders(
+        ctx, placed, held, n_h, search, deadline, demoted
+    )
     calls.append(
         BoundCall(
             "stab",
@@ -245,7 +251,7 @@ def solve_subgoal(
         """B' without the ε rule's early stop."""
         wide = replace(search, min_candidates=search.max_candidates)
         t0 = time.perf_counter()
-        out, _, _ = candidate_orders(ctx, placed, held, n_h, wide, deadline)
+        out, _, _ = candidate_orders(ctx, placed, held, n_h, wide, deadline, demoted)
         calls.append(
             BoundCall(
                 "stab",

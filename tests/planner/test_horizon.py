@@ -293,9 +293,14 @@ def test_a_part_that_cannot_be_posed_goes_back_to_before_the_placement_that_took
 
 
 def test_the_pose_probe_is_p_pose_on_the_structure_it_is_given(well_ctx: SearchContext) -> None:
-    """The real probe: the block in the open well can be posed, under the lid it cannot."""
+    """The real probe: the block in the open well can be posed, under the lid it cannot.
+
+    Between the walls P_pose needs about 11 attempts, 2 s of CPU here — P_pose's own t_max: a
+    slower or busier core failed the test at times, so the probe gets more time than that."""
     home = well_ctx.workspace.fleet.home()
-    probe = pose_probe(well_ctx, PlannerConfig(), home, Deadline.never())
+    config = PlannerConfig()
+    config = replace(config, pose=replace(config.pose, t_max=6.0))
+    probe = pose_probe(well_ctx, config, home, Deadline.never())
     assert probe("far", [])
     assert probe("block", sorted(WALLS))
     assert not probe("block", [*WALLS, "lid"])

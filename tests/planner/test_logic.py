@@ -118,3 +118,24 @@ def test_three_part_skeletons_are_found_on_a_wide_front() -> None:
         want = list(itertools.islice(_lexicographic_orders(domain, frozenset(), n_h), 20))
         assert found == want
     assert found[0] == ("g00", "g01", "g02") and found[1] == ("g00", "g01", "g03")
+
+
+def test_demoted_parts_are_picked_after_all_others() -> None:
+    """With the priority alone, the part it ranks first is in every one of the 20 orders of
+    n_h = 2; demoted, it is in none of them while others can go, and still found where it is
+    the only part left to place."""
+    ground = [f"g{i:02d}" for i in range(40)]
+    domain = Domain(
+        tuple(ground),
+        {g: () for g in ground},
+        frozenset(ground),
+        priority=lambda e, _soon: 0.0 if e == "g07" else 1.0,
+    )
+    plain = [sk.order for sk in expand(domain, SymbolicState(), 2)]
+    assert len(plain) == 20 and all("g07" in order for order in plain)
+    assert plain[0] == ("g07", "g00")
+    demoted = [sk.order for sk in expand(domain.demoting({"g07"}), SymbolicState(), 2)]
+    assert len(demoted) == 20 and not any("g07" in order for order in demoted)
+    assert demoted[0] == ("g00", "g01")  # the others in the priority's (here the design's) order
+    alone = SymbolicState(placed=frozenset(ground) - {"g07"})
+    assert [sk.order for sk in expand(domain.demoting({"g07"}), alone, 1)] == [("g07",)]
