@@ -28,10 +28,10 @@ def machine() -> dict[str, Any]:
     }
 
 
-def code_version() -> str | None:
+def code_version(root: Path | None = None) -> str | None:
     """The commit the planner ran from ("+changes" when ``planner/`` differs from it); None
-    outside a git checkout."""
-    root = Path(__file__).resolve().parents[1]
+    outside a git checkout. ``root``: the checkout (default: the benchmarks' own)."""
+    root = root or Path(__file__).resolve().parents[1]
 
     def git(*args: str) -> str:
         return subprocess.run(
