@@ -62,7 +62,7 @@ def main() -> int:
     state: dict[str, Any] = {"placed": args.keep, "solved": 0, "failed": 0, "failed_wall": 0.0}
     named: Counter[str] = Counter()
     t0, c0 = time.perf_counter(), time.process_time()
-    mark = {"wall": t0, "t0": t0, "c0": c0}
+    mark = {"t0": t0, "c0": c0}
 
     def on_event(event: dict[str, Any]) -> None:
         now = time.perf_counter()
@@ -76,12 +76,10 @@ def main() -> int:
             state["placed"] = event["parts_placed"]
         elif event["type"] == "subgoal_failed":
             state["failed"] += 1
-            state["failed_wall"] += now - mark["wall"]
+            state["failed_wall"] += float(event["seconds"])
             named.update({str(event.get("reason", "")).split(":")[0]})
         elif event["type"] == "backtrack":
             state["placed"] = event.get("parts_placed", state["placed"])
-        if event["type"] in ("subgoal_solved", "subgoal_failed"):
-            mark["wall"] = now
         if state["placed"] >= target and "wall" not in state:
             state["wall"] = now - mark["t0"]
             state["cpu"] = time.process_time() - mark["c0"]
