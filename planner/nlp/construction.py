@@ -32,6 +32,7 @@ from numpy.typing import NDArray
 from planner.config import NlpConfig
 from planner.nlp import features as ft
 from planner.nlp.komo import AgentVars, KomoBuilder, KomoNlp
+from planner.nlp.pairs import robot_pair_rows, robot_pair_slots, self_pairs, self_rows
 from planner.nlp.skeleton import ELEMENT_ACTIONS, Skeleton
 from planner.robots.fk import SymbolicKinematics
 from planner.robots.fleet import GROUND_NAME, Fleet, Robot
@@ -313,7 +314,7 @@ def build_construction_nlp(fleet: Fleet, shape: NlpShape, cfg: NlpConfig) -> Con
     curved = cfg.collision_curvature
     caps = {name: robot_capsules(r) for name, r in robots.items()}
     slots = {name: pair_slots(shape, len(caps[name])) for name in robots}
-    self_pairs = {name: _self_pairs(robots[name], caps[name]) for name in robots}
+    pairs_self = {name: self_pairs(robots[name], caps[name]) for name in robots}
     fk = {name: SymbolicKinematics(r.model) for name, r in robots.items()}
 
     ground = kb.parameter("ground_z", (1, 1))
@@ -479,38 +480,16 @@ def build_construction_nlp(fleet: Fleet, shape: NlpShape, cfg: NlpConfig) -> Con
         # and middle) of each against the other's axis.
         if active:
             mc, mm = len(caps[crane.name]), len(caps[mobile.name])
-            sel_c = kb.parameter(f"rpairs/{t}/sel_crane", (mc, SR))
-            sel_m = kb.parameter(f"rpairs/{t}/sel_mobile", (mm, SR))
-            need_r = kb.parameter(f"rpairs/{t}/need", (SR, 1))
-            flip = kb.parameter(f"rpairs/{t}/flip", (SR, 1))
-            Ac, Bc = ends[crane.name][0] @ sel_c, ends[crane.name][1] @ sel_c
-            Am, Bm = ends[mobile.name][0] @ sel_m, ends[mobile.name][1] @ sel_m
-            rows = []
-            for s_ in range(SR):
-                a1, b1, a2, b2 = Ac[:, s_], Bc[:, s_], Am[:, s_], Bm[:, s_]
-                # The shorter capsule's sampled points against the longer one's axis
-                # (flip = 1: the crane's is the longer).
-                for u in (0.0, 0.5, 1.0):
-                    p1, p2 = a1 + u * (b1 - a1), a2 + u * (b2 - a2)
-                    d1 = ft.point_segment_distance_sq(p1, a2, b2)
-                    d2 = ft.point_segment_distance_sq(p2, a1, b1)
-                    rows.append((1 - flip[s_]) * d1 + flip[s_] * d2 - need_r[s_])
+            rslots = robot_pair_slots(kb, f"rpairs/{t}", mc, mm, SR)
+            rows = robot_pair_rows(ends[crane.name], ends[mobile.name], rslots)
             kb.constrain(f"robots/{t}", ca.vertcat(*rows), curvature=curved)
 
         # (f) self-collision: capsules of the same robot on different bodies that may not
         # touch, sampled points of each against the other's axis (as in (e)).
         for name in sorted(active):
             A, B = ends[name]
-            rows = []
-            for i, j2 in self_pairs[name] if shape.self_rows else ():
-                need = (caps[name][i].radius + caps[name][j2].radius + margin) ** 2
-                # The shorter capsule's sampled points against the longer one's axis.
-                li = float(np.linalg.norm(caps[name][i].b - caps[name][i].a))
-                lj = float(np.linalg.norm(caps[name][j2].b - caps[name][j2].a))
-                short, long_ = (i, j2) if li <= lj else (j2, i)
-                for u in (0.0, 0.5, 1.0):
-                    pt = A[:, short] + u * (B[:, short] - A[:, short])
-                    rows.append(ft.point_segment_distance_sq(pt, A[:, long_], B[:, long_]) - need)
+            used = pairs_self[name] if shape.self_rows else []
+            rows = self_rows(A, B, caps[name], used, margin)
             if rows:
                 kb.constrain(f"self/{name}/{t}", ca.vertcat(*rows), curvature=curved)
 
@@ -572,19 +551,6 @@ def slot_faces(shape: NlpShape) -> int:
 def pair_slots(shape: NlpShape, n_capsules: int) -> int:
     """(Capsule, obstacle) pair slots of an agent with ``n_capsules`` capsules per waypoint."""
     return min(shape.robot_slots, 3 * n_capsules)
-
-
-def _self_pairs(robot: Robot, caps: list[CapsuleDef]) -> list[tuple[int, int]]:
-    """Capsule index pairs of one robot on different bodies whose shapes may not touch."""
-    out = []
-    for i, a in enumerate(caps):
-        for j, b in enumerate(caps[i + 1 :], start=i + 1):
-            if a.link == b.link or a.shape == b.shape:
-                continue
-            if frozenset((a.shape, b.shape)) in robot.allowed:
-                continue
-            out.append((i, j))
-    return out
 
 
 def _switch_rows(

@@ -42,6 +42,7 @@ from planner.nlp.instance import (
     separating_guess,
 )
 from planner.nlp.komo import KomoSolution
+from planner.nlp.pairs import nearest_robot_pairs, robot_pair_values
 from planner.nlp.workspace import Workspace
 from planner.scene import Collision, Held, State
 
@@ -163,35 +164,6 @@ def facing_planes(planes: Array, ends: Array, count: int) -> Array:
         return planes
     values = np.min(ends @ planes[:, :3].T - planes[:, 3], axis=0)
     return planes[np.sort(np.argsort(-values, kind="stable")[:count])]
-
-
-def _robot_pairs(
-    caps_a: Sequence[CapsuleDef],
-    ends_a: Array,
-    caps_b: Sequence[CapsuleDef],
-    ends_b: Array,
-    radius: float,
-    count: int,
-    forced: set[tuple[str, str]],
-) -> list[tuple[int, int]]:
-    """The ``count`` nearest (crane capsule, mobile capsule) pairs, forced pairs first."""
-    s = np.linspace(0, 1, 7)
-    scored = []
-    for i, ca_ in enumerate(caps_a):
-        pa = ends_a[i, 0] + s[:, None] * (ends_a[i, 1] - ends_a[i, 0])
-        for j, cb in enumerate(caps_b):
-            pb = ends_b[j, 0] + s[:, None] * (ends_b[j, 1] - ends_b[j, 0])
-            gap = (
-                float(np.min(np.linalg.norm(pa[:, None] - pb[None], axis=2)))
-                - ca_.radius
-                - cb.radius
-            )
-            if (ca_.shape, cb.shape) in forced:
-                scored.append((-np.inf, i, j))
-            elif gap <= radius:
-                scored.append((gap, i, j))
-    scored.sort()
-    return [(i, j) for _, i, j in scored[:count]]
 
 
 def _select(
@@ -403,35 +375,19 @@ class ConstructionAttempt:
             self._touch_face(wp, geo, values)
             if f"rpairs/{t}/need" not in self._p_blocks:
                 continue
-            rp = _robot_pairs(
-                self.cnlp.capsules[self.crane],
+            caps_c, caps_m = self.cnlp.capsules[self.crane], self.cnlp.capsules[self.mobile]
+            rp = nearest_robot_pairs(
+                caps_c,
                 geo[f"caps/{self.crane}"][t - 1],
-                self.cnlp.capsules[self.mobile],
+                caps_m,
                 geo[f"caps/{self.mobile}"][t - 1],
                 radius,
                 shape.robot_pairs,
                 forced.get((t, "robots"), set()),
             )
-            sel_c = np.zeros((len(self.cnlp.capsules[self.crane]), shape.robot_pairs))
-            sel_m = np.zeros((len(self.cnlp.capsules[self.mobile]), shape.robot_pairs))
-            need_r = np.full((shape.robot_pairs, 1), -1.0)
-            flip = np.zeros((shape.robot_pairs, 1))
-            for s_, (ci, mi) in enumerate(rp):
-                sel_c[ci, s_] = sel_m[mi, s_] = 1.0
-                cc, cm = self.cnlp.capsules[self.crane][ci], self.cnlp.capsules[self.mobile][mi]
-                need_r[s_, 0] = (cc.radius + cm.radius + cfg.margin) ** 2
-                flip[s_, 0] = float(np.linalg.norm(cc.b - cc.a) > np.linalg.norm(cm.b - cm.a))
-            values[f"rpairs/{t}/flip"] = flip
-            values[f"rpairs/{t}/sel_crane"] = sel_c
-            values[f"rpairs/{t}/sel_mobile"] = sel_m
-            values[f"rpairs/{t}/need"] = need_r
-            self._chosen[(t, "robots")] = {
-                (
-                    self.cnlp.capsules[self.crane][ci].shape,
-                    self.cnlp.capsules[self.mobile][mi].shape,
-                )
-                for ci, mi in rp
-            }
+            rpv = robot_pair_values(caps_c, caps_m, rp, shape.robot_pairs, cfg.margin)
+            values.update({f"rpairs/{t}/{k}": v for k, v in rpv.items()})
+            self._chosen[(t, "robots")] = {(caps_c[ci].shape, caps_m[mi].shape) for ci, mi in rp}
             for pr in wp.present:
                 if not pr.moving:
                     continue
