@@ -43,6 +43,7 @@ from planner.logic import domain_of
 from planner.nlp.workspace import Workspace
 from planner.plan import Backtrack, Failure, Plan, PlanStep, PlanSummary, bound_seconds
 from planner.problem import make_problem
+from planner.robots.serialize import fleet_to_dict
 from planner.search import (
     PathPlanner,
     SearchConfig,
@@ -53,7 +54,6 @@ from planner.search import (
 )
 from planner.stability import StaticsModel
 from planner.steps import steps_of
-from planner.verify import fleet_to_dict
 
 log = logging.getLogger(__name__)
 

@@ -9,7 +9,8 @@ produced its path, the bounds' times and P_seq's restarts: the RRT % column of T
 
 The result converts into :class:`planner.plan.PlanStep` values (one per element) with
 :func:`to_plan_steps`; :func:`make_plan` wraps steps into a :class:`planner.plan.Plan` that
-embeds the fleet (:func:`planner.verify.fleet_to_dict`), so :mod:`planner.verify` replays it.
+embeds the fleet (:func:`planner.robots.serialize.fleet_to_dict`), so :mod:`planner.verify`
+replays it.
 """
 
 from __future__ import annotations
@@ -43,8 +44,8 @@ from planner.plan import (
 )
 from planner.problem import BoundProblem
 from planner.robots.fleet import Fleet
+from planner.robots.serialize import fleet_to_dict
 from planner.steps import phase_durations
-from planner.verify import fleet_to_dict
 
 Array = NDArray[np.float64]
 log = logging.getLogger(__name__)

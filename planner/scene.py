@@ -8,9 +8,11 @@ shapes and held elements move with the configuration. Touching is not colliding:
 security margin is the negative of a penetration tolerance of a few millimetres, so an
 element resting on its neighbour at a contact face, or on the ground, is valid.
 
-Elements are represented by their convex hulls (:class:`Hull`), the same geometry the NLP's
-constraints use. Only this module touches coal objects; queries take and return numpy arrays
-and frozen dataclasses.
+Elements are represented by their convex hulls (:mod:`planner.hull`), the same geometry the
+NLP's constraints use; the robots' shapes are batched for the box tests by
+:mod:`planner.shape_table`. This module owns the world and its queries; the coal objects and
+queries come from :mod:`planner.meshes`. Queries take and return numpy arrays and frozen
+dataclasses.
 """
 
 from __future__ import annotations
@@ -19,145 +21,36 @@ import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 
-import coal
 import numpy as np
-import trimesh
 from numpy.typing import NDArray
 
 from planner.config import SceneConfig
-from planner.design import Design, Element
-from planner.robots._coal import convex_geometry, shape_geometry
+from planner.design import Design
+from planner.hull import Hull, hull_of
+from planner.meshes import (
+    BroadPhase,
+    CollisionObject,
+    aabb,
+    box_object,
+    collides,
+    collision_object,
+    collision_request,
+    convex_geometry,
+    ground_object,
+    nearest,
+    place,
+    set_pose,
+    shape_geometry,
+)
 from planner.robots.fleet import GROUND_NAME, Fleet, Robot
 from planner.robots.shapes import Shape
+from planner.shape_table import ShapeTable, allowed, holds_with, shapes_exempt
 
 Array = NDArray[np.float64]
 
 #: An element whose pose is this close to its target (m, and per rotation-matrix entry) is at
 #: its target: 0.1 mm, far below any placement tolerance and far above fitPose's residual.
 TARGET_TOLERANCE = 1e-4
-
-
-@dataclass(frozen=True, eq=False)
-class Hull:
-    """The convex hull of an element, in the element frame.
-
-    Attributes:
-        vertices: (n, 3) hull vertices.
-        faces: (m, 3) hull triangles (outward).
-        planes: (f, 4) face planes ``[n, d]``, largest face first: inside is ``n · x <= d``,
-            ``|n| = 1``. Nearly coplanar triangles (a faceted curved surface) share one plane,
-            pushed out to the farthest of their vertices, so the planes' polytope contains
-            the hull (it is at most ``FACE_MERGE_OFFSET`` larger).
-        areas: (f,) area of each face, m².
-        widths: (f,) inradius estimate of each face (2 · area / perimeter), m; 0 for a face
-            the element's own surface, within ``TOUCH_FLATNESS`` of its plane, covers less
-            than ``SOLID_FACE`` of (a hull face across the opening of a hollow element: there
-            is nothing there for a tool to touch).
-        support: (s, 4) supporting planes ``[n, d]`` of the hull that are not faces, normals
-            along the world's axes at the element's target pose (in the element frame), the
-            direction least like any face first. Separation bounds of the form "both ends of
-            a segment outside one plane" need them: a tall vertical capsule beside an element
-            whose side faces are sloped is outside no face plane (see ``support_planes``).
-    """
-
-    vertices: Array
-    faces: NDArray[np.int64]
-    planes: Array
-    areas: Array
-    widths: Array
-    support: Array = field(default_factory=lambda: np.zeros((0, 4)))
-
-
-#: Hull triangles whose normals differ by less than this angle (rad, 3°) and whose planes are
-#: this close (m) form one face: timber cassettes are faceted, and a face per facet would give
-#: the NLP dozens of slivers to touch and to keep clear of.
-FACE_MERGE_ANGLE = 0.05
-FACE_MERGE_OFFSET = 5e-3
-
-#: A hull face is a surface a tool may touch when the mesh's own triangles lying in it (same
-#: normal within FACE_MERGE_ANGLE, within TOUCH_FLATNESS of its plane) cover this share of
-#: its area.
-SOLID_FACE = 0.9
-
-#: How far (m) the mesh's triangles under a touchable face may lie behind the face's plane
-#: (twice FACE_MERGE_OFFSET: a merged face over a faceted curve stands up to that proud of
-#: it). Where the tool lands above the mesh (a dished surface), P_pose and P_seq try another
-#: face (``planner.nlp.solve``).
-TOUCH_FLATNESS = 2 * FACE_MERGE_OFFSET
-
-
-def hull_of(element: Element) -> Hull:
-    """The convex hull of an element's mesh with (nearly) coplanar triangles merged into faces."""
-    mesh = trimesh.Trimesh(element.vertices, element.faces, process=True)
-    hull = mesh if mesh.is_convex else mesh.convex_hull
-    V = np.asarray(hull.vertices, dtype=float)
-    F = np.asarray(hull.faces, dtype=np.int64)
-    normals = np.asarray(hull.face_normals)
-    offsets = np.einsum("ij,ij->i", normals, V[F[:, 0]])
-    areas = np.asarray(hull.area_faces)
-    cos_tol = np.cos(FACE_MERGE_ANGLE)
-    groups: list[list[int]] = []
-    for i in np.argsort(-areas, kind="stable"):
-        for g in groups:
-            n0 = normals[g[0]]
-            if n0 @ normals[i] > cos_tol and np.all(
-                np.abs(V[F[i]] @ n0 - offsets[g[0]]) < FACE_MERGE_OFFSET
-            ):
-                g.append(int(i))
-                break
-        else:
-            groups.append([int(i)])
-    planes, face_areas, widths = [], [], []
-    mesh_normals = np.asarray(mesh.face_normals)
-    mesh_areas = np.asarray(mesh.area_faces)
-    mesh_tris = np.asarray(mesh.vertices)[np.asarray(mesh.faces)]
-    for g in groups:
-        n = (normals[g] * areas[g, None]).sum(axis=0)
-        n /= np.linalg.norm(n)
-        d = float(np.max(V @ n))
-        planes.append(np.append(n, d))
-        a = float(areas[g].sum())
-        face_areas.append(a)
-        in_face = (mesh_normals @ n > cos_tol) & np.all(
-            np.abs(mesh_tris @ n - d) < TOUCH_FLATNESS, axis=1
-        )
-        solid = float(mesh_areas[in_face].sum()) >= SOLID_FACE * a
-        widths.append(2.0 * a / max(_outline_length(V, F[g], n), 1e-12) if solid else 0.0)
-    order = np.argsort(-np.array(face_areas), kind="stable")
-    P = np.array(planes)[order]
-    R = element.T_world_element[:3, :3]
-    return Hull(
-        V,
-        F,
-        P,
-        np.array(face_areas)[order],
-        np.array(widths)[order],
-        support_planes(V, P[:, :3], R.T),
-    )
-
-
-def support_planes(V: Array, normals: Array, directions: Array) -> Array:
-    """(s, 4) supporting planes of the points ``V`` (n, 3) along the world axes ±x, ±y, ±z
-    (``directions`` (3, 3): their coordinates as columns; ``R.T`` for an element at pose
-    R), leaving out those within ``FACE_MERGE_ANGLE`` of a face normal (``normals`` (f, 3)),
-    ordered by how unlike every face each one is (least like first)."""
-    cands = np.concatenate([directions.T, -directions.T])
-    likeness = np.max(cands @ normals.T, axis=1) if len(normals) else np.full(len(cands), -1.0)
-    keep = likeness < np.cos(FACE_MERGE_ANGLE)
-    order = [i for i in np.argsort(likeness, kind="stable") if keep[i]]
-    return np.array([np.append(cands[i], float(np.max(V @ cands[i]))) for i in order]).reshape(
-        -1, 4
-    )
-
-
-def _outline_length(V: Array, tris: NDArray[np.int64], n: Array) -> float:
-    """Perimeter of a face made of triangles: the length of its edges used by one triangle."""
-    count: dict[tuple[int, int], int] = {}
-    for t in tris:
-        for a, b in ((t[0], t[1]), (t[1], t[2]), (t[2], t[0])):
-            key = (min(a, b), max(a, b))
-            count[key] = count.get(key, 0) + 1
-    return float(sum(np.linalg.norm(V[a] - V[b]) for (a, b), c in count.items() if c == 1))
 
 
 @dataclass(frozen=True)
@@ -267,16 +160,12 @@ class SegmentCheck:
     validity: Validity | None = None
 
 
-def _tf(T: Array) -> coal.Transform3s:
-    return coal.Transform3s(np.ascontiguousarray(T[:3, :3]), np.ascontiguousarray(T[:3, 3]))
-
-
 @dataclass(eq=False)
 class _Moving:
     """A moving object of one query: a robot shape or a held element."""
 
     name: str
-    obj: coal.CollisionObject
+    obj: CollisionObject
     tolerance: float
     robot: Robot | None = None
     shape: Shape | None = None
@@ -284,85 +173,6 @@ class _Moving:
     holders: tuple[Robot, ...] = ()
     aabb: Array = field(default_factory=lambda: np.zeros((2, 3)))
     at_target: bool = False
-
-
-class _ShapeTable:
-    """The robots' collision shapes as arrays, for batched bounding boxes and pair tests.
-
-    ``rows`` lists (robot, shape, name, coal object) in fleet order; ``pair_a``/``pair_b`` the
-    index pairs of shapes checked against each other (two robots' shapes, or one robot's
-    shapes on different bodies that its file does not exempt); ``touches_ground`` the shapes
-    checked against the ground.
-    """
-
-    def __init__(self, fleet: Fleet, objs: Mapping[tuple[str, str], coal.CollisionObject]) -> None:
-        self.rows = [
-            (r, s, f"{r.name}/{s.name}", objs[(r.name, s.name)])
-            for r in fleet.robots
-            for s in r.shapes
-        ]
-        self._robot = [r.name for r, *_ in self.rows]
-        self._link = np.array([s.link for _, s, *_ in self.rows], dtype=np.int64)
-        self._T = (
-            np.stack([s.T_link_shape for _, s, *_ in self.rows])
-            if self.rows
-            else np.zeros((0, 4, 4))
-        )
-        boxes = [_shape_box(s) for _, s, *_ in self.rows]
-        self._box_centre = np.array([(lo + hi) / 2 for lo, hi in boxes]).reshape(-1, 3, 1)
-        self._box_half = np.array([(hi - lo) / 2 for lo, hi in boxes]).reshape(-1, 3, 1)
-        self.touches_ground = np.array(
-            [not _allowed(r, s.name, GROUND_NAME) for r, s, *_ in self.rows], dtype=bool
-        )
-        pairs = [
-            (i, j)
-            for i, (ra, sa, *_) in enumerate(self.rows)
-            for j, (rb, sb, *_) in enumerate(self.rows)
-            if i < j and not _shapes_exempt(ra, sa, rb, sb)
-        ]
-        self.pair_a = np.array([i for i, _ in pairs], dtype=np.int64)
-        self.pair_b = np.array([j for _, j in pairs], dtype=np.int64)
-        self._slices: dict[str, slice] = {}
-        start = 0
-        for r in fleet.robots:
-            self._slices[r.name] = slice(start, start + len(r.shapes))
-            start += len(r.shapes)
-
-    def poses(self, bodies: Mapping[str, Array]) -> tuple[Array, Array, Array]:
-        """World poses (S, 4, 4) of the shapes and their boxes' corners lo, hi (S, 3)."""
-        poses, lo, hi = self.poses_many({name: b[None] for name, b in bodies.items()})
-        return poses[0], lo[0], hi[0]
-
-    def poses_many(self, bodies: Mapping[str, Array]) -> tuple[Array, Array, Array]:
-        """:meth:`poses` for M states at once: bodies (M, n_bodies, 4, 4) per robot give the
-        shapes' poses (M, S, 4, 4) and their boxes' corners lo, hi (M, S, 3).
-
-        The same boxes as :meth:`poses`, from each shape's box centre c and half extents h in
-        its own frame: the world box of the turned box is c_w ± |R| h.
-        """
-        m = len(next(iter(bodies.values())))
-        links = np.empty((m, len(self.rows), 4, 4))
-        for name, sl in self._slices.items():
-            links[:, sl] = bodies[name][:, self._link[sl]]
-        poses = links @ self._T
-        R = poses[:, :, :3, :3]
-        centre = (R @ self._box_centre)[..., 0] + poses[:, :, :3, 3]
-        half = (np.abs(R) @ self._box_half)[..., 0]
-        return poses, centre - half, centre + half
-
-
-def _shape_box(s: Shape) -> tuple[Array, Array]:
-    """Lower and upper corner (3,) of a box around a shape, in the shape's own frame."""
-    if s.kind == "box":
-        lo, hi = -s.dims / 2, s.dims / 2
-    elif s.kind == "sphere":
-        lo, hi = -np.full(3, s.dims[0]), np.full(3, s.dims[0])
-    elif s.kind == "convex":
-        lo, hi = s.points.min(axis=0), s.points.max(axis=0)
-    else:  # capsule and cylinder: along the shape's z
-        h = np.array([s.dims[0], s.dims[0], s.dims[1] / 2 + s.dims[0]])
-        lo, hi = -h, h
-    return np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
 
 
 class Scene:
@@ -379,14 +189,14 @@ class Scene:
         self.hulls: dict[str, Hull] = {e.id: hull_of(e) for e in design.elements}
         self._ids = [e.id for e in design.elements]
         self._index = {eid: i for i, eid in enumerate(self._ids)}
-        self._static: dict[str, coal.CollisionObject] = {}
-        self._held_objs: dict[str, coal.CollisionObject] = {}
+        self._static: dict[str, CollisionObject] = {}
+        self._held_objs: dict[str, CollisionObject] = {}
         boxes = []
         for e in design.elements:
             h = self.hulls[e.id]
             geom = convex_geometry(h.vertices, h.faces)
-            self._static[f"element:{e.id}"] = coal.CollisionObject(geom, _tf(e.T_world_element))
-            self._held_objs[e.id] = coal.CollisionObject(geom, _tf(e.T_world_element))
+            self._static[f"element:{e.id}"] = collision_object(geom, e.T_world_element)
+            self._held_objs[e.id] = collision_object(geom, e.T_world_element)
             V = h.vertices @ e.T_world_element[:3, :3].T + e.T_world_element[:3, 3]
             boxes.append(np.stack([V.min(axis=0), V.max(axis=0)]))
         self._static_names = [f"element:{eid}" for eid in self._ids]
@@ -397,26 +207,20 @@ class Scene:
         for k in design.site.keep_out:
             lo, hi = np.asarray(k.min, dtype=float), np.asarray(k.max, dtype=float)
             name = f"keep-out:{k.name}"
-            T = np.eye(4)
-            T[:3, 3] = (lo + hi) / 2
-            self._static[name] = coal.CollisionObject(coal.Box(*(hi - lo)), _tf(T))
+            self._static[name] = box_object(lo, hi)
             self.keep_out_boxes[name] = np.stack([lo, hi])
         self.ground_z = float(design.site.ground_z)
-        self._ground = coal.CollisionObject(
-            coal.Halfspace(np.array([0.0, 0.0, 1.0]), self.ground_z), coal.Transform3s()
-        )
-        self._manager = coal.DynamicAABBTreeCollisionManager()
+        self._ground = ground_object(self.ground_z)
+        self._manager = BroadPhase()
         for name in self.keep_out_boxes:
-            obj = self._static[name]
-            obj.computeAABB()
-            self._manager.registerObject(obj)
+            self._manager.add(self._static[name])
         self._manager.setup()
-        self._robot_objs: dict[tuple[str, str], coal.CollisionObject] = {
-            (r.name, s.name): coal.CollisionObject(shape_geometry(s), coal.Transform3s())
+        self._robot_objs: dict[tuple[str, str], CollisionObject] = {
+            (r.name, s.name): collision_object(shape_geometry(s))
             for r in fleet.robots
             for s in r.shapes
         }
-        self._shapes = _ShapeTable(fleet, self._robot_objs)
+        self._shapes = ShapeTable(fleet, self._robot_objs)
 
     # ---- the placed set ------------------------------------------------------------------
 
@@ -431,9 +235,7 @@ class Scene:
             i = self._index[eid]
             if self._placed[i]:
                 continue
-            obj = self._static[f"element:{eid}"]
-            obj.computeAABB()
-            self._manager.registerObject(obj)
+            self._manager.add(self._static[f"element:{eid}"])
             self._placed[i] = True
         self._placed_cache = None
         self._manager.update()
@@ -444,7 +246,7 @@ class Scene:
             i = self._index[eid]
             if not self._placed[i]:
                 continue
-            self._manager.unregisterObject(self._static[f"element:{eid}"])
+            self._manager.remove(self._static[f"element:{eid}"])
             self._placed[i] = False
         self._placed_cache = None
         self._manager.update()
@@ -508,10 +310,10 @@ class Scene:
         placed_any = near.any(axis=1)
         moved = np.zeros(len(table.rows), dtype=bool)
 
-        def obj(i: int) -> coal.CollisionObject:
+        def obj(i: int) -> CollisionObject:
             o = table.rows[i][3]
             if not moved[i]:
-                o.setTransform(_tf(poses[i]))
+                set_pose(o, poses[i])
                 moved[i] = True
             return o
 
@@ -566,7 +368,7 @@ class Scene:
                 if done():
                     break
                 r, s, name, _ = table.rows[j]
-                if _holds_with(r, s, m.holders):
+                if holds_with(r, s, m.holders):
                     continue
                 c = self._collide(name, obj(int(j)), m.name, m.obj, tol)
                 if c is not None:
@@ -652,14 +454,14 @@ class Scene:
             )
             tol_e = self.config.element_tolerance
             e_ground = elo[:, 2] <= self.ground_z - tol_e
-            exempt = np.array([_holds_with(r, sh, tuple(x for x, _ in holders))
+            exempt = np.array([holds_with(r, sh, tuple(x for x, _ in holders))
                                for r, sh, *_ in table.rows], dtype=bool)  # fmt: skip
             e_shape = np.all(lo <= ehi[:, None] + 1e-9, axis=2)
             e_shape &= np.all(hi >= elo[:, None] - 1e-9, axis=2) & ~exempt  # (M, S)
             candidates |= e_near.any(axis=1) | e_keep.any(axis=1) | e_ground | e_shape.any(axis=1)
             element = (eid, self._held_objs[eid], min(tol_r, tol_e), tol_e)
         rows = table.rows
-        req_r = self._request(tol_r)
+        req_r = collision_request(tol_r)
         used = near.any(axis=2) | keep.any(axis=2) | ground  # (M, S): shapes with a pair
         ends = np.zeros((len(pa), len(rows)))
         ends[np.arange(len(pa)), pa] = ends[np.arange(len(pa)), pb] = 1.0
@@ -670,35 +472,35 @@ class Scene:
             if bad[i]:
                 return i
             for s in np.flatnonzero(used[i]):
-                rows[s][3].setTransform(_tf(poses[i, s]))
+                set_pose(rows[s][3], poses[i, s])
             for s, k in zip(*np.nonzero(near[i]), strict=True):
-                if _hit(rows[s][3], self._static_obj(int(idx[k])), req_r):
+                if collides(rows[s][3], self._static_obj(int(idx[k])), req_r):
                     return i
             for s, k in zip(*np.nonzero(keep[i]), strict=True):
-                if _hit(rows[s][3], self._static[keep_names[k]], req_r):
+                if collides(rows[s][3], self._static[keep_names[k]], req_r):
                     return i
             for s in np.flatnonzero(ground[i]):
-                if _hit(rows[s][3], self._ground, req_r):
+                if collides(rows[s][3], self._ground, req_r):
                     return i
             for j in np.flatnonzero(meet[i]):
-                if _hit(rows[pa[j]][3], rows[pb[j]][3], req_r):
+                if collides(rows[pa[j]][3], rows[pb[j]][3], req_r):
                     return i
             if element is None:
                 continue
             eid, eobj, tol_shape, tol_e = element
-            eobj.setTransform(_tf(T_e[i]))
-            req_e = self._request(tol_e)
+            set_pose(eobj, T_e[i])
+            req_e = collision_request(tol_e)
             for k in np.flatnonzero(e_near[i]):
-                if _hit(eobj, self._static_obj(int(idx[k])), req_e):
+                if collides(eobj, self._static_obj(int(idx[k])), req_e):
                     return i
             for k in np.flatnonzero(e_keep[i]):
-                if _hit(eobj, self._static[keep_names[k]], req_e):
+                if collides(eobj, self._static[keep_names[k]], req_e):
                     return i
-            if e_ground[i] and _hit(eobj, self._ground, req_e):
+            if e_ground[i] and collides(eobj, self._ground, req_e):
                 return i
-            req_s = self._request(tol_shape)
+            req_s = collision_request(tol_shape)
             for s in np.flatnonzero(e_shape[i]):
-                if _hit(rows[s][3], eobj, req_s):
+                if collides(rows[s][3], eobj, req_s):
                     return i
         return -1
 
@@ -714,7 +516,7 @@ class Scene:
             )
         return self._placed_cache
 
-    def _static_obj(self, k: int) -> coal.CollisionObject:
+    def _static_obj(self, k: int) -> CollisionObject:
         return self._static[self._static_names[k]]
 
     def _held_list(self, state: State, bodies: Mapping[str, Array]) -> list[_Moving]:
@@ -790,15 +592,9 @@ class Scene:
         """Of ``others`` (elements, placed or not, at their targets), those whose hull the
         element's hull at a pose penetrates deeper than the element tolerance."""
         obj = self._held_objs[element_id]
-        obj.setTransform(_tf(T_world_element))
-        req = self._request(self.config.element_tolerance)
-        out = []
-        for o in others:
-            res = coal.CollisionResult()
-            coal.collide(obj, self._static[f"element:{o}"], req, res)
-            if res.isCollision():
-                out.append(o)
-        return out
+        set_pose(obj, T_world_element)
+        req = collision_request(self.config.element_tolerance)
+        return [o for o in others if collides(obj, self._static[f"element:{o}"], req)]
 
     # ---- internals -----------------------------------------------------------------------
 
@@ -809,8 +605,7 @@ class Scene:
             and np.abs(T[:3, :3] - T_target[:3, :3]).max() <= TARGET_TOLERANCE
         )
         obj = self._held_objs[eid]
-        obj.setTransform(_tf(T))
-        obj.computeAABB()
+        place(obj, T)
         box = self.hulls[eid].vertices @ T[:3, :3].T + T[:3, 3]
         return _Moving(
             f"held:{eid}",
@@ -831,10 +626,7 @@ class Scene:
             for s in r.shapes:
                 T = bodies[s.link] @ s.T_link_shape
                 obj = self._robot_objs[(r.name, s.name)]
-                obj.setTransform(_tf(T))
-                obj.computeAABB()
-                bb = obj.getAABB()
-                aabb = np.stack([np.asarray(bb.min_), np.asarray(bb.max_)])
+                place(obj, T)
                 out.append(
                     _Moving(
                         f"{r.name}/{s.name}",
@@ -842,7 +634,7 @@ class Scene:
                         self.config.penetration_tolerance,
                         robot=r,
                         shape=s,
-                        aabb=aabb,
+                        aabb=aabb(obj),
                     )
                 )
             tools[r.name] = bodies[r.tool_link] @ r.T_link_tool
@@ -863,7 +655,7 @@ class Scene:
             if not (
                 m.robot is not None
                 and m.shape is not None
-                and _allowed(m.robot, m.shape.name, GROUND_NAME)
+                and allowed(m.robot, m.shape.name, GROUND_NAME)
             ):
                 pairs.append((m, GROUND_NAME))
             for o in moving[i + 1 :]:
@@ -875,17 +667,12 @@ class Scene:
     def _exempt(a: _Moving, b: _Moving) -> bool:
         if a.robot is not None and b.robot is not None:
             assert a.shape is not None and b.shape is not None
-            return _shapes_exempt(a.robot, a.shape, b.robot, b.shape)
+            return shapes_exempt(a.robot, a.shape, b.robot, b.shape)
         if a.element is not None and b.element is not None:
             return False
         shape_side, held = (a, b) if a.robot is not None else (b, a)
         assert shape_side.robot is not None and shape_side.shape is not None
-        return _holds_with(shape_side.robot, shape_side.shape, held.holders)
-
-    def _request(self, tolerance: float) -> coal.CollisionRequest:
-        req = coal.CollisionRequest()
-        req.security_margin = -tolerance
-        return req
+        return holds_with(shape_side.robot, shape_side.shape, held.holders)
 
     def _static_hits(self, m: _Moving, stop_at_first: bool) -> list[Collision]:
         if m.at_target:
@@ -942,60 +729,27 @@ class Scene:
         return [] if c is None else [c]
 
     def _collide(
-        self, na: str, oa: coal.CollisionObject, nb: str, ob: coal.CollisionObject, tol: float
+        self, na: str, oa: CollisionObject, nb: str, ob: CollisionObject, tol: float
     ) -> Collision | None:
-        res = coal.CollisionResult()
-        coal.collide(oa, ob, self._request(tol), res)
-        if not res.isCollision():
+        if not collides(oa, ob, collision_request(tol)):
             return None
         d = self._distance(na, oa, nb, ob)
         assert d is not None
         return Collision(na, nb, d.distance, d.point_a, d.point_b)
 
     def _distance(
-        self, na: str, oa: coal.CollisionObject, nb: str, ob: coal.CollisionObject
+        self, na: str, oa: CollisionObject, nb: str, ob: CollisionObject
     ) -> Distance | None:
-        req = coal.DistanceRequest()
-        res = coal.DistanceResult()
-        coal.distance(oa, ob, req, res)
-        return Distance(
-            float(res.min_distance),
-            na,
-            nb,
-            np.array(res.getNearestPoint1(), dtype=float),
-            np.array(res.getNearestPoint2(), dtype=float),
-        )
+        d, point_a, point_b = nearest(oa, ob)
+        return Distance(d, na, nb, point_a, point_b)
 
     def _static_distance(self, m: _Moving) -> Distance | None:
-        if self._manager.size() == 0:
+        if len(self._manager) == 0:
             return None
-        cb = coal.DistanceCallBackDefault()
-        self._manager.distance(m.obj, cb)
-        d_min = float(cb.data.result.min_distance)
+        d_min = self._manager.min_distance(m.obj)
         best: Distance | None = None
         for name in self._static_candidates(m, max(d_min, 0.0) + 1e-6):
             d = self._distance(m.name, m.obj, name, self._static[name])
             if d is not None and (best is None or d.distance < best.distance):
                 best = d
         return best
-
-
-def _hit(a: coal.CollisionObject, b: coal.CollisionObject, req: coal.CollisionRequest) -> bool:
-    res = coal.CollisionResult()
-    coal.collide(a, b, req, res)
-    return bool(res.isCollision())
-
-
-def _allowed(robot: Robot, a: str, b: str) -> bool:
-    return frozenset((a, b)) in robot.allowed
-
-
-def _shapes_exempt(ra: Robot, sa: Shape, rb: Robot, sb: Shape) -> bool:
-    """Two robot shapes are not checked against each other: one robot's, on one body or a
-    pair its file allows."""
-    return ra is rb and (sa.link == sb.link or _allowed(ra, sa.name, sb.name))
-
-
-def _holds_with(robot: Robot, shape: Shape, holders: tuple[Robot, ...]) -> bool:
-    """The shape is a tool shape of a robot holding the element (it may touch it)."""
-    return robot in holders and shape.name in robot.tool_shapes

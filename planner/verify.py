@@ -14,34 +14,49 @@ ended. Every violation is reported with its step, time, bodies and depth.
 
 Touch is not collision: overlaps up to the tolerances count as contact. A tool may overlap the
 element it takes or releases only while it is in contact with it around that instant (a hook
-resting on a sloping face sinks into it; :func:`contact_run`), and no more than
-:data:`CONTACT_SLACK` deeper than at that instant; once apart — farther than the touch band — it
-must stay clear.
+resting on a sloping face sinks into it; :func:`~planner.contact_rules.contact_run`), and no
+more than :data:`~planner.contact_rules.CONTACT_SLACK` deeper than at that instant; once
+apart — farther than the touch band — it must stay clear.
 
-Only this module's private adapter touches coal; :class:`ElementMeshes` and :func:`densify` are
-shared with the path bounds (:mod:`planner.bounds.full`), which re-check with exact meshes.
+This module owns the replay only. The exact geometry and coal come from :mod:`planner.meshes`,
+the contact rule from :mod:`planner.contact_rules`, the spacing of the checked states from
+:mod:`planner.sampling` and the plan's embedded fleet from :mod:`planner.robots.serialize`. The
+path bounds (:mod:`planner.bounds.full`) share the first three, so they check paths by the
+replay's rules.
 """
 
 from __future__ import annotations
 
 import itertools
 import logging
-import math
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import partial
-from typing import Any, Literal
+from typing import Literal
 
-import coal
 import numpy as np
 from numpy.typing import NDArray
 
+from planner.contact_rules import CONTACT_SLACK, contact_run, tool_distance
 from planner.design import Design
 from planner.geometry import pose_to_matrix
+from planner.meshes import (
+    CollisionObject,
+    ElementMeshes,
+    aabb,
+    box_object,
+    collision_object,
+    ground_object,
+    penetration,
+    place,
+    primitive_geometry,
+)
 from planner.plan import Plan, PlanStep
-from planner.robots.fleet import GROUND_NAME, Fleet, Robot, parse_fleet, resolve_fleet
+from planner.robots.fleet import GROUND_NAME, Fleet, Robot
+from planner.robots.serialize import fleet_from_dict
 from planner.robots.shapes import Shape
+from planner.sampling import densify, interpolate, robot_points
 
 Array = NDArray[np.float64]
 log = logging.getLogger(__name__)
@@ -142,432 +157,6 @@ class VerifyReport:
         )
 
 
-# ---- fleets inside plans ---------------------------------------------------------------------
-
-
-def fleet_to_dict(fleet: Fleet) -> dict[str, Any]:
-    """The fleet as a robot file (``montage.robots/1`` mapping) with every design ref resolved.
-
-    A plan embeds it (``Plan.robots``) so it replays without the robot file: the numbers are
-    those the fleet was resolved with, so :func:`fleet_from_dict` gives the same robots for any
-    design.
-    """
-    values = fleet.extent.as_dict()
-
-    def resolve(x: Any) -> Any:
-        if isinstance(x, dict):
-            if "ref" in x and set(x) <= {"ref", "times", "plus"}:
-                return float(x.get("times", 1.0)) * values[x["ref"]] + float(x.get("plus", 0.0))
-            return {k: resolve(v) for k, v in x.items()}
-        if isinstance(x, list):
-            return [resolve(v) for v in x]
-        return x
-
-    out: dict[str, Any] = resolve(fleet.spec.model_dump(mode="json", exclude_none=True))
-    return out
-
-
-def fleet_from_dict(data: Mapping[str, Any], design: Design) -> Fleet:
-    """The fleet of a robot file mapping (as written by :func:`fleet_to_dict`) for a design."""
-    return resolve_fleet(parse_fleet(dict(data), name="plan robots"), design)
-
-
-# ---- exact geometry (coal adapter) ---------------------------------------------------------------
-
-
-def _tf(T: Array) -> coal.Transform3s:
-    return coal.Transform3s(np.ascontiguousarray(T[:3, :3]), np.ascontiguousarray(T[:3, 3]))
-
-
-def primitive_geometry(s: Shape) -> coal.CollisionGeometry:
-    """The coal primitive of a robot shape (its exact geometry)."""
-    if s.kind == "box":
-        return coal.Box(*s.dims)
-    if s.kind == "sphere":
-        return coal.Sphere(float(s.dims[0]))
-    if s.kind == "capsule":
-        return coal.Capsule(float(s.dims[0]), float(s.dims[1]))
-    return coal.Cylinder(float(s.dims[0]), float(s.dims[1]))
-
-
-def shape_box_corners(s: Shape) -> Array:
-    """(8, 3) corners of the box around a shape, in its body's frame."""
-    if s.kind == "box":
-        h = s.dims / 2
-    elif s.kind == "sphere":
-        h = np.full(3, s.dims[0])
-    else:
-        h = np.array([s.dims[0], s.dims[0], s.dims[1] / 2 + s.dims[0]])
-    c = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) * h
-    return c @ s.T_link_shape[:3, :3].T + s.T_link_shape[:3, 3]
-
-
-def _depth_from(res: coal.CollisionResult) -> float:
-    """Deepest penetration among a result's contacts (m, ≥ 0)."""
-    n = res.numContacts()
-    if n == 0:
-        return 0.0
-    return max(0.0, max(-float(res.getContact(i).penetration_depth) for i in range(n)))
-
-
-class ElementMeshes:
-    """Exact triangle meshes of a design's elements as coal BVH models (built on first use).
-
-    Not thread-safe (it reuses coal objects between queries).
-    """
-
-    def __init__(self, design: Design) -> None:
-        """Meshes of ``design``'s elements; nothing is built until asked for."""
-        self.design = design
-        self._objs: dict[str, coal.CollisionObject] = {}
-        self._corners: dict[str, Array] = {}
-        self._solids: dict[str, Any] = {}
-        self._local: dict[str, coal.CollisionObject] = {}
-        self._probe = coal.CollisionObject(coal.Sphere(1e-6), coal.Transform3s())
-        self._request = coal.DistanceRequest()
-        self._tris: dict[str, tuple[Array, Array, Array, Array, Array, Array]] = {}
-        self._cores: dict[tuple[float, float], coal.CollisionObject] = {}
-
-    def object(self, element_id: str, T_world_element: Array) -> coal.CollisionObject:
-        """The element's mesh as a collision object at a pose."""
-        obj = self._objs.get(element_id)
-        if obj is None:
-            e = self.design.element(element_id)
-            bvh = coal.BVHModelOBBRSS()
-            bvh.beginModel(len(e.faces), len(e.vertices))
-            bvh.addVertices(np.asarray(e.vertices, dtype=float))
-            bvh.addTriangles(np.asarray(e.faces, dtype=np.int64))
-            bvh.endModel()
-            obj = self._objs[element_id] = coal.CollisionObject(bvh, coal.Transform3s())
-        obj.setTransform(_tf(T_world_element))
-        obj.computeAABB()
-        return obj
-
-    def corners(self, element_id: str) -> Array:
-        """(8, 3) corners of the element's box in its own frame."""
-        c = self._corners.get(element_id)
-        if c is None:
-            V = self.design.element(element_id).vertices
-            lo, hi = V.min(axis=0), V.max(axis=0)
-            c = np.array(
-                [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
-            )
-            self._corners[element_id] = c
-        return c
-
-    def element_pair(
-        self, a: str, T_a: Array, b: str, T_b: Array, tolerance: float, *, precise: bool = True
-    ) -> float | None:
-        """Penetration (m) of two elements' solids deeper than ``tolerance``, else None.
-
-        Triangle-level collision cannot tell faces that touch (neighbours at their targets)
-        from solids that overlap, so meshes that meet are intersected as solids (manifold3d).
-        The depth is the larger of the deepest vertex of the overlap (a vertex on one surface,
-        as far inside the other — exact for a sheet of overlap or a corner poking in) and the
-        overlap's mean thickness 2·volume/area (for solids passing through each other).
-        ``precise=False`` answers as soon as the mean thickness exceeds the tolerance.
-        """
-        oa = self.object(a, T_a)
-        ob = self.object(b, T_b)
-        req = coal.CollisionRequest()
-        res = coal.CollisionResult()
-        coal.collide(oa, ob, req, res)
-        if not res.isCollision():
-            return None
-        ma, mb = self._solid(a), self._solid(b)
-        if ma is None or mb is None:
-            # An open mesh has no inside: the triangles meet, count it as contact-deep.
-            return 2 * tolerance
-        inter = ma.transform(np.ascontiguousarray(T_a[:3])) ^ mb.transform(
-            np.ascontiguousarray(T_b[:3])
-        )
-        volume = float(inter.volume())
-        if volume <= 0.0:
-            return None
-        area = float(inter.surface_area())
-        depth = 2 * volume / area if area > 0 else 0.0
-        if depth > tolerance and not precise:
-            return depth  # deep already on average: enough to say that it collides
-        mesh = inter.to_mesh64()
-        V = np.asarray(mesh.vert_properties, dtype=float)[:, :3]
-        F = np.asarray(mesh.tri_verts, dtype=np.int64)
-        # Vertices and face centres of the overlap: each lies on one surface and inside the
-        # other; the deepest is the overlap's depth (a face centre for a slab whose rim
-        # vertices sit on both surfaces).
-        P = np.concatenate([V, V[F].mean(axis=1)]) if len(F) else V
-        for p in P:
-            depth = max(depth, self.point_distance(a, T_a, p), self.point_distance(b, T_b, p))
-        return depth if depth > tolerance else None
-
-    def _solid(self, element_id: str) -> Any:
-        """The element's mesh as a manifold3d solid in its own frame, None if not closed."""
-        if element_id not in self._solids:
-            import manifold3d
-
-            e = self.design.element(element_id)
-            mesh = manifold3d.Mesh64(
-                vert_properties=np.asarray(e.vertices, dtype=np.float64),
-                tri_verts=np.asarray(e.faces, dtype=np.uint64),
-            )
-            solid = manifold3d.Manifold(mesh)
-            ok = solid.status() == manifold3d.Error.NoError and solid.volume() > 0
-            self._solids[element_id] = solid if ok else None
-        return self._solids[element_id]
-
-    def shape_element(
-        self,
-        geometry: coal.CollisionGeometry,
-        T_world_shape: Array,
-        element_id: str,
-        T_world_element: Array,
-        tolerance: float,
-    ) -> float | None:
-        """Penetration (m) of a primitive into an element's mesh deeper than ``tolerance``.
-
-        Capsules and spheres (every tool of the default fleet) by :meth:`round_distance`,
-        exact; other primitives by coal's contacts, as deep as the deepest one. Either only
-        where the primitive meets the mesh's triangles (one primitive wholly inside an
-        element passed through its surface on the way there, where the motion's previous
-        states find it).
-        """
-        oe = self.object(element_id, T_world_element)
-        os_ = coal.CollisionObject(geometry, _tf(T_world_shape))
-        if isinstance(geometry, (coal.Capsule, coal.Sphere)):
-            met = coal.CollisionResult()
-            if not coal.collide(os_, oe, coal.CollisionRequest(), met):
-                return None
-            d = self.round_distance(geometry, T_world_shape, element_id, T_world_element)
-            assert d is not None
-            return -d if -d > tolerance else None
-        req = coal.CollisionRequest()
-        # coal has no negative security margin for meshes: collide at zero and measure.
-        req.enable_contact = True
-        req.num_max_contacts = 16
-        res = coal.CollisionResult()
-        coal.collide(os_, oe, req, res)
-        if not res.isCollision():
-            return None
-        depth = _depth_from(res)
-        return depth if depth > tolerance else None
-
-    def shape_distance(
-        self,
-        geometry: coal.CollisionGeometry,
-        T_world_shape: Array,
-        element_id: str,
-        T_world_element: Array,
-    ) -> float:
-        """Signed distance (m) between a primitive and an element's mesh; < 0 overlapping.
-
-        Exact for capsules and spheres (:meth:`round_distance`); for other primitives coal's
-        distance, whose negative values are one triangle's penetration, not the solid's.
-        """
-        d = self.round_distance(geometry, T_world_shape, element_id, T_world_element)
-        if d is not None:
-            return d
-        oe = self.object(element_id, T_world_element)
-        os_ = coal.CollisionObject(geometry, _tf(T_world_shape))
-        res = coal.DistanceResult()
-        coal.distance(os_, oe, self._request, res)
-        return float(res.min_distance)
-
-    def round_distance(
-        self,
-        geometry: coal.CollisionGeometry,
-        T_world_shape: Array,
-        element_id: str,
-        T_world_element: Array,
-    ) -> float | None:
-        """Signed distance (m; < 0: how deep) of a capsule or sphere from an element's solid;
-        None for other primitives.
-
-        A capsule is the set of points within its radius of its axis, so its distance is the
-        axis's distance from the mesh minus the radius — exact, and continuous as the tool
-        sinks in. (coal's own answer for a primitive overlapping a triangle mesh is the
-        penetration of one triangle: a hook resting 26 mm deep in a sloping face reads
-        0.9 mm there and 24 mm a millimetre higher.) An axis inside the solid (the nearest
-        surface point faces away) is the radius plus that distance deep; an axis through
-        the surface, at least the radius.
-        """
-        if isinstance(geometry, coal.Capsule):
-            radius, length = float(geometry.radius), 2 * float(geometry.halfLength)
-        elif isinstance(geometry, coal.Sphere):
-            radius, length = float(geometry.radius), 0.0
-        else:
-            return None
-        core = self._cores.get((radius, length))
-        if core is None:
-            core = self._cores[(radius, length)] = coal.CollisionObject(
-                coal.Capsule(0.0, length), coal.Transform3s()
-            )
-        core.setTransform(_tf(T_world_shape))
-        oe = self.object(element_id, T_world_element)
-        res = coal.DistanceResult()
-        coal.distance(core, oe, self._request, res)
-        d = float(res.min_distance)
-        if d <= 0.0:
-            return -radius
-        R, o = T_world_element[:3, :3], T_world_element[:3, 3]
-        axis = R.T @ (np.asarray(res.getNearestPoint1()) - o)
-        surface = R.T @ (np.asarray(res.getNearestPoint2()) - o)
-        if self._inside(element_id, axis, surface):
-            return -(radius + d)
-        return d - radius
-
-    def _inside(self, element_id: str, point: Array, nearest: Array) -> bool:
-        """Is ``point`` inside the element's solid, given its nearest point of the surface
-        (both in the element's frame)? The sign of the offset along the angle-weighted
-        pseudo-normal at that surface point (Bærentzen and Aanæs, 2005): the face's normal
-        inside a face, the sum of both faces' on an edge, the corner-angle-weighted sum at a
-        vertex — right at edges and corners too, where one face's normal is not."""
-        v0, e1, e2, n, gram, corner = self._triangles(element_id)
-        w = nearest - v0
-        d20, d21 = np.einsum("ij,ij->i", w, e1), np.einsum("ij,ij->i", w, e2)
-        d00, d01, d11, det = gram.T
-        with np.errstate(divide="ignore", invalid="ignore"):
-            b1 = (d11 * d20 - d01 * d21) / det
-            b2 = (d00 * d21 - d01 * d20) / det
-        bary = np.stack([1.0 - b1 - b2, b1, b2], axis=1)
-        eps = 1e-6
-        on = (np.abs(np.einsum("ij,ij->i", w, n)) < eps) & np.all(bary > -eps, axis=1)
-        if not np.any(on):
-            return False
-        zero = bary[on] < eps
-        count = zero.sum(axis=1)
-        weight = np.where(count == 0, 2 * np.pi, np.pi)
-        at_vertex = count >= 2
-        if np.any(at_vertex):
-            vertex = np.argmax(bary[on][at_vertex], axis=1)
-            weight[at_vertex] = corner[on][at_vertex][np.arange(len(vertex)), vertex]
-        pseudo = weight @ n[on]
-        return float((point - nearest) @ pseudo) < 0.0
-
-    def _triangles(self, element_id: str) -> tuple[Array, Array, Array, Array, Array, Array]:
-        """The element's triangles for :meth:`_inside`, in its own frame: first corners,
-        both edges from it, outward unit normals, the edges' Gram entries and determinant,
-        and the interior angle at each corner."""
-        found = self._tris.get(element_id)
-        if found is None:
-            e = self.design.element(element_id)
-            V, F = np.asarray(e.vertices, dtype=float), np.asarray(e.faces, dtype=np.int64)
-            a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
-            # Outward whichever way the file winds its triangles: the signed volume says.
-            if float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum()) < 0:
-                b, c = c, b
-            e1, e2 = b - a, c - a
-            n = np.cross(e1, e2)
-            n /= np.maximum(np.linalg.norm(n, axis=1), 1e-300)[:, None]
-            d00 = np.einsum("ij,ij->i", e1, e1)
-            d01 = np.einsum("ij,ij->i", e1, e2)
-            d11 = np.einsum("ij,ij->i", e2, e2)
-            gram = np.stack([d00, d01, d11, d00 * d11 - d01 * d01], axis=1)
-
-            def angle(p: Array, q: Array, r: Array) -> Array:
-                u, v = q - p, r - p
-                cos = np.einsum("ij,ij->i", u, v) / np.maximum(
-                    np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1), 1e-300
-                )
-                return np.arccos(np.clip(cos, -1.0, 1.0))
-
-            corner = np.stack([angle(a, b, c), angle(b, c, a), angle(c, a, b)], axis=1)
-            found = self._tris[element_id] = (a, e1, e2, n, gram, corner)
-        return found
-
-    def point_distance(self, element_id: str, T_world_element: Array, point: Array) -> float:
-        """Distance (m) from a world point to the element's mesh surface."""
-        oe = self._plain(element_id)
-        # In the element's frame: the mesh stays put, only the probe moves.
-        local = np.linalg.solve(T_world_element[:3, :3], np.asarray(point) - T_world_element[:3, 3])
-        self._probe.setTranslation(local)
-        res = coal.DistanceResult()
-        coal.distance(self._probe, oe, self._request, res)
-        return max(0.0, float(res.min_distance))
-
-    def _plain(self, element_id: str) -> coal.CollisionObject:
-        """The element's mesh at the identity (for queries in its own frame)."""
-        obj = self._local.get(element_id)
-        if obj is None:
-            geom = self.object(element_id, np.eye(4)).collisionGeometry()
-            obj = self._local[element_id] = coal.CollisionObject(geom, coal.Transform3s())
-        return obj
-
-
-# ---- sampling --------------------------------------------------------------------------------
-
-
-def densify(
-    t: Array,
-    q: Mapping[str, Array],
-    points: Callable[[float, Mapping[str, Array]], Array],
-    max_step: float,
-) -> tuple[Array, dict[str, Array]]:
-    """Insert states so that no probe point moves more than ``max_step`` between two of them.
-
-    Args:
-        t: (n,) increasing sample times.
-        q: agent → (n, n_dof) joint values at those times (interpolated linearly between).
-        points: maps a time and its state (agent → (n_dof,)) to probe points (P, 3), world
-            frame; P must not change with time.
-        max_step: largest chord (m) of any probe point between two returned states.
-
-    Returns:
-        (m,) times and agent → (m, n_dof) joint values, the original samples included.
-    """
-    names = list(q)
-    t = np.asarray(t, dtype=float)
-
-    def probe(times: Array) -> Array:
-        Q = {a: interpolate(times, t, q[a]) for a in names}
-        return np.stack(
-            [points(float(x), {a: Q[a][i] for a in names}) for i, x in enumerate(times)]
-        )
-
-    P = probe(t)
-    ts: list[Array] = []
-    for i in range(len(t) - 1):
-        d = float(np.max(np.linalg.norm(P[i + 1] - P[i], axis=1))) if P.shape[1] else 0.0
-        m = max(1, math.ceil(d / max_step))
-        ts.append(t[i] + (t[i + 1] - t[i]) * np.arange(m) / m)
-    ts.append(t[-1:])
-    t_out = np.concatenate(ts)
-    # A rotation's arc is longer than its chord: split where a sub-step still moves too far.
-    for _ in range(8):
-        P = probe(t_out)
-        far = np.max(np.linalg.norm(np.diff(P, axis=0), axis=2), axis=1) > max_step
-        if not far.any():
-            break
-        mids = (t_out[:-1][far] + t_out[1:][far]) / 2
-        t_out = np.sort(np.concatenate([t_out, mids]))
-    return t_out, {a: interpolate(t_out, t, q[a]) for a in names}
-
-
-def interpolate(t_new: Array, t: Array, q: Array) -> Array:
-    """(m, n_dof) joint values at ``t_new`` (m,), linear between samples t (n,), q (n, n_dof)."""
-    return np.stack([np.interp(t_new, t, q[:, j]) for j in range(q.shape[1])], axis=1)
-
-
-def robot_points(fleet: Fleet) -> Callable[[Mapping[str, Array]], Array]:
-    """Probe points of a fleet's shapes: state (agent → (n_dof,)) → (P, 3) world points.
-
-    The corners of each shape's box: the largest chord of any point of a rigid body between two
-    poses is reached at a corner of a box around it (the chord is convex in the point).
-    """
-    corners = {r.name: [(s.link, shape_box_corners(s)) for s in r.shapes] for r in fleet.robots}
-
-    def points(state: Mapping[str, Array]) -> Array:
-        out = []
-        for r in fleet.robots:
-            if r.name not in state:
-                continue
-            bodies = r.kinematics.body_poses(state[r.name])
-            for link, c in corners[r.name]:
-                T = bodies[link]
-                out.append(c @ T[:3, :3].T + T[:3, 3])
-        return np.concatenate(out) if out else np.zeros((0, 3))
-
-    return points
-
-
 # ---- the replay ------------------------------------------------------------------------------
 
 
@@ -594,17 +183,13 @@ class _World:
         self.geoms = {
             (r.name, s.name): primitive_geometry(s) for r in fleet.robots for s in r.shapes
         }
-        self.objs = {k: coal.CollisionObject(g, coal.Transform3s()) for k, g in self.geoms.items()}
+        self.objs = {k: collision_object(g) for k, g in self.geoms.items()}
         self.ground_z = float(design.site.ground_z)
-        self.ground = coal.CollisionObject(
-            coal.Halfspace(np.array([0.0, 0.0, 1.0]), self.ground_z), coal.Transform3s()
-        )
-        self.keep_outs: list[tuple[str, Array, coal.CollisionObject]] = []
+        self.ground = ground_object(self.ground_z)
+        self.keep_outs: list[tuple[str, Array, CollisionObject]] = []
         for k in design.site.keep_out:
             lo, hi = np.asarray(k.min, dtype=float), np.asarray(k.max, dtype=float)
-            T = np.eye(4)
-            T[:3, 3] = (lo + hi) / 2
-            obj = coal.CollisionObject(coal.Box(*(hi - lo)), _tf(T))
+            obj = box_object(lo, hi)
             self.keep_outs.append((f"keep-out:{k.name}", np.stack([lo, hi]), obj))
         self.placed: list[str] = []
         self.boxes = np.zeros((0, 2, 3))
@@ -640,10 +225,8 @@ class _World:
             for s in r.shapes:
                 T = bodies[s.link] @ s.T_link_shape
                 obj = self.objs[(r.name, s.name)]
-                obj.setTransform(_tf(T))
-                obj.computeAABB()
-                bb = obj.getAABB()
-                shapes.append((r, s, T, np.stack([np.asarray(bb.min_), np.asarray(bb.max_)])))
+                place(obj, T)
+                shapes.append((r, s, T, aabb(obj)))
         corners = self.meshes.corners(element) @ T_element[:3, :3].T + T_element[:3, 3]
         e_box = np.stack([corners.min(axis=0), corners.max(axis=0)])
         for r, s, T, box in shapes:
@@ -661,12 +244,12 @@ class _World:
                     out[(name, element_name)] = d
             ground_ok = frozenset((s.name, GROUND_NAME)) in r.allowed
             if not ground_ok and box[0, 2] < self.ground_z + tol_r:
-                d = _primitive_pair(obj, self.ground, tol_r)
+                d = penetration(obj, self.ground, tol_r)
                 if d is not None:
                     out[(name, GROUND_NAME)] = d
             for kname, kbox, kobj in self.keep_outs:
                 if _overlap(box, kbox):
-                    d = _primitive_pair(obj, kobj, tol_r)
+                    d = penetration(obj, kobj, tol_r)
                     if d is not None:
                         out[(name, kname)] = d
         for i, (ra, sa, _, ba) in enumerate(shapes):
@@ -675,9 +258,7 @@ class _World:
                     continue
                 if not _overlap(ba, bb):
                     continue
-                d = _primitive_pair(
-                    self.objs[(ra.name, sa.name)], self.objs[(rb.name, sb.name)], tol_r
-                )
+                d = penetration(self.objs[(ra.name, sa.name)], self.objs[(rb.name, sb.name)], tol_r)
                 if d is not None:
                     out[(f"{ra.name}/{sa.name}", f"{rb.name}/{sb.name}")] = d
         for eid in self.near(e_box):
@@ -691,7 +272,7 @@ class _World:
             out[(element_name, GROUND_NAME)] = below
         for kname, kbox, kobj in self.keep_outs:
             if _overlap(e_box, kbox):
-                d = _primitive_pair(self.meshes.object(element, T_element), kobj, tol_e)
+                d = penetration(self.meshes.object(element, T_element), kobj, tol_e)
                 if d is not None:
                     out[(element_name, kname)] = d
         return out
@@ -703,19 +284,6 @@ class _World:
         geom = self.geoms[(robot, shape)]
         r = self.fleet.robot(robot)
         return tool_distance(self.meshes, geom, r, shape, state[robot], element, T_e)
-
-
-def _primitive_pair(a: coal.CollisionObject, b: coal.CollisionObject, tol: float) -> float | None:
-    """Penetration of two coal objects deeper than ``tol`` (contacts' depth), else None."""
-    req = coal.CollisionRequest()
-    req.enable_contact = True
-    req.num_max_contacts = 16
-    res = coal.CollisionResult()
-    coal.collide(a, b, req, res)
-    if not res.isCollision():
-        return None
-    d = _depth_from(res)
-    return d if d > tol else None
 
 
 def _overlap(a: Array, b: Array) -> bool:
@@ -856,48 +424,6 @@ def _runs(idx: NDArray[np.int64]) -> list[NDArray[np.int64]]:
         return []
     cuts = np.flatnonzero(np.diff(idx) > 1) + 1
     return list(np.split(idx, cuts))
-
-
-#: Next to the instant a tool takes or lets go of something, it may sink into it this much (m)
-#: deeper than it does at that instant (an approach tilted within the grasp's approach angle);
-#: deeper is a collision, however contiguous the run. The replay's rule, which the path bounds'
-#: exact check (``planner.bounds.full``) and P_RRT's sampler share.
-CONTACT_SLACK = 0.01
-
-
-def tool_distance(
-    meshes: ElementMeshes,
-    geometry: coal.CollisionGeometry,
-    robot: Robot,
-    shape: str,
-    q: Array,
-    element: str,
-    T_element: Array,
-) -> float:
-    """Signed distance (m; ≤ 0 overlapping) between a robot shape at joint values ``q`` and an
-    element's mesh at ``T_element``."""
-    s = next(s for s in robot.shapes if s.name == shape)
-    T = robot.kinematics.body_poses(q)[s.link] @ s.T_link_shape
-    return meshes.shape_distance(geometry, T, element, T_element)
-
-
-def contact_run(
-    origin: int, direction: int, n: int, in_contact: Callable[[int], bool]
-) -> list[int]:
-    """States ``origin``, ``origin + direction``, … of a tool's contact run: from the state
-    of an instant it takes or lets go of something, for as long as it stays in contact.
-
-    The one rule of the replay and of the path bounds' exact check (``planner.bounds.full``):
-    a tool may overlap what it takes or lets go while it is in contact with it around that
-    instant. In contact is each caller's ``in_contact(i)``: overlapping, or within the touch
-    band — a tool touching a face 2 mm deep is in contact, though it collides with nothing.
-    """
-    run = [origin]
-    i = origin + direction
-    while 0 <= i < n and in_contact(i):
-        run.append(i)
-        i += direction
-    return run
 
 
 def _tool(fleet: Fleet, agent: str, q: Array) -> Array:

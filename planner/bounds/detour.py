@@ -24,8 +24,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.bounds.route import base_route
+from planner.meshes import shape_box_corners
 from planner.robots.fleet import Fleet, Robot
-from planner.verify import shape_box_corners
 
 Array = NDArray[np.float64]
 

@@ -56,7 +56,21 @@ from planner.bounds.base import BoundResult, BoundStatus, Deadline, Failure
 from planner.bounds.detour import detour_vertices
 from planner.bounds.route import footprint
 from planner.config import PlannerConfig
+from planner.contact_rules import CONTACT_SLACK, contact_run, tool_distance
 from planner.design import Design
+from planner.meshes import (
+    ElementMeshes,
+    aabb,
+    box_object,
+    capsule_object,
+    collision_object,
+    convex_object,
+    copy_at,
+    place,
+    primitive_geometry,
+    separation,
+    shape_box_corners,
+)
 from planner.nlp import features as ft
 from planner.nlp.construction import CapsuleDef, robot_capsules
 from planner.nlp.instance import Polytope, pad_vertices
@@ -65,17 +79,8 @@ from planner.nlp.skeleton import ELEMENT_ACTIONS, ActionName
 from planner.problem import BoundProblem
 from planner.robots.fk import SymbolicKinematics
 from planner.robots.fleet import GROUND_NAME, Fleet, Robot
+from planner.sampling import interpolate, robot_points
 from planner.scene import Collision, Held, State
-from planner.verify import (
-    CONTACT_SLACK,
-    ElementMeshes,
-    contact_run,
-    interpolate,
-    primitive_geometry,
-    robot_points,
-    shape_box_corners,
-    tool_distance,
-)
 
 Array = NDArray[np.float64]
 log = logging.getLogger(__name__)
@@ -293,7 +298,7 @@ class PathChecker:
     """Exact validity of states and paths of a phase: the collision world (:mod:`planner.scene`)
     plus the element's mesh where the scene's hulls are too coarse.
 
-    Held elements against placed ones are re-checked with both meshes (:class:`planner.verify.
+    Held elements against placed ones are re-checked with both meshes (:class:`planner.meshes.
     ElementMeshes`): hulls of neighbouring elements overlap where the elements are not convex,
     so the scene would reject every state close to the target. The element waiting at the stock
     is not in the scene; its mesh is checked against the robots here.
@@ -1787,12 +1792,10 @@ def to_bound_result(bound: str, problem: PathProblem, sol: FullSolution) -> Boun
 
 
 class _Distances:
-    """coal distances between capsules and convex hulls (an adapter of the slot filling)."""
+    """coal distances between capsules and convex hulls (:mod:`planner.meshes`), for the slot
+    filling."""
 
     def __init__(self, problem: BoundProblem) -> None:
-        import coal
-
-        self._coal = coal
         self._static_key: Any = None
         self._static: tuple[list[str], Array] = ([], np.zeros((0, 2, 3)))
         self.scene = problem.scene
@@ -1800,107 +1803,46 @@ class _Distances:
         self._objs: dict[str, Any] = {}
 
     def _hull_object(self, name: str) -> Any:
-        coal = self._coal
         obj = self._objs.get(name)
         if obj is None:
             scene = self.scene
             if name.startswith("keep-out:"):
                 lo, hi = scene.keep_out_boxes[name]
-                T = coal.Transform3s()
-                T.setTranslation((lo + hi) / 2)
-                obj = coal.CollisionObject(coal.Box(*(hi - lo)), T)
+                obj = box_object(lo, hi)
             else:
                 eid = name.split(":", 1)[1]
                 h = scene.hulls[eid]
-                bvh = coal.BVHModelOBBRSS()
-                bvh.beginModel(len(h.faces), len(h.vertices))
-                bvh.addVertices(np.asarray(h.vertices, dtype=float))
-                bvh.addTriangles(np.asarray(h.faces, dtype=np.int64))
-                bvh.endModel()
-                bvh.buildConvexRepresentation(False)
-                T_e = self.design.element(eid).T_world_element
-                obj = coal.CollisionObject(
-                    bvh.convex,
-                    coal.Transform3s(
-                        np.ascontiguousarray(T_e[:3, :3]), np.ascontiguousarray(T_e[:3, 3])
-                    ),
-                )
+                obj = convex_object(h.vertices, h.faces, self.design.element(eid).T_world_element)
             self._objs[name] = obj
         return obj
 
-    def _capsule(self, ends: Array, radius: float) -> Any:
-        coal = self._coal
-        a, b = ends
-        axis = b - a
-        length = float(np.linalg.norm(axis))
-        if length < 1e-9:
-            geom = coal.Sphere(radius)
-            R = np.eye(3)
-        else:
-            z = axis / length
-            x = np.cross(z, [1.0, 0.0, 0.0] if abs(z[0]) < 0.9 else [0.0, 1.0, 0.0])
-            x /= np.linalg.norm(x)
-            R = np.column_stack([x, np.cross(z, x), z])
-            geom = coal.Capsule(radius, length)
-        return coal.CollisionObject(geom, coal.Transform3s(R, (a + b) / 2))
-
-    def _distance(self, o1: Any, o2: Any) -> tuple[float, Array]:
-        """Signed distance and the unit normal pointing from o2 towards o1."""
-        coal = self._coal
-        res = coal.DistanceResult()
-        coal.distance(o1, o2, coal.DistanceRequest(), res)
-        n = -np.asarray(res.normal, dtype=float)
-        if float(np.linalg.norm(n)) < 1e-9:
-            n = np.asarray(res.getNearestPoint1()) - np.asarray(res.getNearestPoint2())
-        nn = float(np.linalg.norm(n))
-        return float(res.min_distance), (n / nn if nn > 1e-9 else np.array([0.0, 0.0, 1.0]))
-
     def capsule_obstacle(self, ends: Array, radius: float, name: str) -> tuple[float, Array]:
         """Signed distance of a capsule to the obstacle ``name``; normal towards the capsule."""
-        return self._distance(self._capsule(ends, radius), self._hull_object(name))
+        return separation(capsule_object(ends, radius), self._hull_object(name))
 
     def capsule_element(self, ends: Array, radius: float, eid: str) -> tuple[float, Array]:
         """The same against an element's hull in its own frame (ends in that frame)."""
-        return self._distance(self._capsule(ends, radius), self._local(eid))
+        return separation(capsule_object(ends, radius), self._local(eid))
 
     def _local(self, eid: str) -> Any:
         """An element's hull as a coal object in its own frame."""
-        coal = self._coal
         key = f"local:{eid}"
         obj = self._objs.get(key)
         if obj is None:
             h = self.scene.hulls[eid]
-            bvh = coal.BVHModelOBBRSS()
-            bvh.beginModel(len(h.faces), len(h.vertices))
-            bvh.addVertices(np.asarray(h.vertices, dtype=float))
-            bvh.addTriangles(np.asarray(h.faces, dtype=np.int64))
-            bvh.endModel()
-            bvh.buildConvexRepresentation(False)
-            obj = self._objs[key] = coal.CollisionObject(bvh.convex, coal.Transform3s())
+            obj = self._objs[key] = convex_object(h.vertices, h.faces)
         return obj
 
     def element_obstacle(self, eid: str, T: Array, name: str) -> tuple[float, Array]:
         """Signed distance of an element's hull at pose T to an obstacle; normal towards it."""
-        coal = self._coal
-        obj = self._local(eid)
-        moved = coal.CollisionObject(
-            obj.collisionGeometry(),
-            coal.Transform3s(np.ascontiguousarray(T[:3, :3]), np.ascontiguousarray(T[:3, 3])),
-        )
-        return self._distance(moved, self._hull_object(name))
+        return separation(copy_at(self._local(eid), T), self._hull_object(name))
 
     def _shape_object(self, robot: Robot, shape: Any, T: Array) -> Any:
-        coal = self._coal
         key = f"shape:{robot.name}/{shape.name}"
         obj = self._objs.get(key)
         if obj is None:
-            obj = self._objs[key] = coal.CollisionObject(
-                primitive_geometry(shape), coal.Transform3s()
-            )
-        obj.setTransform(
-            coal.Transform3s(np.ascontiguousarray(T[:3, :3]), np.ascontiguousarray(T[:3, 3]))
-        )
-        obj.computeAABB()
+            obj = self._objs[key] = collision_object(primitive_geometry(shape))
+        place(obj, T)
         return obj
 
     def _statics(self, phase: Phase) -> tuple[list[str], Array]:
@@ -1919,24 +1861,16 @@ class _Distances:
         """A lower bound (m) on the distance between anything that moves in the phase and
         anything else (hulls and the robots' primitives), pairs the scene exempts left out;
         ``CLEARANCE_HORIZON`` when nothing is nearer than that."""
-        coal = self._coal
         names_s, boxes_s = self._statics(phase)
         bodies: list[tuple[str, Robot, Any, Any]] = []
         boxes = []
         for r in fleet.robots:
             for sh, T in zip(r.shapes, r.shape_poses(q[r.name]), strict=True):
                 obj = self._shape_object(r, sh, T)
-                bb = obj.getAABB()
                 bodies.append((r.name, r, sh, obj))
-                boxes.append((np.asarray(bb.min_), np.asarray(bb.max_)))
-        T_e = phase.element_pose(q, fleet)
-        e_obj = coal.CollisionObject(
-            self._local(phase.element).collisionGeometry(),
-            coal.Transform3s(np.ascontiguousarray(T_e[:3, :3]), np.ascontiguousarray(T_e[:3, 3])),
-        )
-        e_obj.computeAABB()
-        bb = e_obj.getAABB()
-        B = np.array([[lo, hi] for lo, hi in boxes] + [[np.asarray(bb.min_), np.asarray(bb.max_)]])
+                boxes.append(aabb(obj))
+        e_obj = copy_at(self._local(phase.element), phase.element_pose(q, fleet))
+        B = np.array([*boxes, aabb(e_obj)])
         e_index = len(bodies)
         best = CLEARANCE_HORIZON
         ground = self.scene.ground_z
@@ -1964,12 +1898,12 @@ class _Distances:
         for k, (agent, r, sh, obj) in enumerate(bodies):
             if agent in phase.moving:
                 for o in np.flatnonzero(G[k] < best):
-                    best = min(best, self._distance(obj, self._hull_object(names_s[o]))[0])
+                    best = min(best, separation(obj, self._hull_object(names_s[o]))[0])
                 if frozenset((sh.name, GROUND_NAME)) not in r.allowed:
                     best = min(best, float(B[k, 0, 2]) - ground)
             exempt = sh.name in r.tool_shapes and agent == phase.holder
             if not exempt and (agent in phase.moving or moving_e) and GB[k, e_index] < best:
-                best = min(best, self._distance(obj, e_obj)[0])
+                best = min(best, separation(obj, e_obj)[0])
         for k1, (a1, r1, s1, o1) in enumerate(bodies):
             for k2 in range(k1 + 1, len(bodies)):
                 a2, _, s2, o2 = bodies[k2]
@@ -1978,9 +1912,9 @@ class _Distances:
                 if a1 == a2 and (s1.link == s2.link or frozenset((s1.name, s2.name)) in r1.allowed):
                     continue
                 if GB[k1, k2] < best:
-                    best = min(best, self._distance(o1, o2)[0])
+                    best = min(best, separation(o1, o2)[0])
         if moving_e:
             for o in np.flatnonzero(G[e_index] < best):
-                best = min(best, self._distance(e_obj, self._hull_object(names_s[o]))[0])
+                best = min(best, separation(e_obj, self._hull_object(names_s[o]))[0])
             best = min(best, float(B[e_index, 0, 2]) - ground)
         return best

@@ -54,8 +54,8 @@ from numpy.typing import NDArray
 
 from planner.bounds.base import Deadline
 from planner.design import Design
+from planner.meshes import ElementMeshes
 from planner.scene import Scene
-from planner.verify import ElementMeshes
 
 Array = NDArray[np.float64]
 

@@ -18,11 +18,11 @@ from numpy.typing import NDArray
 
 from planner.config import NlpConfig
 from planner.geometry import apply
+from planner.hull import FACE_MERGE_OFFSET, Hull
 from planner.nlp.construction import ConstructionNlp
 from planner.nlp.ik import InverseKinematics
 from planner.nlp.instance import ElementData, Polytope
 from planner.robots.fleet import Robot
-from planner.scene import FACE_MERGE_OFFSET, Hull
 
 Array = NDArray[np.float64]
 

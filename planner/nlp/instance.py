@@ -15,8 +15,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.design import Design
+from planner.hull import Hull
 from planner.nlp.construction import PAD, NlpShape
-from planner.scene import Hull, Scene
+from planner.scene import Scene
 
 Array = NDArray[np.float64]
 
@@ -42,7 +43,7 @@ def nlp_planes(hull: Hull, n_faces: int | None = None) -> tuple[Array, Array]:
     """The planes the NLPs bound an element by, in its frame, and their widths.
 
     The hull's faces (largest first), then as many of its extra supporting planes
-    (:attr:`planner.scene.Hull.support`, width 0: nothing to touch) as ``n_faces`` leaves
+    (:attr:`planner.hull.Hull.support`, width 0: nothing to touch) as ``n_faces`` leaves
     room for: more planes only tighten the bound max_i min(n_i·a − d_i, n_i·b − d_i) on a
     segment's distance, and they ride in slots the compiled NLP already has.
     """

@@ -16,13 +16,13 @@ import numpy as np
 
 from planner.config import NlpConfig
 from planner.design import Design
+from planner.meshes import ElementMeshes
 from planner.nlp.construction import BoundKind, ConstructionNlp, NlpShape, build_construction_nlp
 from planner.nlp.ik import InverseKinematics
 from planner.nlp.instance import Polytope, box_polytope, element_polytope
 from planner.robots.fleet import Fleet
 from planner.robots.reach import Reach, reach_of, unreachable
 from planner.scene import Scene
-from planner.verify import ElementMeshes
 
 log = logging.getLogger(__name__)
 

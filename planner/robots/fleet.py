@@ -24,7 +24,7 @@ from pydantic import ValidationError
 from planner.design import Design
 from planner.errors import DesignError
 from planner.geometry import transform
-from planner.robots._coal import shape_geometry
+from planner.meshes import shape_geometry
 from planner.robots._pinocchio import JointDef, Kinematics, build_model
 from planner.robots.extent import DesignExtent
 from planner.robots.schema import DesignRef, FleetSpec, OriginSpec, RobotSpec, Scalar

@@ -12,8 +12,9 @@ from helpers import box
 import planner
 from planner.config import SceneConfig
 from planner.geometry import apply
+from planner.hull import hull_of
 from planner.robots import load_fleet
-from planner.scene import Held, Scene, State, hull_of
+from planner.scene import Held, Scene, State
 
 
 @pytest.fixture

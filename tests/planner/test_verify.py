@@ -21,20 +21,14 @@ from planner.bounds import Deadline, seq_bound
 from planner.config import PlannerConfig
 from planner.design import Design
 from planner.geometry import pose_to_matrix
+from planner.meshes import ElementMeshes, primitive_geometry
 from planner.paths import make_plan, plan_paths, to_plan_steps
 from planner.plan import Plan
 from planner.problem import make_problem
 from planner.robots import load_fleet
-from planner.verify import (
-    ElementMeshes,
-    VerifyConfig,
-    densify,
-    fleet_from_dict,
-    fleet_to_dict,
-    primitive_geometry,
-    robot_points,
-    verify_plan,
-)
+from planner.robots.serialize import fleet_from_dict, fleet_to_dict
+from planner.sampling import densify, robot_points
+from planner.verify import VerifyConfig, verify_plan
 
 WALL = REPO / "samples" / "wall-40.zip"
 FIRST = "c00-b03"  # the block on the ground nearest the stock area
@@ -175,8 +169,8 @@ def test_a_tool_may_sink_into_what_it_takes_only_while_in_contact_with_it(
     touching: within the 3 mm band) and takes it. Still in contact and 6 mm deep, the overlap
     belongs to the handover; 2 cm away in between, the gripper has let go of the block's
     surface, and the 6 mm are a collision; 2 cm deep is more than CONTACT_SLACK (1 cm) deeper
-    than at the handover, a collision however contiguous (contact_run: planner.verify and
-    planner.bounds.full share the rule)."""
+    than at the handover, a collision however contiguous (contact_run of planner.contact_rules:
+    planner.verify and planner.bounds.full share the rule)."""
     edited = _approach(plan, design, {3: 0.05, 2: -deep, 1: between})
     report = verify_plan(edited, design)
     hits = [v for v in report.violations if v.bodies == ("mobile/gripper", f"held:{FIRST}")]

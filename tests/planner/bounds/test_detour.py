@@ -12,8 +12,8 @@ from helpers import REPO
 
 from planner import load_design
 from planner.bounds.detour import BACK_OFF, CLEARANCE, detour_vertices, lift_joint
+from planner.meshes import shape_box_corners
 from planner.robots import load_fleet
-from planner.verify import shape_box_corners
 
 
 @pytest.fixture(scope="module")

@@ -156,7 +156,7 @@ def recessed(tmp_path_factory: pytest.TempPathFactory) -> Design:
 
 def _tool_gaps(design: Design, problem: BoundProblem, result: BoundResult) -> dict[str, float]:
     """agent → distance (m) of its tool point from the block's mesh where it takes it."""
-    from planner.verify import ElementMeshes
+    from planner.meshes import ElementMeshes
 
     meshes = ElementMeshes(design)
     assert result.configurations is not None

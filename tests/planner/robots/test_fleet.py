@@ -179,7 +179,7 @@ def test_pinocchio_geometry_follows_the_shapes(wall) -> None:
 def test_a_convex_shape_is_covered_and_collides(wall) -> None:
     import coal
 
-    from planner.robots._coal import shape_geometry
+    from planner.meshes import shape_geometry
 
     doc = _doc()
     crane = next(r for r in doc["robots"] if r["role"] == "crane")
