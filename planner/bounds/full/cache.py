@@ -22,9 +22,9 @@ from planner.bounds.full.distances import _Distances
 from planner.bounds.full.nlp import PhaseNlp, PhaseShape, build_phase_nlp
 from planner.bounds.route import footprint
 from planner.design import Design
+from planner.meshes import ElementMeshes
 from planner.problem import BoundProblem
 from planner.robots.fleet import Fleet
-from planner.verify import ElementMeshes
 
 Array = NDArray[np.float64]
 log = logging.getLogger(__name__)

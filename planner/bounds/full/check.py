@@ -6,7 +6,8 @@ world of :mod:`planner.scene`, held elements against placed ones re-checked with
 at states ``check_step`` apart, skipped by conservative advancement where a clearance bound
 (:meth:`planner.bounds.full.distances._Distances.clearance`) shows them free. A tool may
 overlap what it touches at a phase's end while it stays in contact with it next to that end,
-the replay's rule (:mod:`planner.verify`). P_RRT's state and motion validity are this check's.
+the replay's rule (:mod:`planner.contact_rules`). P_RRT's state and motion validity are this
+check's.
 """
 
 from __future__ import annotations
@@ -22,18 +23,11 @@ from numpy.typing import NDArray
 from planner.bounds.full.config import MOTION_CHUNK
 from planner.bounds.full.distances import _Distances
 from planner.bounds.full.phases import Phase
+from planner.contact_rules import CONTACT_SLACK, contact_run, tool_distance
+from planner.meshes import ElementMeshes, primitive_geometry, shape_box_corners
 from planner.problem import BoundProblem
+from planner.sampling import interpolate, robot_points
 from planner.scene import Held, State
-from planner.verify import (
-    CONTACT_SLACK,
-    ElementMeshes,
-    contact_run,
-    interpolate,
-    primitive_geometry,
-    robot_points,
-    shape_box_corners,
-    tool_distance,
-)
 
 Array = NDArray[np.float64]
 
@@ -65,7 +59,7 @@ class PathChecker:
     """Exact validity of states and paths of a phase: the collision world (:mod:`planner.scene`)
     plus the element's mesh where the scene's hulls are too coarse.
 
-    Held elements against placed ones are re-checked with both meshes (:class:`planner.verify.
+    Held elements against placed ones are re-checked with both meshes (:class:`planner.meshes.
     ElementMeshes`): hulls of neighbouring elements overlap where the elements are not convex,
     so the scene would reject every state close to the target. The element waiting at the stock
     is not in the scene; its mesh is checked against the robots here.

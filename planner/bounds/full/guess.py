@@ -19,9 +19,9 @@ from planner.bounds.detour import detour_vertices
 from planner.bounds.full.cache import PathCache
 from planner.bounds.full.check import PathChecker
 from planner.bounds.full.phases import Phase
+from planner.meshes import shape_box_corners
 from planner.problem import BoundProblem
 from planner.robots.fleet import Fleet
-from planner.verify import shape_box_corners
 
 Array = NDArray[np.float64]
 
