@@ -9,16 +9,18 @@ ground. A :class:`Design` is immutable and in metres, z up, quaternions wxyz; lo
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
 
 from planner.geometry import apply
 
+T = TypeVar("T")
 Array = NDArray[np.float64]
 
 #: The id that stands for the ground in a contact (``Contact.b``).
@@ -188,6 +190,22 @@ class Design:
     content_hash: str = ""
     warnings: tuple[str, ...] = ()
     metadata: dict[str, Any] = field(default_factory=dict)
+
+    @cached_property
+    def _memo(self) -> dict[object, Any]:
+        return {}
+
+    def memo(self, key: object, make: Callable[[], T]) -> T:
+        """What ``make()`` returns, computed once per design under ``key``.
+
+        A design is immutable, so what other layers derive from it alone (the statics
+        geometry) is kept on it and goes with it, rather than in module state. ``key`` names
+        the owner (a type or a function) so two callers cannot collide.
+        """
+        memo = self._memo
+        if key not in memo:
+            memo[key] = make()
+        return memo[key]
 
     @cached_property
     def index(self) -> dict[str, int]:

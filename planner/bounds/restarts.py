@@ -16,7 +16,6 @@ from __future__ import annotations
 import logging
 import math
 import time
-import weakref
 from collections.abc import Callable
 
 import numpy as np
@@ -120,39 +119,28 @@ def construction_bound(
     )
 
 
-#: Tool rings already computed, per robot (the robots of a fleet live as long as the fleet).
-_RINGS: weakref.WeakKeyDictionary[Robot, tuple[float, float]] = weakref.WeakKeyDictionary()
-_CHASSIS: weakref.WeakKeyDictionary[Robot, float] = weakref.WeakKeyDictionary()
-
-
 def tool_ring(robot: Robot, samples: int = 2000, seed: int = 0) -> tuple[float, float]:
     """(r_min, r_max): the horizontal distances (m) from a mobile robot's base to its tool
     over its joint limits — the 5th percentile and the largest of ``samples`` uniformly drawn
     configurations (below r_min the arm must fold back over the chassis; r_max is within a few
     millimetres of the true extreme, which is all a sample region needs).
     """
-    found = _RINGS.get(robot)
-    if found is None:
-        ix, iy = base_joints(robot)
-        rng = np.random.default_rng(seed)
-        Q = rng.uniform(robot.lower, robot.upper, size=(samples, robot.n_dof))
-        Q[:, [ix, iy]] = 0.0
-        P = np.stack([robot.tool_pose(q)[:2, 3] for q in Q])
-        centre = base_centre(robot, Q[0])  # the same for every row: x = y = 0
-        r = np.linalg.norm(P - centre, axis=1)
-        found = _RINGS[robot] = (float(np.percentile(r, 5)), float(r.max()))
-    return found
+    ix, iy = base_joints(robot)
+    rng = np.random.default_rng(seed)
+    Q = rng.uniform(robot.lower, robot.upper, size=(samples, robot.n_dof))
+    Q[:, [ix, iy]] = 0.0
+    P = np.stack([robot.tool_pose(q)[:2, 3] for q in Q])
+    centre = base_centre(robot, Q[0])  # the same for every row: x = y = 0
+    r = np.linalg.norm(P - centre, axis=1)
+    return float(np.percentile(r, 5)), float(r.max())
 
 
 def chassis_radius(robot: Robot, below: float) -> float:
     """The farthest (m) from a mobile robot's base axis that a shape reaching lower than
     ``below`` above its base comes, at its home configuration (the boxes around the shapes;
     the chassis, not the arm held above it)."""
-    found = _CHASSIS.get(robot)
-    if found is None:
-        floor = float(robot.kinematics.body_poses(robot.home)[max(base_joints(robot)) + 1][2, 3])
-        found = _CHASSIS[robot] = travel_extent(robot, robot.home, floor + below)[1]
-    return found
+    floor = float(robot.kinematics.body_poses(robot.home)[max(base_joints(robot)) + 1][2, 3])
+    return travel_extent(robot, robot.home, floor + below)[1]
 
 
 class BaseSampler:
@@ -180,7 +168,11 @@ class BaseSampler:
         """The chassis disc's radius (m)."""
         if self.config.base_radius is not None:
             return self.config.base_radius
-        return chassis_radius(self.problem.fleet.mobile, self.CHASSIS_TOP)
+        mobile = self.problem.fleet.mobile
+        return self.problem.workspace.memo(
+            (chassis_radius, mobile.name, self.CHASSIS_TOP),
+            lambda: chassis_radius(mobile, self.CHASSIS_TOP),
+        )
 
     @property
     def blocked(self) -> Array:
@@ -198,7 +190,8 @@ class BaseSampler:
         """One sample (2,)."""
         if self.config.sample_region == "square":
             return self.target + rng.uniform(-1, 1, 2) * self.config.sample_half_width
-        r0, r1 = tool_ring(self.problem.fleet.mobile)
+        mobile = self.problem.fleet.mobile
+        r0, r1 = self.problem.workspace.memo((tool_ring, mobile.name), lambda: tool_ring(mobile))
         xy = self.target
         for _ in range(50):
             r = math.sqrt(rng.uniform(r0 * r0, r1 * r1))

@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -26,6 +28,8 @@ from planner.scene import Scene
 
 log = logging.getLogger(__name__)
 
+T = TypeVar("T")
+
 
 @dataclass(eq=False)
 class Workspace:
@@ -40,6 +44,19 @@ class Workspace:
     _unreachable: dict[str, str] | None = None
     _reaches: dict[str, Reach] | None = None
     _meshes: ElementMeshes | None = None
+    _memo: dict[object, Any] = field(default_factory=dict)
+
+    def memo(self, key: object, make: Callable[[], T]) -> T:
+        """What ``make()`` returns, computed once per workspace under ``key``.
+
+        The one place where the layers above the NLPs (the path bounds' compiled phase NLPs,
+        the restarts' tool rings) keep what they derive from this design and fleet, so that
+        it lives and dies with the workspace rather than in module state. ``key`` names the
+        owner (a type, or a tuple starting with one) so two callers cannot collide.
+        """
+        if key not in self._memo:
+            self._memo[key] = make()
+        return self._memo[key]
 
     @property
     def meshes(self) -> ElementMeshes:

@@ -9,7 +9,6 @@ joint's wrench acts. Computed once per design and cached on it (a design is immu
 
 from __future__ import annotations
 
-import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,9 +18,6 @@ from planner.design import GROUND, Contact, Design
 
 Array = NDArray[np.float64]
 IntArray = NDArray[np.int64]
-
-#: The statics geometry of each design, computed on first use; weak so a design can be freed.
-_CACHE: weakref.WeakKeyDictionary[Design, StaticsGeometry] = weakref.WeakKeyDictionary()
 
 
 def tangent_frame(n: Array) -> Array:
@@ -102,10 +98,11 @@ def _reference(contact: Contact) -> tuple[Array, Array]:
 
 
 def statics_geometry(design: Design) -> StaticsGeometry:
-    """The statics geometry of a design, computed once and cached on the design."""
-    cached = _CACHE.get(design)
-    if cached is not None:
-        return cached
+    """The statics geometry of a design, computed once and kept on the design."""
+    return design.memo(statics_geometry, lambda: _statics_geometry(design))
+
+
+def _statics_geometry(design: Design) -> StaticsGeometry:
     index = design.index
     contacts = tuple(design.contacts) + tuple(design.ground_contacts)
     points, frames, owner = [], [], []
@@ -145,5 +142,4 @@ def statics_geometry(design: Design) -> StaticsGeometry:
         length_scale=float(np.median(diag)),
         mass_scale=float(np.median([e.mass for e in design.elements])),
     )
-    _CACHE[design] = geometry
     return geometry

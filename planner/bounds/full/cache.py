@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import logging
 import time
-import weakref
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -58,15 +57,12 @@ class PathCache:
     def of(cls, problem: BoundProblem) -> PathCache:
         """The cache of the workspace of a problem (made on first use).
 
-        Kept beside the colleague's :class:`planner.nlp.workspace.Workspace` (weakly, so it
-        goes with it): the subgoals of one run share a workspace, and a phase NLP takes
+        Held by the problem's :class:`planner.nlp.workspace.Workspace` (its ``memo``), so it
+        goes with it: the subgoals of one run share a workspace, and a phase NLP takes
         seconds to build. A cache changes no answer.
         """
         ws = problem.workspace
-        cache = _CACHES.get(ws)
-        if cache is None:
-            cache = _CACHES[ws] = cls(ws, ws.meshes)
-        return cache
+        return ws.memo(cls, lambda: cls(ws, ws.meshes))
 
     def nlp(self, fleet: Fleet, shape: PhaseShape, opt: FullConfig) -> PhaseNlp:
         """The compiled NLP of a phase shape (built on first use)."""
@@ -90,7 +86,3 @@ class PathCache:
             self._checkers.clear()
             self._checkers[key] = PathChecker(problem, self.meshes, self.distances(problem))
         return self._checkers[key]
-
-
-#: Path caches by workspace: a cache, not state (see :meth:`PathCache.of`).
-_CACHES: weakref.WeakKeyDictionary[Any, PathCache] = weakref.WeakKeyDictionary()

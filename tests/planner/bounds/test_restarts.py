@@ -22,7 +22,7 @@ def test_the_tool_ring_bounds_the_reach_of_other_configurations(
     mobile = stack_workspace.fleet.mobile
     r0, r1 = tool_ring(mobile)
     assert 0.0 < r0 < r1
-    assert tool_ring(mobile) == (r0, r1)  # computed once per robot
+    assert tool_ring(mobile) == (r0, r1)  # seeded: the same ring each time
     ix, iy = mobile.base_joints() or (0, 1)
     rng = np.random.default_rng(7)
     dist = []
