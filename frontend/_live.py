@@ -14,6 +14,16 @@ from collections.abc import Collection, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from planner.events import (
+    BACKTRACK,
+    HORIZON,
+    SET_ASIDE,
+    STARTED,
+    SUBGOAL_FAILED,
+    SUBGOAL_SOLVED,
+    SUBGOAL_STARTED,
+)
+
 #: Job statuses after which nothing changes.
 FINAL = frozenset({"succeeded", "failed", "cancelled"})
 
@@ -54,21 +64,25 @@ class LiveStatus:
 
     def apply(self, seq: int, kind: str, data: Mapping[str, Any]) -> bool:
         """Fold one event in; returns True when it announced new plan steps (or undid some:
-        see :attr:`undo_from`)."""
+        see :attr:`undo_from`).
+
+        The engine's events (:mod:`planner.events`) and the service's own (``job_*``,
+        ``progress``) are read key by key and leniently: a stream may come from another engine
+        or version, and one event the review cannot read must not stop it."""
         self.last_seq = max(self.last_seq, seq)
         new_steps = False
         if kind == "job_started":
             self.status = "running"
-        elif kind == "started":
+        elif kind == STARTED:
             self.total = int(data.get("parts_total", self.total) or self.total)
             self.placed = int(data.get("parts_placed", self.placed) or 0)
-        elif kind == "subgoal_started":
+        elif kind == SUBGOAL_STARTED:
             self.status = "running"
             self.subgoal = _int(data.get("subgoal"), self.subgoal)
             self.n_h = _int(data.get("n_h"), self.n_h)
             named = data.get("elements") or data.get("candidates") or ()
             self.attempting = tuple(str(e) for e in named)
-        elif kind == "subgoal_solved":
+        elif kind == SUBGOAL_SOLVED:
             placed = data.get("parts_placed", data.get("placed"))
             self.placed = _int(placed, self.placed) or 0
             self.estimate_left = _float(data.get("estimate_left"))
@@ -77,10 +91,10 @@ class LiveStatus:
             new_steps = True
             self._subgoal_time(data, solved=True)
             self.attempting = ()
-        elif kind == "subgoal_failed":
+        elif kind == SUBGOAL_FAILED:
             self.last_failure = str(data.get("reason") or "") or None
             self._subgoal_time(data, solved=False)
-        elif kind == "backtrack":
+        elif kind == BACKTRACK:
             keep = _int(data.get("keep"), None)
             if keep is not None:
                 self.placed = min(self.placed, keep)
@@ -88,9 +102,9 @@ class LiveStatus:
                 new_steps = True
             for e in data.get("elements") or ():
                 self.set_aside.pop(str(e), None)
-        elif kind == "horizon":
+        elif kind == HORIZON:
             self.n_h = _int(data.get("n_h"), self.n_h)
-        elif kind == "set_aside":
+        elif kind == SET_ASIDE:
             for f in data.get("failures") or []:
                 self.set_aside[str(f.get("element"))] = str(f.get("reason", ""))
         elif kind == "progress":

@@ -2,10 +2,10 @@
 
 After every solved subgoal the run has emitted its steps (``subgoal_solved``) and, for elements
 it had to set aside, their diagnoses (``set_aside``); where it went back, the steps it undid
-(``backtrack``). Appending those events to a file (one
-JSON object per line, flushed and synced) is enough to resume the run exactly: the partial plan
-rebuilt by :func:`partial_plan` carries the placed steps, the horizon history and the failures,
-and the horizon loop continues from it with the same seeds.
+(``backtrack``). Appending those events (:mod:`planner.events`) to a file, one JSON object per
+line after a :class:`~planner.events.Header`, flushed and synced, is enough to resume the run
+exactly: the partial plan rebuilt by :func:`partial_plan` carries the placed steps, the horizon
+history and the failures, and the horizon loop continues from it with the same seeds.
 """
 
 from __future__ import annotations
@@ -16,7 +16,27 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
+from planner.events import (
+    BACKTRACK,
+    EVENT_CLASSES,
+    RESUMED,
+    RETRY,
+    SET_ASIDE,
+    SUBGOAL_SOLVED,
+    Backtracked,
+    EventDict,
+    Header,
+    Resumed,
+    Retry,
+    SetAside,
+    SubgoalSolved,
+    parse_event,
+)
 from planner.plan import Backtrack, Failure, Plan, PlanStep, PlanSummary, bound_seconds
+
+#: The events a resume needs; the others (a subgoal's start or failure, a change of n_h, the
+#: run's start and end) are not written.
+RESUME_EVENTS = frozenset({SUBGOAL_SOLVED, SET_ASIDE, RETRY, BACKTRACK, RESUMED})
 
 
 class CheckpointWriter:
@@ -25,17 +45,12 @@ class CheckpointWriter:
     def __init__(self, path: Path, design_name: str, design_hash: str, params: dict[str, Any]):
         """Start (or truncate) the checkpoint file of a run."""
         self.path = path
-        header = {
-            "type": "header",
-            "design_name": design_name,
-            "design_hash": design_hash,
-            "parameters": params,
-        }
-        path.write_text(json.dumps(header) + "\n")
+        header = Header(design_name=design_name, design_hash=design_hash, parameters=params)
+        path.write_text(json.dumps(header.to_dict()) + "\n")
 
-    def __call__(self, event: dict[str, Any]) -> None:
+    def __call__(self, event: EventDict) -> None:
         """Record an event that a resume needs (others are skipped)."""
-        if event["type"] not in ("subgoal_solved", "set_aside", "retry", "backtrack", "resumed"):
+        if event["type"] not in RESUME_EVENTS:
             return
         with self.path.open("a") as fh:
             fh.write(json.dumps(event) + "\n")
@@ -43,7 +58,7 @@ class CheckpointWriter:
             os.fsync(fh.fileno())
 
 
-def read_events(path: Path) -> list[dict[str, Any]]:
+def read_events(path: Path) -> list[EventDict]:
     """The events of a checkpoint file; a torn last line (a crash mid-write) is dropped."""
     events = []
     for line in path.read_text().splitlines():
@@ -54,9 +69,10 @@ def read_events(path: Path) -> list[dict[str, Any]]:
     return events
 
 
-def partial_plan(events: Iterable[dict[str, Any]]) -> Plan:
-    """The plan a run had made when it wrote these events."""
-    header: dict[str, Any] = {}
+def partial_plan(events: Iterable[EventDict]) -> Plan:
+    """The plan a run had made when it wrote these events (objects of other types are skipped;
+    an event of a known type that is malformed raises :class:`~planner.events.EventError`)."""
+    header = Header()
     steps: list[PlanStep] = []
     horizon: list[int] = []
     failures: list[Failure] = []
@@ -65,23 +81,26 @@ def partial_plan(events: Iterable[dict[str, Any]]) -> Plan:
     elapsed = 0.0
     for e in events:
         elapsed = max(elapsed, float(e.get("elapsed", 0.0)))
-        if e["type"] == "header":
-            header = e
-        elif e["type"] == "subgoal_solved":
-            steps += [PlanStep.model_validate(s) for s in e["steps"]]
-            horizon.append(int(e["n_h"]))
-        elif e["type"] == "set_aside":
-            failures += [Failure.model_validate(f) for f in e["failures"]]
-        elif e["type"] == "retry":
-            again = set(e["elements"])
+        if e["type"] not in EVENT_CLASSES:
+            continue
+        ev = parse_event(e)
+        if isinstance(ev, Header):
+            header = ev
+        elif isinstance(ev, SubgoalSolved):
+            steps += [PlanStep.model_validate(s) for s in ev.steps]
+            horizon.append(int(ev.n_h))
+        elif isinstance(ev, SetAside):
+            failures += ev.failures
+        elif isinstance(ev, Retry):
+            again = set(ev.elements)
             for element in again:
                 retries[element] = retries.get(element, 0) + 1
             failures = [f for f in failures if f.element not in again and f.bound != "stab"]
-        elif e["type"] == "resumed":  # a resumed run's state carried over from its checkpoint
-            retries = {str(k): int(v) for k, v in e.get("retries", {}).items()}
-            backtracks = [Backtrack.model_validate(b) for b in e.get("backtracks", [])]
-        elif e["type"] == "backtrack":  # the run went back: the steps from `keep` on are undone
-            back = Backtrack.model_validate({k: e[k] for k in Backtrack.model_fields if k in e})
+        elif isinstance(ev, Resumed):  # a resumed run's state carried over from its checkpoint
+            retries = {str(k): int(v) for k, v in ev.retries.items()}
+            backtracks = list(ev.backtracks)
+        elif isinstance(ev, Backtracked):  # the run went back: steps from `keep` on undone
+            back = ev.backtrack
             backtracks.append(back)
             steps = steps[: back.keep]
             horizon = horizon[: len({s.subgoal for s in steps})]
@@ -99,9 +118,9 @@ def partial_plan(events: Iterable[dict[str, Any]]) -> Plan:
         backtracks=backtracks,
     )
     return Plan(
-        design_name=header.get("design_name", ""),
-        design_hash=header.get("design_hash", ""),
-        parameters=header.get("parameters", {}),
+        design_name=header.design_name,
+        design_hash=header.design_hash,
+        parameters=dict(header.parameters),
         steps=steps,
         summary=summary,
         status="partial",

@@ -132,6 +132,14 @@ def cmd_plan(args: argparse.Namespace) -> int:
     """``montage plan DESIGN -o PLAN``: plan a design and write ``montage.plan/1`` JSON."""
     from planner.checkpoint import CheckpointWriter, partial_plan, read_events
     from planner.design import load_design
+    from planner.events import (
+        BACKTRACK,
+        SUBGOAL_FAILED,
+        EventDict,
+        Resumed,
+        SetAside,
+        SubgoalSolved,
+    )
     from planner.run import PlannerParams, plan_design
 
     try:
@@ -161,22 +169,22 @@ def cmd_plan(args: argparse.Namespace) -> int:
     if resume is not None:  # carry the resumed run over into the new checkpoint
         subgoals = sorted({s.subgoal for s in resume.steps})
         for g, n_h in zip(subgoals, resume.summary.horizon, strict=False):
-            steps = [s.model_dump() for s in resume.steps if s.subgoal == g]
-            checkpoint({"type": "subgoal_solved", "n_h": n_h, "steps": steps})
-        failures = [f.model_dump() for f in resume.summary.failures]
+            steps = tuple(s.model_dump() for s in resume.steps if s.subgoal == g)
+            checkpoint(SubgoalSolved(n_h=n_h, steps=steps).to_dict())
+        failures = tuple(resume.summary.failures)
         elapsed = resume.summary.planning_seconds
-        checkpoint({"type": "set_aside", "failures": failures, "elapsed": elapsed})
-        backtracks = [b.model_dump() for b in resume.summary.backtracks]
-        checkpoint({"type": "resumed", "retries": resume.summary.retries, "backtracks": backtracks})
+        checkpoint(SetAside(failures=failures, elapsed=elapsed).to_dict())
+        backtracks = tuple(resume.summary.backtracks)
+        checkpoint(Resumed(retries=resume.summary.retries, backtracks=backtracks).to_dict())
 
-    def on_event(event: dict[str, Any]) -> None:
+    def on_event(event: EventDict) -> None:
         checkpoint(event)
         kind = event["type"]
         if bar is not None and "parts_placed" in event:
             bar("placed", int(event["parts_placed"]), total)
-        if kind == "subgoal_failed":
+        if kind == SUBGOAL_FAILED:
             print(f"subgoal {event['subgoal']} failed: {event['reason']}", file=sys.stderr)
-        elif kind == "backtrack":
+        elif kind == BACKTRACK:
             print(f"going back {event['undone']} steps: {event['reason']}", file=sys.stderr)
 
     # Ctrl-C (or SIGTERM) stops the run within about a second through its cancel token, and

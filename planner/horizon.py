@@ -8,15 +8,12 @@ successes. When a subgoal fails at n_h = 1, the elements it tried are set aside 
 diagnosis (which bound, why) and the run goes on with the rest where that is physically
 possible; it stops with the diagnosis when nothing that remains can be placed.
 
-When an element's motion fails and the look-ahead finds it all but shut in (fewer than
-:attr:`~planner.bounds.wayin.WayInConfig.narrow` ways in), and a placement of the last few
-steps did that, the run goes back (:func:`going_back`): it undoes the steps from that placement
-on and places the element first. Likewise when P_pose first fails on an element whose way in
-is open, for the placement without which P_pose poses it. At most twice per element; the
-``backtrack`` event says which steps went and why.
+When an element's motion fails and a placement of the last few steps shut it in, the run goes
+back (:mod:`planner.backtrack`): it undoes the steps from that placement on and places the
+element first. The run reports its progress as events (:mod:`planner.events`).
 
 After each solved subgoal the plan so far is a checkpoint: a run resumed from it
-(:func:`plan_design` with ``resume``) continues exactly where it stood, because each subgoal's
+(:func:`run_horizon` with ``resume``) continues exactly where it stood, because each subgoal's
 restarts are seeded by its index.
 """
 
@@ -25,30 +22,49 @@ from __future__ import annotations
 import itertools
 import logging
 import time
-from collections import Counter
-from collections.abc import Callable, Collection, Iterable, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from functools import partial
 from typing import Any
 
 import numpy as np
 
+from planner.backtrack import PoseProbe, going_back, pose_probe, urgent
 from planner.bounds.base import BoundStatus, Deadline
-from planner.bounds.pose import pose_bound
 from planner.bounds.stab import shoring
 from planner.bounds.wayin import WayIn
 from planner.config import PlannerConfig
 from planner.design import Design
+from planner.events import (
+    Backtracked,
+    Event,
+    EventDict,
+    Finished,
+    HorizonChanged,
+    Retry,
+    SetAside,
+    Started,
+    SubgoalFailed,
+    SubgoalSolved,
+    SubgoalStarted,
+)
 from planner.logic import domain_of
 from planner.nlp.workspace import Workspace
-from planner.plan import Backtrack, Failure, Plan, PlanStep, PlanSummary, bound_seconds
+from planner.plan import (
+    GEOMETRIC_BOUNDS,
+    Backtrack,
+    Failure,
+    Plan,
+    PlanStep,
+    PlanSummary,
+    bound_seconds,
+    failed_on,
+)
 from planner.problem import make_problem
 from planner.search import (
     PathPlanner,
     SearchConfig,
     SearchContext,
     SubgoalResult,
-    bound_problem,
     solve_subgoal,
 )
 from planner.stability import StaticsModel
@@ -56,8 +72,6 @@ from planner.steps import steps_of
 from planner.verify import fleet_to_dict
 
 log = logging.getLogger(__name__)
-
-Event = dict[str, Any]
 
 
 @dataclass(frozen=True)
@@ -70,7 +84,8 @@ class HorizonConfig:
         t_total: budget of the whole run, s (inf: none).
         paths: plan the motions between switches (P_full / P_RRT) — False keeps P_seq's
             switching configurations only.
-        backtracks: how often the run may go back (:func:`going_back`; 0: never).
+        backtracks: how often the run may go back (:func:`planner.backtrack.going_back`;
+            0: never).
         backtrack_depth: how many steps back it may go at most.
         backtracks_per_part: how often it may go back for one element.
     """
@@ -130,22 +145,27 @@ def _rewind(run: _Run, steps: Sequence[PlanStep], fleet_home: Mapping[str, np.nd
         run.n_h = run.horizon[-1]
 
 
-def plan_design(
+def run_horizon(
     design: Design,
     config: PlannerConfig,
     search: SearchConfig,
     horizon: HorizonConfig,
     *,
-    on_event: Callable[[Event], None] | None = None,
+    on_event: Callable[[EventDict], None] | None = None,
     resume: Plan | None = None,
     deadline: Deadline | None = None,
     paths: PathPlanner | None = None,
     parameters: Mapping[str, Any] | None = None,
     robots: Mapping[str, Any] | None = None,
 ) -> Plan:
-    """Plan the whole design; the plan's status says whether it is complete."""
+    """Plan the whole design, subgoal after subgoal; the plan's status says whether it is
+    complete. Each event goes to ``on_event`` as its JSON object (:mod:`planner.events`)."""
     t_start = time.perf_counter()
-    emit = on_event or (lambda _e: None)
+
+    def emit(event: Event) -> None:
+        if on_event is not None:
+            on_event(event.to_dict())
+
     overall = deadline or Deadline.never()
     problem = make_problem(design, ())
     workspace: Workspace = problem.workspace
@@ -166,12 +186,13 @@ def plan_design(
     previous_seconds = resume.summary.planning_seconds if resume is not None else 0.0
     total = len(design.elements)
     status = "complete"
-    emit({"type": "started", "parts_total": total, "parts_placed": len(run.placed)})
+    emit(Started(parts_total=total, parts_placed=len(run.placed)))
     if way is not None and search.way_in.disassembly:
-        # The look-ahead's first disassembly takes the whole structure apart (about a minute
-        # on the pavilion); the later ones reuse its verdicts. Done here, it is counted in
-        # the run's time, not in the first subgoal's budget; a run with a time limit gives it
-        # a quarter of that at most (the search then finishes it a few seconds at a time).
+        # The look-ahead's first disassembly takes the whole structure apart (the longest of
+        # its calls, growing with the design); the later ones reuse its verdicts. Done here,
+        # it is counted in the run's time, not in the first subgoal's budget; a run with a time
+        # limit gives it a quarter of that at most (the search then finishes it a few seconds
+        # at a time).
         share = Deadline.after(
             WARM_UP_SECONDS if overall.at == float("inf") else 0.25 * overall.remaining(),
             overall.token,
@@ -186,14 +207,7 @@ def plan_design(
         remaining = frozenset(set(domain.elements) - run.placed - set(run.skipped))
         sub_domain = domain if not run.skipped else _without(domain, run.skipped)
         ctx.domain = sub_domain
-        emit(
-            {
-                "type": "subgoal_started",
-                "subgoal": run.subgoal,
-                "n_h": run.n_h,
-                "parts_placed": len(run.placed),
-            }
-        )
+        emit(SubgoalStarted(subgoal=run.subgoal, n_h=run.n_h, parts_placed=len(run.placed)))
         budget = Deadline(min(overall.at, time.monotonic() + horizon.t_subgoal), overall.token)
         t0 = time.perf_counter()
         result = solve_subgoal(
@@ -220,23 +234,22 @@ def plan_design(
             run.horizon.append(run.n_h)
             run.start = _end_configuration(result, run.start)
             emit(
-                {
-                    "type": "subgoal_solved",
-                    "subgoal": run.subgoal,
-                    "n_h": run.n_h,
-                    "seconds": seconds,
-                    "elapsed": previous_seconds + time.perf_counter() - t_start,
-                    "parts_placed": len(run.placed),
-                    "steps": [s.model_dump() for s in steps],
-                    "estimate_left": _estimate(run, total, time.perf_counter() - t_start),
-                }
+                SubgoalSolved(
+                    subgoal=run.subgoal,
+                    n_h=run.n_h,
+                    seconds=seconds,
+                    elapsed=previous_seconds + time.perf_counter() - t_start,
+                    parts_placed=len(run.placed),
+                    steps=tuple(s.model_dump() for s in steps),
+                    estimate_left=_estimate(run, total, time.perf_counter() - t_start),
+                )
             )
             run.subgoal += 1
             run.streak += 1
             if run.streak >= 2 and run.n_h < horizon.n_max:
                 run.n_h += 1
                 run.streak = 0
-                emit({"type": "horizon", "n_h": run.n_h, "why": "two subgoals in a row solved"})
+                emit(HorizonChanged(n_h=run.n_h, why="two subgoals in a row solved"))
             probe = pose_probe(ctx, config, run.start, overall)
             _go_back(
                 ctx,
@@ -251,15 +264,7 @@ def plan_design(
                 probe,
             )
             continue
-        emit(
-            {
-                "type": "subgoal_failed",
-                "subgoal": run.subgoal,
-                "n_h": run.n_h,
-                "seconds": seconds,
-                "reason": result.reason,
-            }
-        )
+        emit(SubgoalFailed(subgoal=run.subgoal, n_h=run.n_h, seconds=seconds, reason=result.reason))
         if overall.expired():
             status = "cancelled" if overall.cancelled else "partial"
             break
@@ -277,12 +282,11 @@ def plan_design(
             if run.n_h > 1:
                 run.n_h -= 1
                 emit(
-                    {
-                        "type": "horizon",
-                        "n_h": run.n_h,
-                        "why": "the subgoal's budget ran out before any order reached the "
+                    HorizonChanged(
+                        n_h=run.n_h,
+                        why="the subgoal's budget ran out before any order reached the "
                         "geometric bounds",
-                    }
+                    )
                 )
                 continue
             run.stalls += 1
@@ -299,16 +303,15 @@ def plan_design(
             break
         if run.n_h > 1:
             run.n_h -= 1
-            emit({"type": "horizon", "n_h": run.n_h, "why": "the subgoal failed within its budget"})
+            emit(HorizonChanged(n_h=run.n_h, why="the subgoal failed within its budget"))
             continue
         before = set(run.skipped)
         newly = _set_aside(run, result, remaining)
         emit(
-            {
-                "type": "set_aside",
-                "failures": [f.model_dump() for k, f in run.skipped.items() if k not in before],
-                "elapsed": previous_seconds + time.perf_counter() - t_start,
-            }
+            SetAside(
+                failures=tuple(f for k, f in run.skipped.items() if k not in before),
+                elapsed=previous_seconds + time.perf_counter() - t_start,
+            )
         )
         if not newly and not _retry(run, emit):
             status = "failed"
@@ -324,132 +327,8 @@ def plan_design(
         robots if robots is not None else fleet_to_dict(workspace.fleet),
         total,
     )
-    emit({"type": "finished", "status": status, "parts_placed": len(run.placed)})
+    emit(Finished(status=status, parts_placed=len(run.placed)))
     return plan
-
-
-#: Whether an element can be posed (P_pose) with a given structure standing: how
-#: :func:`going_back` finds the placement that took an element's pose when its way in is open.
-PoseProbe = Callable[[str, Sequence[str]], bool]
-
-
-def going_back(
-    ctx: SearchContext,
-    steps: Sequence[PlanStep],
-    tried_on: int,
-    result: SubgoalResult,
-    history: Sequence[Backtrack],
-    depth: int,
-    *,
-    per_part: int = 2,
-    probe: PoseProbe | None = None,
-) -> Backtrack | None:
-    """Where to go back to, if anywhere, after a subgoal tried on the first ``tried_on`` steps.
-
-    An element whose motion failed (P_pose, P_seq or the paths) is all but shut in when fewer
-    than :attr:`~planner.bounds.wayin.WayInConfig.narrow` directions are a way in for it; the
-    run goes back to just before the placement among the last ``depth`` steps that left it so,
-    to the start of that step's subgoal (a failure with ways in left is not the structure's
-    doing: the element waits, see :func:`demoted`). A part shut in by one the run went back for
-    before, which it would shut in in turn — undoing that one would only swap them — goes back
-    with it to before the placement that leaves it no way in after the other.
-
-    With ``probe``, an element whose P_pose failed for the first time (none of the steps
-    before records a failed P_pose of it) and that the way-in rule does not take back — the
-    robot holding it, not the element, collides at its target — goes back to just before the
-    latest placement of the last ``depth`` steps without which it has both its way in and a
-    pose by ``probe``. (On the pavilion, P_pose fails on one or two elements a run: seg-213
-    could be posed until seg-221 stood, 6 steps before its first failure, and not in the 73
-    steps after.)
-
-    ``history``: the run's earlier backtracks; an element goes back at most ``per_part``
-    times. (Failed again from where it went back to, it has its way in and its pose there:
-    only the probe may then take it further back. Placed, and undone since by another's
-    going back, it may need to go back again from the new state.)"""
-    way = ctx.way
-    if way is None:
-        return None
-    order = [s.element for s in steps[:tried_on]]
-    gone = Counter(e for b in history for e in b.elements)  # element → times gone back for
-    unposed = _failed_on(steps[:tried_on], ("pose",))  # probed when their pose first failed
-    keep: dict[str, tuple[int, str]] = {}  # element → (culprit step, what it took)
-    partner: dict[str, str] = {}  # element → the part gone back for that it goes in with
-    for u, (bound, _reason) in sorted(result.failed.items()):
-        if bound not in ("pose", "seq", "paths") or u in order:
-            continue
-        if gone[u] >= per_part:
-            continue
-        lowest = max(-1, tried_on - 1 - depth)
-        if not way.wide(u, order):
-            near = [k for k in range(tried_on - 1, lowest, -1) if way.near([order[k]], [u])]
-            for k in near:
-                if way.wide(u, order[:k]):
-                    c = order[k]
-                    if c not in gone or way.wide(c, [*order[:k], u]):
-                        keep[u] = (k, f"way in after {c}, step {k}")
-                    elif gone[c] < per_part:
-                        # c, gone back for, and u shut each other in: undoing c would only
-                        # swap them. Both go in before the placement that shuts u in after c.
-                        j = next(
-                            (j for j in near if j < k and way.wide(u, [*order[:j], c])),
-                            None,
-                        )
-                        if j is not None:
-                            keep[u] = (j, f"way in after {c} and {order[j]}, step {j}")
-                            partner[u] = c
-                    break
-        if u not in keep and bound == "pose" and probe is not None and u not in unposed:
-            # Not only the parts near it: the robot holding it reaches past them. Bisected
-            # (P_pose on the structure grows harder as it grows): a few P_pose, not `depth`.
-            posed = _latest(partial(_posed_on, probe, way, u, order), lowest + 1, tried_on - 1)
-            if posed is not None:
-                keep[u] = (posed, f"pose after {order[posed]}, step {posed}")
-    if not keep:
-        return None
-    k = min(k for k, _ in keep.values())
-    while 0 < k < len(steps) and steps[k].subgoal == steps[k - 1].subgoal:
-        k -= 1
-    elements = sorted(set(keep) | set(partner.values()))
-    culprits = ", ".join(f"{u} (no {keep[u][1]})" for u in sorted(keep))
-    return Backtrack(
-        keep=k,
-        undone=len(steps) - k,
-        elements=elements,
-        reason=f"its motion failed: {culprits}; "
-        f"placing {'it' if len(elements) == 1 else 'them'} first from step {k}",
-    )
-
-
-def _posed_on(probe: PoseProbe, way: WayIn, element: str, order: Sequence[str], k: int) -> bool:
-    """Whether the element has its way in and its pose with the first k of ``order`` standing."""
-    return way.wide(element, order[:k]) and probe(element, order[:k])
-
-
-def _latest(holds: Callable[[int], bool], lo: int, hi: int) -> int | None:
-    """The largest k in [lo, hi] for which ``holds``, if it holds up to some k and not after
-    (None when it does not hold at lo)."""
-    if lo > hi or not holds(lo):
-        return None
-    while lo < hi:
-        mid = (lo + hi + 1) // 2
-        if holds(mid):
-            lo = mid
-        else:
-            hi = mid - 1
-    return lo
-
-
-def urgent(
-    steps: Sequence[PlanStep], backtracks: Sequence[Backtrack], skipped: Collection[str]
-) -> frozenset[str]:
-    """The elements the run went back for that still wait to be tried first: not placed, not
-    set aside, and no geometric bound failed on them since."""
-    placed = {s.element for s in steps}
-    out: set[str] = set()
-    for b in backtracks:
-        since = _failed_on(steps[b.keep :])
-        out.update(e for e in b.elements if e not in placed and e not in skipped and e not in since)
-    return frozenset(out)
 
 
 def _go_back(
@@ -485,26 +364,13 @@ def _go_back(
         run.skipped.pop(e, None)
     _rewind(run, run.steps[: back.keep], workspace.fleet.home())
     emit(
-        {
-            "type": "backtrack",
-            **back.model_dump(),
-            "parts_placed": len(run.placed),
-            "elapsed": previous_seconds + time.perf_counter() - t_start,
-        }
+        Backtracked.of(
+            back,
+            parts_placed=len(run.placed),
+            elapsed=previous_seconds + time.perf_counter() - t_start,
+        )
     )
     return True
-
-
-def pose_probe(
-    ctx: SearchContext, config: PlannerConfig, start: Mapping[str, np.ndarray], deadline: Deadline
-) -> PoseProbe:
-    """P_pose of one element on a given structure (the robots starting from ``start``)."""
-
-    def probe(element: str, structure: Sequence[str]) -> bool:
-        problem = bound_problem(ctx, structure, (element,), start)
-        return pose_bound(problem, config, deadline).feasible
-
-    return probe
 
 
 #: How often an element set aside by a geometric bound is tried again once the rest is done
@@ -525,7 +391,7 @@ def _retry(run: _Run, emit: Callable[[Event], None]) -> list[str]:
     again = [
         e
         for e, f in run.skipped.items()
-        if f.bound in ("pose", "seq", "full", "rrt") and run.retries.get(e, 0) < MAX_RETRIES
+        if f.bound in GEOMETRIC_BOUNDS and run.retries.get(e, 0) < MAX_RETRIES
     ]
     if not again:
         return []
@@ -534,7 +400,7 @@ def _retry(run: _Run, emit: Callable[[Event], None]) -> list[str]:
     # Their dependants (set aside by P_stab because they rested on them) come back too.
     for e in [e for e, f in run.skipped.items() if e in again or f.bound == "stab"]:
         del run.skipped[e]
-    emit({"type": "retry", "elements": again})
+    emit(Retry(elements=tuple(again)))
     return again
 
 
@@ -619,32 +485,18 @@ def _steps(ctx: SearchContext, run: _Run, result: SubgoalResult, ws: Workspace) 
 #: candidates.
 DEMOTE_SUBGOALS = 10
 
-#: The bounds whose failure demotes a candidate: the geometric ones — P_pose, P_seq (each
-#: spends its t_max of restarts before it says infeasible) and the paths (P_full, P_RRT and its
-#: smoothing). On the pavilion, P_pose failed on seg-093 as the best-ranked candidate of 123
-#: subgoals in a row, 2 s each, 4.3 of the run's first 18 minutes, before this counted P_pose.
-_DEMOTING_BOUNDS = frozenset({"pose", "seq", "full", "rrt"})
-
 
 def demoted(steps: Sequence[PlanStep], subgoal: int) -> frozenset[str]:
-    """Elements a geometric bound failed on as candidates of the last :data:`DEMOTE_SUBGOALS`
-    subgoals before ``subgoal`` (read from the steps' timings, so a resumed run demotes the
-    same ones as an uninterrupted run)."""
+    """Elements a geometric bound (:data:`~planner.plan.GEOMETRIC_BOUNDS`) failed on as
+    candidates of the last :data:`DEMOTE_SUBGOALS` subgoals before ``subgoal`` (read from the
+    steps' timings, so a resumed run demotes the same ones as an uninterrupted run).
+
+    P_pose counts with the others: an element it cannot pose would otherwise stay the
+    best-ranked candidate subgoal after subgoal, each spending P_pose's t_max on it."""
     recent = itertools.takewhile(
         lambda step: step.subgoal >= subgoal - DEMOTE_SUBGOALS, reversed(steps)
     )
-    return frozenset(_failed_on(recent))
-
-
-def _failed_on(steps: Iterable[PlanStep], bounds: Collection[str] = _DEMOTING_BOUNDS) -> set[str]:
-    """The candidates a geometric bound (of ``bounds``) failed on in these steps' subgoals."""
-    return {
-        e
-        for step in steps
-        for t in step.timings
-        if t.bound in bounds and t.outcome != "feasible"
-        for e in t.candidate
-    }
+    return frozenset(failed_on(recent))
 
 
 def _estimate(run: _Run, total: int, elapsed: float) -> float:

@@ -18,7 +18,10 @@ crane fetches the next element while the mobile robot places the last). An eleme
 picked only when it is *placeable*: it stands on the ground (or is a support), or it touches
 an element that is placed, or will be placed earlier in the same sequence.
 
-The subgoal of eq. (3) is reached when at least ``n_h`` more elements are placed.
+The subgoal of eq. (3) is reached when at least ``n_h`` more elements are placed; the
+:class:`Skeleton` of a subgoal is its action sequence, and the bounds' NLPs are built over it
+(:mod:`planner.nlp.skeleton` names it for them). The actions, their names and the skeleton are
+defined here only.
 """
 
 from __future__ import annotations
@@ -29,7 +32,16 @@ from typing import Literal
 
 from planner.design import Design
 
+#: The operators of the domain (Table II).
 ActionName = Literal["pick", "liftUp", "handover", "place"]
+
+#: The actions of one element, in order (eq. (3)): the crane picks and lifts it, the mobile
+#: robot takes it over and places it.
+ELEMENT_ACTIONS: tuple[ActionName, ...] = ("pick", "liftUp", "handover", "place")
+
+#: Where an element is in a skeleton's phases: in stock, held by one of the two agents, or at
+#: its target (Table I ``stable``).
+Where = Literal["stock", "crane", "mobile", "target"]
 
 #: Where an element is on its way: in stock, held by the crane, lifted, held by the mobile
 #: robot, placed. The stage also fixes which agent holds it.
@@ -43,10 +55,21 @@ class Agents:
     lifter: str = "crane"
     placer: str = "mobile"
 
+    def acting(self, action: ActionName) -> str:
+        """The agent that performs an action: the lifter picks and lifts, the placer takes the
+        element over and places it."""
+        return self.lifter if action in ("pick", "liftUp") else self.placer
+
 
 @dataclass(frozen=True)
 class Action:
-    """A grounded action: its operator, the acting agent and the element."""
+    """A grounded action a_k: its operator, the acting agent and the element.
+
+    Attributes:
+        name: ``pick``, ``liftUp``, ``handover`` or ``place``.
+        agent: the agent that acts (:meth:`Agents.acting`).
+        element: id of the element it acts on.
+    """
 
     name: ActionName
     agent: str
@@ -116,11 +139,11 @@ class Domain:
         """This domain with ``elements`` picked after all others: the expansion's first
         skeletons then place none of them while another element can go in their place.
 
-        The expansion yields at most 20 orders, lexicographically first; with the priority
-        alone, the best-ranked part is in nearly all of them at n_h ≥ 2 (first, or second after
-        each of the others). On the pavilion (ψ_neighbors, n_max = 2, with paths), seg-264, with
-        no pose left after step 255, was in every order tried by 57 subgoals with n_h = 2, and
-        each of them failed on it: 18 of the run's 62 minutes."""
+        The expansion yields at most ``max_skeletons`` orders, lexicographically first; with the
+        priority alone, the best-ranked part is in nearly all of them at n_h ≥ 2 (first, or
+        second after each of the others). When that part cannot be placed (no pose is left for
+        it), every order of the subgoal fails on it and the subgoal fails as a whole; demoted,
+        it leaves room for the orders without it."""
         return replace(self, last=frozenset(elements))
 
     def placeable(self, element: str, placed: frozenset[str]) -> bool:
@@ -171,14 +194,78 @@ class Domain:
             return state._with(e, "mobile")
         return replace(state._with(e, None), placed=state.placed | {e})
 
+    def after(self, state: SymbolicState, skeleton: Skeleton) -> SymbolicState:
+        """The state after a skeleton's actions from ``state`` (ValueError when one of them is
+        not applicable)."""
+        for action in skeleton.actions:
+            state = self.succ(state, action)
+        return state
+
 
 @dataclass(frozen=True)
 class Skeleton:
-    """An action sequence a_{1:K} that reaches a subgoal, and the elements it places in order."""
+    """The action sequence a_1 … a_K of one subgoal (eq. (3), K = 4 n_h) and the modes it
+    induces.
 
-    actions: tuple[Action, ...]
-    order: tuple[str, ...]
-    final: SymbolicState
+    For each element in turn: ``pick`` (the crane touches the element at the stock area and
+    holds it, ``stable``), ``liftUp`` (``postLift``), ``handover`` (the mobile robot touches it
+    above its target, ``preHandover``, and takes it over) and ``place`` (``fitPose`` at the
+    target; the mobile robot lets go). Action k switches at time kT; the mode of phase k + 1
+    says who holds what (Table I ``stable``). The logic tree's expansion (:func:`expand`) finds
+    skeletons; the bounds' NLPs (:mod:`planner.nlp.construction`) are built over them.
+
+    Attributes:
+        elements: the elements placed, in order.
+        agents: the agents that act (see :meth:`Agents.acting`).
+    """
+
+    elements: tuple[str, ...]
+    agents: Agents = field(default_factory=Agents)
+
+    @property
+    def actions(self) -> tuple[Action, ...]:
+        """a_1 … a_K: pick, liftUp, handover, place per element, one element after the other."""
+        return tuple(
+            Action(name, self.agents.acting(name), eid)
+            for eid in self.elements
+            for name in ELEMENT_ACTIONS
+        )
+
+    @property
+    def n_switches(self) -> int:
+        """K, the number of actions (switching times T, 2T, …, KT)."""
+        return len(ELEMENT_ACTIONS) * len(self.elements)
+
+    def switch(self, index: int, action: ActionName) -> int:
+        """Switch number k (1-based, time kT) of the action of element ``index`` (0-based)."""
+        return len(ELEMENT_ACTIONS) * index + ELEMENT_ACTIONS.index(action) + 1
+
+    def mode_after(self, index: int, k: int) -> Where:
+        """Where element ``index`` is during the phase that follows switch k (k = 0: start)."""
+        pick, handover, place = (self.switch(index, a) for a in ("pick", "handover", "place"))
+        if k < pick:
+            return "stock"
+        if k < handover:
+            return "crane"
+        if k < place:
+            return "mobile"
+        return "target"
+
+    def holder(self, index: int, k: int) -> Where:
+        """Where element ``index`` is at switch k (after that switch's action took effect).
+
+        At the handover switch itself both agents touch it; this returns ``crane`` there, the
+        agent whose grasp defines its pose at that instant. At the place switch it returns
+        ``mobile``: the mobile robot still touches it, and fitPose holds it at its target.
+        """
+        pick, handover, place = (self.switch(index, a) for a in ("pick", "handover", "place"))
+        if k < pick:
+            return "stock"
+        if k <= handover:
+            return "crane"
+        if k <= place:
+            return "mobile"
+        return "target"
 
 
 def subgoal_reached(start: SymbolicState, state: SymbolicState, n_h: int) -> bool:
@@ -197,14 +284,17 @@ def expand(
     """The logic tree's skeletons reaching the subgoal (§IV-F), in breadth-first order.
 
     Yields at most one skeleton per placement order (the first, shortest interleaving found),
-    at most ``max_skeletons`` of them, expanding at most ``max_nodes`` tree nodes.
+    at most ``max_skeletons`` of them, expanding at most ``max_nodes`` tree nodes. The first
+    interleaving of an order is the one that places each element before picking the next
+    (``place`` comes first among the applicable actions): the :class:`Skeleton` of the order.
 
     Every skeleton of a subgoal has the same length (four actions per element), so the
     breadth-first order of the complete ones is the lexicographic order of their actions
     (each state's actions in ``Domain.applicable``'s order). The walk is depth-first in that
     order, which meets them in the same sequence without first visiting every shorter
-    sequence: breadth first, n_h = 3 on the pavilion spent its whole budget of 20 000 nodes on
-    the partial sequences of 40 candidate picks and never reached a third placement.
+    sequence: breadth first, the partial sequences of a wide front of candidate picks (tens of
+    them, each with its interleavings) use up the node budget before a third placement when
+    n_h = 3.
     """
     n_h = min(n_h, len(set(domain.elements) - start.placed))
     stack: list[tuple[SymbolicState, tuple[Action, ...]]] = [(start, ())]
@@ -223,7 +313,9 @@ def expand(
         if subgoal_reached(start, state, n_h):
             if order not in seen_orders:
                 seen_orders.add(order)
-                yield Skeleton(actions, order, state)
+                skeleton = Skeleton(order, domain.agents)
+                assert skeleton.actions == actions, "the first interleaving is sequential"
+                yield skeleton
             continue
         committed = len(state.placed - start.placed) + len(state.in_hand)
         children = []

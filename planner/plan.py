@@ -14,14 +14,15 @@ builds it from its own frozen dataclasses at the end of each subgoal.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Collection, Iterable
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from planner.logic import ActionName
+
 PLAN_FORMAT = "montage.plan/1"
 
-Action = Literal["pick", "liftUp", "handover", "place"]
 Bound = Literal["stab", "wayin", "pose", "seq", "full", "rrt"]
 Outcome = Literal["feasible", "infeasible", "timeout", "skipped"]
 
@@ -33,7 +34,7 @@ class _Model(BaseModel):
 class ActionRecord(_Model):
     """One symbolic action of a step (Table II), with its agent and time window."""
 
-    action: Action = Field(description="pick, liftUp, handover or place.")
+    action: ActionName = Field(description="pick, liftUp, handover or place.")
     agent: str = Field(description="Agent that acts (crane, mobile).")
     element: str = Field(description="Element acted on.")
     t_start: float = Field(ge=0, description="Start, seconds from the start of the step.")
@@ -164,6 +165,24 @@ class Plan(_Model):
     def from_json(cls, text: str | bytes) -> Plan:
         """Read a plan written by :meth:`to_json` (raises pydantic's ValidationError)."""
         return cls.model_validate_json(text)
+
+
+#: The bounds that fail on an element's geometry: P_pose, P_seq (each spends its t_max of
+#: restarts before it says infeasible) and the paths (P_full, P_RRT and its smoothing); P_stab
+#: judges an order's stability, not an element's geometry.
+GEOMETRIC_BOUNDS: frozenset[Bound] = frozenset({"pose", "seq", "full", "rrt"})
+
+
+def failed_on(steps: Iterable[PlanStep], bounds: Collection[str] = GEOMETRIC_BOUNDS) -> set[str]:
+    """The candidates a bound of ``bounds`` failed on in these steps' subgoals (read from their
+    timings, so a resumed run reads the same as an uninterrupted one)."""
+    return {
+        e
+        for step in steps
+        for t in step.timings
+        if t.bound in bounds and t.outcome != "feasible"
+        for e in t.candidate
+    }
 
 
 def bound_seconds(steps: Iterable[PlanStep]) -> dict[str, float]:

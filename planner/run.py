@@ -19,16 +19,16 @@ from planner.bounds.stab import StabConfig
 from planner.bounds.wayin import WayInConfig
 from planner.config import PlannerConfig
 from planner.design import Design
-from planner.horizon import HorizonConfig
-from planner.horizon import plan_design as _plan_design
+from planner.events import EventDict
+from planner.horizon import HorizonConfig, run_horizon
 from planner.plan import Plan
 from planner.search import SearchConfig
 
 #: When this environment variable names a directory, the NLPs (P_pose, P_seq, P_full) are
 #: compiled to machine code there on first use (C, by the system's compiler; minutes per
-#: NLP shape, once per machine) and loaded from there afterwards. The solves once ran about
-#: twice as fast as in CasADi's virtual machine; on the machine measured last they do not
-#: (P_seq 290 against 214 ms, P_full the same; README, Performance), so it is off unless set.
+#: NLP shape, once per machine) and loaded from there afterwards. Compiled solves are not
+#: reliably faster than CasADi's virtual machine (it depends on the machine and compiler;
+#: README, Performance), and the first use costs minutes, so it is off unless set.
 NLP_CACHE_ENV = "MONTAGE_NLP_CACHE"
 
 
@@ -112,12 +112,13 @@ def plan_design(
     design: Design,
     params: PlannerParams | dict[str, Any] | None = None,
     *,
-    on_event: Callable[[dict[str, Any]], None] | None = None,
+    on_event: Callable[[EventDict], None] | None = None,
     resume: Plan | None = None,
     cancel: Callable[[], bool] | None = None,
 ) -> Plan:
     """Plan a design; ``cancel`` is polled, and the run stops within about a second of it
-    turning true. ``resume`` continues a partial plan exactly where it stood."""
+    turning true. ``resume`` continues a partial plan exactly where it stood. ``on_event``
+    gets the run's events as JSON objects (:mod:`planner.events`)."""
     p = params if isinstance(params, PlannerParams) else PlannerParams.model_validate(params or {})
     planner, search, horizon = configs(p)
     token = CancelToken()
@@ -128,7 +129,7 @@ def plan_design(
         if horizon.t_total < float("inf")
         else Deadline(float("inf"), token)
     )
-    return _plan_design(
+    return run_horizon(
         design,
         planner,
         search,

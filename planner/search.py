@@ -31,7 +31,7 @@ from planner.bounds.stab import StabConfig, StabProblem, StabResult, stab_bound
 from planner.bounds.wayin import WayIn, WayInConfig, shut_in
 from planner.config import PlannerConfig
 from planner.design import Design
-from planner.logic import Domain, SymbolicState, expand
+from planner.logic import Domain, Skeleton, SymbolicState, expand
 from planner.nlp.workspace import Workspace
 from planner.problem import BoundProblem
 from planner.stability import StaticsModel
@@ -157,12 +157,12 @@ def candidate_orders(
         if deadline.expired():
             break
         verdict = stab_bound(
-            StabProblem(ctx.design, placed, sk.order, held, ctx.statics), config.stab, deadline
+            StabProblem(ctx.design, placed, sk.elements, held, ctx.statics), config.stab, deadline
         )
         if not verdict.feasible:
             rejected += 1
             continue
-        found.append((verdict.score, sk.order, verdict))
+        found.append((verdict.score, sk.elements, verdict))
         found.sort(key=lambda item: item[0])
         if len(found) >= max(2, config.min_candidates):
             gap = found[1][0] - found[0][0]
@@ -196,7 +196,7 @@ def solve_subgoal(
     too, so that B' holds the orders without them where there are any.
 
     Orders that place an element of ``urgent`` first (the run went back to place it, see
-    :func:`planner.horizon.going_back`) are tried before all others, demoted or not, and
+    :func:`planner.backtrack.going_back`) are tried before all others, demoted or not, and
     without the look-ahead's deferral; when B' holds none, the order is scored on its own."""
     calls: list[BoundCall] = []
     found, stab_seconds, rejected = candidate_orders(
@@ -289,7 +289,7 @@ def solve_subgoal(
                 if restart:
                     # Another P_seq solution: the hinted one's handover or approach admits no
                     # path (a gripper under the hook, an arm through the rope's side), one from
-                    # a sampled base often does (seg-020 and seg-153 of the pavilion).
+                    # a sampled base often does.
                     if deadline.expired():
                         break
                     again = seq_bound(
@@ -389,8 +389,8 @@ def _looking_ahead(
     ``wayin`` call.
 
     Before a deferred order is tried, ``more`` (if given) is asked for the orders the ε rule
-    cut off (the whole B'), and those are looked at the same way: on the crown of the
-    pavilion B' is often two or three orders, each shutting a part in, while another shuts
+    cut off (the whole B'), and those are looked at the same way: where a shell closes (a
+    crown), the orders the ε rule kept may all shut a part in while one it cut off shuts
     nothing in."""
     way = ctx.way
     if way is None or not search.way_in.enabled:
@@ -498,19 +498,13 @@ def bound_problem(
     return BoundProblem(
         ctx.design,
         frozenset(placed),
-        _skeleton(tuple(order)),
+        Skeleton(tuple(order), ctx.domain.agents),
         ctx.workspace.fleet,
         ctx.workspace.scene,
         dict(start),
         None,
         ctx.workspace,
     )
-
-
-def _skeleton(order: tuple[str, ...]) -> Any:
-    from planner.nlp.skeleton import Skeleton
-
-    return Skeleton(order)
 
 
 def _call(bound: str, order: tuple[str, ...], r: BoundResult) -> BoundCall:

@@ -34,6 +34,7 @@ from backend.services.designs import load_options
 from backend.services.queue import Claim, JobInput, JobQueue, plan_outcome
 from backend.settings import Settings
 from backend.store import models as m
+from planner.events import BACKTRACK, SUBGOAL_SOLVED
 from planner.plan import Plan, PlanStep, PlanSummary
 
 log = logging.getLogger(__name__)
@@ -248,13 +249,13 @@ class Supervisor:
         return self._conclude(claim, child, folder, rc, result, error, cancelled_at, stopping)
 
     def _event(self, item: dict[str, Any], steps: list[PlanStep]) -> dict[str, Any]:
-        if item.get("type") == "backtrack":
+        if item.get("type") == BACKTRACK:
             # The run went back: the steps from `keep` on are undone (those stored already are
             # deleted with this event, in JobQueue.record).
             keep = int(item["keep"])
             steps[:] = [st for st in steps if st.order < keep]
             return item
-        if item.get("type") != "subgoal_solved" or not isinstance(item.get("steps"), list):
+        if item.get("type") != SUBGOAL_SOLVED or not isinstance(item.get("steps"), list):
             return item
         new = [PlanStep.model_validate(st) for st in item["steps"]]
         steps.extend(new)

@@ -23,6 +23,7 @@ from backend.services.runstate import run_state
 from backend.settings import Settings
 from backend.store import Store
 from backend.store import models as m
+from planner.events import BACKTRACK
 from planner.plan import Plan
 from planner.plan import PlanStep as StepModel
 
@@ -231,7 +232,7 @@ class JobQueue:
                 return Lease(held=False)
             job.heartbeat_at = now
             job.lease_expires_at = now + self._lease
-            undone = [int(ev["keep"]) for ev in events if ev.get("type") == "backtrack"]
+            undone = [int(ev["keep"]) for ev in events if ev.get("type") == BACKTRACK]
             if undone:  # the run went back: its steps from there on are undone
                 s.execute(
                     delete(STEPS).where(

@@ -6,7 +6,9 @@ aside, and why) and ``summary.retries`` (how often each was tried again). None o
 step; all of it is in the events the engine reported (``subgoal_solved``, ``set_aside``,
 ``retry``), which are stored with the steps in one transaction. Replaying them gives a resumed
 run the state the killed one had, and gives a plan without a stored header (a job that failed
-or was cancelled part-way) the same summary fields.
+or was cancelled part-way) the same summary fields. The stored events are read key by key
+and leniently (:mod:`planner.events` names their types and fields): another engine, or another
+version of this one, may have written them.
 """
 
 from __future__ import annotations
@@ -19,10 +21,11 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from backend.store import models as m
+from planner.events import BACKTRACK, RETRY, SET_ASIDE, SUBGOAL_FAILED, SUBGOAL_SOLVED
 from planner.plan import Backtrack
 
 #: Engine events that change the run's state beyond its steps.
-RUN_EVENTS = ("subgoal_solved", "subgoal_failed", "set_aside", "retry", "backtrack")
+RUN_EVENTS = (SUBGOAL_SOLVED, SUBGOAL_FAILED, SET_ASIDE, RETRY, BACKTRACK)
 
 
 def replay(
@@ -45,20 +48,20 @@ def replay(
     seconds = 0.0
     for ev in events:
         kind = ev.get("type")
-        if kind in ("subgoal_solved", "subgoal_failed"):
+        if kind in (SUBGOAL_SOLVED, SUBGOAL_FAILED):
             seconds += float(ev.get("seconds") or 0.0)
-        if kind == "subgoal_solved" and isinstance(ev.get("subgoal"), int):
+        if kind == SUBGOAL_SOLVED and isinstance(ev.get("subgoal"), int):
             n_h_of[ev["subgoal"]] = int(ev.get("n_h") or 1)
-        elif kind == "set_aside":
+        elif kind == SET_ASIDE:
             for f in ev.get("failures") or ():
                 failures[str(f.get("element"))] = f
-        elif kind == "retry":
+        elif kind == RETRY:
             again = {str(e) for e in ev.get("elements") or ()}
             for e in sorted(again):
                 retries[e] = retries.get(e, 0) + 1
             for e in [e for e, f in failures.items() if e in again or f.get("bound") == "stab"]:
                 del failures[e]
-        elif kind == "backtrack":
+        elif kind == BACKTRACK:
             back: dict[str, Any] = {k: ev[k] for k in Backtrack.model_fields if k in ev}
             backtracks.append(back)
             for e in back.get("elements") or ():

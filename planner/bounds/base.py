@@ -87,8 +87,9 @@ class BoundStatus(Enum):
 
 
 @dataclass(frozen=True)
-class Failure:
-    """The data that shows why a bound failed (what a review page draws).
+class BoundFailure:
+    """The data that shows why a bound failed (what a review page draws); the plan records
+    the part it leaves unplaced as a :class:`planner.plan.Failure`.
 
     Attributes:
         element: id of the element the failure is about, or None.
@@ -149,7 +150,7 @@ class BoundResult:
     iterations: int = 0
     wall_time: float = 0.0
     cpu_time: float = 0.0
-    failure: Failure | None = None
+    failure: BoundFailure | None = None
 
     @property
     def feasible(self) -> bool:

@@ -52,7 +52,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.bounds.base import BoundResult, BoundStatus, Deadline, Failure
+from planner.bounds.base import BoundFailure, BoundResult, BoundStatus, Deadline
 from planner.bounds.detour import detour_vertices
 from planner.bounds.route import footprint
 from planner.config import PlannerConfig
@@ -1753,7 +1753,7 @@ def to_bound_result(bound: str, problem: PathProblem, sol: FullSolution) -> Boun
             attempts=solves,
             wall_time=sol.wall_time,
             cpu_time=sol.cpu_time,
-            failure=Failure(
+            failure=BoundFailure(
                 element=bad.phase.element,
                 action=bad.phase.action,
                 waypoint=bad.phase.k,

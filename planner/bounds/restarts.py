@@ -22,7 +22,7 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.bounds.base import BoundResult, BoundStatus, Deadline, Failure
+from planner.bounds.base import BoundFailure, BoundResult, BoundStatus, Deadline
 from planner.bounds.detour import travel_extent
 from planner.config import PlannerConfig, RestartConfig
 from planner.nlp.construction import BoundKind
@@ -233,7 +233,7 @@ def _failed(
         conf = None
         if last.q is not None and last.waypoint is not None:
             conf = {k: v[last.waypoint].copy() for k, v in last.q.items()}
-        failure = Failure(
+        failure = BoundFailure(
             element=last.element or problem.skeleton.elements[-1],
             action=last.action,
             waypoint=last.waypoint,
@@ -250,7 +250,7 @@ def _failed(
         restarts=max(0, n - 1),
         attempts=n,
         iterations=iterations,
-        failure=failure or Failure(element=problem.skeleton.elements[-1]),
+        failure=failure or BoundFailure(element=problem.skeleton.elements[-1]),
     )
 
 
@@ -260,7 +260,7 @@ def _labels(kind: BoundKind, problem: BoundProblem) -> tuple[str, ...]:
     return tuple(f"{a} {e}" for e in problem.skeleton.elements for a in ELEMENT_ACTIONS)
 
 
-def precheck(problem: BoundProblem, bound: str) -> tuple[str, Failure] | None:
+def precheck(problem: BoundProblem, bound: str) -> tuple[str, BoundFailure] | None:
     """Necessary conditions before any NLP: reach, free targets, a valid start.
 
     Returns (reason, failure data) when one fails, None when all hold.
@@ -269,7 +269,7 @@ def precheck(problem: BoundProblem, bound: str) -> tuple[str, Failure] | None:
     unreachable = ws.unreachable()
     for eid in problem.skeleton.elements:
         if eid in unreachable:
-            return f"{bound}: {unreachable[eid]}", Failure(element=eid)
+            return f"{bound}: {unreachable[eid]}", BoundFailure(element=eid)
     scene = problem.scene
     scene.sync(problem.placed)
     earlier: list[str] = []
@@ -279,7 +279,7 @@ def precheck(problem: BoundProblem, bound: str) -> tuple[str, Failure] | None:
             if not v.valid:
                 return (
                     f"{bound}: the target of element {eid!r} is occupied: {v.reason}",
-                    Failure(element=eid, collisions=v.collisions),
+                    BoundFailure(element=eid, collisions=v.collisions),
                 )
             scene.add_placed([eid])
             earlier.append(eid)
@@ -290,7 +290,7 @@ def precheck(problem: BoundProblem, bound: str) -> tuple[str, Failure] | None:
         eid = problem.skeleton.elements[0]
         return (
             f"{bound}: the start configuration before element {eid!r} is invalid: {v.reason}",
-            Failure(
+            BoundFailure(
                 element=eid,
                 configuration=dict(problem.start),
                 collisions=v.collisions,

@@ -72,8 +72,9 @@ class WayInConfig:
         step: spacing (m) of the tested poses along a direction (twice the element tolerance).
         narrow: a part with fewer free directions than this is as good as shut in: when its
             motion then fails, the run goes back to before the placement that left it so
-            (:func:`planner.horizon.going_back`). On the pavilion, parts left 1 of 100 found no
-            place motion (RRT-Connect, 60 s), and were placed from where they had 7 to 29.
+            (:func:`planner.backtrack.going_back`). A part with a single free direction of 100
+            gets no place motion within the RRT's budget, one with seven or more does: 5 lies
+            between.
         disassembly: also defer an order that leaves a nearby part stuck (:meth:`WayIn.stuck`:
             no order of the rest gives it a wide way in), not only one that shuts it in at once.
         seconds: budget (s) of the disassemblies of one order; past it, that order is looked

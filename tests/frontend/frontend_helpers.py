@@ -9,7 +9,8 @@ import httpx
 import numpy as np
 from helpers import LiveUvicorn, bundle, wait_for
 
-from planner.plan import Action, ActionRecord, BoundTiming, Holding, PlanStep, Trajectory
+from planner.logic import ActionName
+from planner.plan import ActionRecord, BoundTiming, Holding, PlanStep, Trajectory
 
 
 def make_step(
@@ -57,7 +58,7 @@ def make_step(
         if holds
         else []
     )
-    sequence: list[tuple[Action, str]] = [
+    sequence: list[tuple[ActionName, str]] = [
         ("pick", "crane"),
         ("liftUp", "crane"),
         ("handover", "mobile"),

@@ -65,24 +65,26 @@ def test_crane_fetches_the_next_while_the_mobile_robot_places() -> None:
 
 def test_expansion_yields_one_skeleton_per_order() -> None:
     skeletons = list(expand(CHAIN, SymbolicState(), 2, max_skeletons=50))
-    orders = [sk.order for sk in skeletons]
+    orders = [sk.elements for sk in skeletons]
     assert len(orders) == len(set(orders))
     assert set(orders) == {("a", "b"), ("a", "d"), ("d", "a")}
     for sk in skeletons:
-        assert len(sk.actions) == 8 and subgoal_reached(SymbolicState(), sk.final, 2)
+        assert len(sk.actions) == 8 and subgoal_reached(
+            SymbolicState(), CHAIN.after(SymbolicState(), sk), 2
+        )
 
 
 def test_expansion_respects_its_budget_and_the_end_of_the_design() -> None:
     assert len(list(expand(CHAIN, SymbolicState(), 1, max_skeletons=1))) == 1
     almost = SymbolicState(placed=frozenset({"a", "b", "d"}))
     (only,) = expand(CHAIN, almost, 3)  # n_h shrinks to what is left
-    assert only.order == ("c",)
+    assert only.elements == ("c",)
 
 
 def test_priority_orders_the_candidates() -> None:
     domain = Domain(CHAIN.elements, CHAIN.neighbors, CHAIN.grounded, priority=lambda e, _: -ord(e))
     first = next(expand(domain, SymbolicState(), 1))
-    assert first.order == ("d",)
+    assert first.elements == ("d",)
 
 
 def test_domain_of_the_wall() -> None:
@@ -114,7 +116,7 @@ def test_three_part_skeletons_are_found_on_a_wide_front() -> None:
     neighbors |= {t: (g,) for g, t in zip(ground, top, strict=True)}
     domain = Domain(tuple(ground + top), neighbors, frozenset(ground))
     for n_h in (2, 3):
-        found = [sk.order for sk in expand(domain, SymbolicState(), n_h, max_nodes=20_000)]
+        found = [sk.elements for sk in expand(domain, SymbolicState(), n_h, max_nodes=20_000)]
         want = list(itertools.islice(_lexicographic_orders(domain, frozenset(), n_h), 20))
         assert found == want
     assert found[0] == ("g00", "g01", "g02") and found[1] == ("g00", "g01", "g03")
@@ -131,11 +133,11 @@ def test_demoted_parts_are_picked_after_all_others() -> None:
         frozenset(ground),
         priority=lambda e, _soon: 0.0 if e == "g07" else 1.0,
     )
-    plain = [sk.order for sk in expand(domain, SymbolicState(), 2)]
+    plain = [sk.elements for sk in expand(domain, SymbolicState(), 2)]
     assert len(plain) == 20 and all("g07" in order for order in plain)
     assert plain[0] == ("g07", "g00")
-    demoted = [sk.order for sk in expand(domain.demoting({"g07"}), SymbolicState(), 2)]
+    demoted = [sk.elements for sk in expand(domain.demoting({"g07"}), SymbolicState(), 2)]
     assert len(demoted) == 20 and not any("g07" in order for order in demoted)
     assert demoted[0] == ("g00", "g01")  # the others in the priority's (here the design's) order
     alone = SymbolicState(placed=frozenset(ground) - {"g07"})
-    assert [sk.order for sk in expand(domain.demoting({"g07"}), alone, 1)] == [("g07",)]
+    assert [sk.elements for sk in expand(domain.demoting({"g07"}), alone, 1)] == [("g07",)]
