@@ -30,7 +30,7 @@ from planner.bounds.rrt import RrtConfig, solve_rrt
 from planner.config import PlannerConfig
 from planner.design import Design
 from planner.geometry import matrix_to_quat
-from planner.nlp.skeleton import ELEMENT_ACTIONS
+from planner.logic import ELEMENT_ACTIONS
 from planner.plan import (
     ActionRecord,
     Bound,

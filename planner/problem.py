@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.design import Design
-from planner.nlp.skeleton import Skeleton
+from planner.logic import Skeleton
 from planner.nlp.workspace import Workspace
 from planner.robots.fleet import Fleet, load_fleet
 from planner.scene import Scene

@@ -2,7 +2,7 @@
 
 :mod:`planner.nlp.komo` is the generic builder (phases × waypoints, agents' joint variables,
 costs, named constraint rows, IPOPT); :mod:`planner.nlp.construction` the P_pose / P_seq
-problems of a construction skeleton (:mod:`planner.nlp.skeleton`, eq. (3), Tables I–II);
+problems of a construction skeleton (:class:`planner.logic.Skeleton`, eq. (3), Tables I–II);
 :mod:`planner.nlp.solve` one attempt (guess, obstacle slots, solve, exact check by coal).
 """
 
@@ -13,15 +13,12 @@ from planner.nlp.komo import AgentVars as AgentVars
 from planner.nlp.komo import KomoBuilder as KomoBuilder
 from planner.nlp.komo import KomoNlp as KomoNlp
 from planner.nlp.komo import KomoSolution as KomoSolution
-from planner.nlp.skeleton import Action as Action
-from planner.nlp.skeleton import Skeleton as Skeleton
 from planner.nlp.solve import AttemptReport as AttemptReport
 from planner.nlp.solve import ConstructionAttempt as ConstructionAttempt
 from planner.nlp.solve import ConstructionTask as ConstructionTask
 from planner.nlp.workspace import Workspace as Workspace
 
 __all__ = [
-    "Action",
     "AgentVars",
     "AttemptReport",
     "ConstructionAttempt",
@@ -31,7 +28,6 @@ __all__ = [
     "KomoNlp",
     "KomoSolution",
     "NlpShape",
-    "Skeleton",
     "Workspace",
     "build_construction_nlp",
 ]

@@ -30,10 +30,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.config import NlpConfig
+from planner.logic import ELEMENT_ACTIONS, Skeleton
 from planner.nlp import features as ft
 from planner.nlp.komo import AgentVars, KomoBuilder, KomoNlp
 from planner.nlp.pairs import robot_pair_rows, robot_pair_slots, self_pairs, self_rows
-from planner.nlp.skeleton import ELEMENT_ACTIONS, Skeleton
 from planner.robots.fk import SymbolicKinematics
 from planner.robots.fleet import GROUND_NAME, Fleet, Robot
 

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.bounds.base import BoundResult, BoundStatus, Deadline, Failure
+from planner.bounds.base import BoundFailure, BoundResult, BoundStatus, Deadline
 from planner.bounds.full.cache import PathCache
 from planner.bounds.full.config import FullConfig
 from planner.bounds.full.phases import Phase, phases_of
@@ -164,7 +164,7 @@ def to_bound_result(bound: str, problem: PathProblem, sol: FullSolution) -> Boun
             attempts=solves,
             wall_time=sol.wall_time,
             cpu_time=sol.cpu_time,
-            failure=Failure(
+            failure=BoundFailure(
                 element=bad.phase.element,
                 action=bad.phase.action,
                 waypoint=bad.phase.k,

@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.bounds.base import BoundResult
-from planner.nlp.skeleton import ELEMENT_ACTIONS, ActionName
+from planner.logic import ELEMENT_ACTIONS, ActionName
 from planner.problem import BoundProblem
 from planner.robots.fleet import Fleet
 
