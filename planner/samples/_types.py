@@ -52,9 +52,29 @@ class ParameterDoc:
     doc: str
 
 
-def param(default: Any, doc: str) -> Any:
-    """A dataclass field of a parameter set: its default and its one-line documentation."""
-    return dataclasses.field(default=default, metadata={"doc": doc})
+def param(default: Any, doc: str, ok: Callable[[Any], bool] | None = None) -> Any:
+    """A dataclass field of a parameter set: its default, its one-line documentation and
+    the range its value must lie in (``ok``, checked by :func:`check_fields`)."""
+    return dataclasses.field(default=default, metadata={"doc": doc, "ok": ok})
+
+
+def between(lo: float, hi: float) -> Callable[[Any], bool]:
+    """A range check for :func:`param`: ``lo <= value <= hi``."""
+    return lambda v: lo <= v <= hi
+
+
+def positive(v: Any) -> bool:
+    """A range check for :func:`param`: the value is above zero."""
+    return bool(v > 0)
+
+
+def check_fields(params: Any) -> None:
+    """Raise :class:`SampleParameterError` naming the first field, in declaration order,
+    whose value is outside its :func:`param` range."""
+    for f in dataclasses.fields(params):
+        ok = f.metadata.get("ok")
+        if ok is not None and not ok(getattr(params, f.name)):
+            raise SampleParameterError(f.name, f"{getattr(params, f.name)!r} is out of range")
 
 
 @dataclass(frozen=True)
@@ -97,7 +117,8 @@ class Sample:
 
 
 def require(checks: dict[str, bool], params: Any) -> None:
-    """Raise :class:`SampleParameterError` naming the first parameter whose check fails."""
+    """Raise :class:`SampleParameterError` naming the first parameter whose check fails (the
+    checks that relate several fields; one field's range is its :func:`param`'s)."""
     for name, ok in checks.items():
         if not ok:
             raise SampleParameterError(name, f"{getattr(params, name)!r} is out of range")

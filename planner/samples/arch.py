@@ -13,32 +13,29 @@ import numpy as np
 
 from planner.samples._blocks import box, extents, ring_block
 from planner.samples._spec import dry_masonry
-from planner.samples._types import GeneratedDesign, param, require
+from planner.samples._types import GeneratedDesign, between, check_fields, param, positive, require
 
 
 @dataclass(frozen=True)
 class ArchParams:
     """Parameters of :func:`build_arch`."""
 
-    voussoirs: int = param(13, "Number of voussoirs (odd gives a keystone at the crown).")
-    span: float = param(4.0, "Clear span between the springers, the intrados' diameter (m).")
-    depth: float = param(0.45, "Radial depth of the voussoirs (m).")
-    width: float = param(0.6, "Width of the arch across its plane, along y (m).")
-    springer_height: float = param(1.0, "Height of the springer blocks (m).")
-    springer_overhang: float = param(0.3, "How far the springers reach beyond the extrados (m).")
+    voussoirs: int = param(
+        13, "Number of voussoirs (odd gives a keystone at the crown).", between(3, 200)
+    )
+    span: float = param(
+        4.0, "Clear span between the springers, the intrados' diameter (m).", positive
+    )
+    depth: float = param(0.45, "Radial depth of the voussoirs (m).", positive)
+    width: float = param(0.6, "Width of the arch across its plane, along y (m).", positive)
+    springer_height: float = param(1.0, "Height of the springer blocks (m).", positive)
+    springer_overhang: float = param(
+        0.3, "How far the springers reach beyond the extrados (m).", lambda v: v >= 0
+    )
 
     def __post_init__(self) -> None:
-        require(
-            {
-                "voussoirs": 3 <= self.voussoirs <= 200,
-                "span": self.span > 0,
-                "depth": 0 < self.depth < self.span,
-                "width": self.width > 0,
-                "springer_height": self.springer_height > 0,
-                "springer_overhang": self.springer_overhang >= 0,
-            },
-            self,
-        )
+        check_fields(self)
+        require({"depth": self.depth < self.span}, self)
 
 
 def build_arch(p: ArchParams) -> GeneratedDesign:

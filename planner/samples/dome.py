@@ -15,30 +15,24 @@ import numpy as np
 
 from planner.samples._blocks import extents, ring_block
 from planner.samples._spec import dry_masonry
-from planner.samples._types import GeneratedDesign, param, require
+from planner.samples._types import GeneratedDesign, between, check_fields, param, positive, require
 
 
 @dataclass(frozen=True)
 class DomeParams:
     """Parameters of :func:`build_dome`."""
 
-    rings: int = param(6, "Number of rings from the ground to the oculus.")
-    blocks_per_ring: int = param(20, "Voussoirs in each ring.")
-    radius: float = param(4.0, "Radius of the intrados (m).")
-    thickness: float = param(0.4, "Radial thickness of the shell (m).")
-    oculus: float = param(72.0, "Elevation of the oculus' rim above the springing (degrees).")
+    rings: int = param(6, "Number of rings from the ground to the oculus.", between(1, 100))
+    blocks_per_ring: int = param(20, "Voussoirs in each ring.", between(3, 500))
+    radius: float = param(4.0, "Radius of the intrados (m).", positive)
+    thickness: float = param(0.4, "Radial thickness of the shell (m).", positive)
+    oculus: float = param(
+        72.0, "Elevation of the oculus' rim above the springing (degrees).", lambda v: 0 < v < 90
+    )
 
     def __post_init__(self) -> None:
-        require(
-            {
-                "rings": 1 <= self.rings <= 100,
-                "blocks_per_ring": 3 <= self.blocks_per_ring <= 500,
-                "radius": self.radius > 0,
-                "thickness": 0 < self.thickness < self.radius,
-                "oculus": 0 < self.oculus < 90,
-            },
-            self,
-        )
+        check_fields(self)
+        require({"thickness": self.thickness < self.radius}, self)
 
 
 def _point(r: float, azimuth: float, elevation: float) -> list[float]:

@@ -15,30 +15,24 @@ import numpy as np
 
 from planner.samples._blocks import extents, ring_block, running_bond
 from planner.samples._spec import dry_masonry
-from planner.samples._types import GeneratedDesign, param, require
+from planner.samples._types import GeneratedDesign, between, check_fields, param, positive, require
 
 
 @dataclass(frozen=True)
 class VaultParams:
     """Parameters of :func:`build_vault`."""
 
-    courses: int = param(9, "Voussoir courses around the semicircle (odd: a crown course).")
-    blocks: int = param(5, "Full blocks per course along the axis.")
-    block_length: float = param(0.8, "Length of a full block along the axis, y (m).")
-    span: float = param(3.0, "Clear span, the intrados' diameter (m).")
-    thickness: float = param(0.35, "Radial thickness of the vault (m).")
+    courses: int = param(
+        9, "Voussoir courses around the semicircle (odd: a crown course).", between(3, 200)
+    )
+    blocks: int = param(5, "Full blocks per course along the axis.", between(1, 200))
+    block_length: float = param(0.8, "Length of a full block along the axis, y (m).", positive)
+    span: float = param(3.0, "Clear span, the intrados' diameter (m).", positive)
+    thickness: float = param(0.35, "Radial thickness of the vault (m).", positive)
 
     def __post_init__(self) -> None:
-        require(
-            {
-                "courses": 3 <= self.courses <= 200,
-                "blocks": 1 <= self.blocks <= 200,
-                "block_length": self.block_length > 0,
-                "span": self.span > 0,
-                "thickness": 0 < self.thickness < self.span,
-            },
-            self,
-        )
+        check_fields(self)
+        require({"thickness": self.thickness < self.span}, self)
 
 
 def build_vault(p: VaultParams) -> GeneratedDesign:

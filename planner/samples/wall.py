@@ -11,32 +11,26 @@ from dataclasses import dataclass
 
 from planner.samples._blocks import box, extents, running_bond
 from planner.samples._spec import dry_masonry
-from planner.samples._types import GeneratedDesign, param, require
+from planner.samples._types import GeneratedDesign, between, check_fields, param, positive
 
 
 @dataclass(frozen=True)
 class WallParams:
     """Parameters of :func:`build_wall`."""
 
-    courses: int = param(9, "Number of courses.")
-    blocks: int = param(4, "Full blocks per course (offset courses hold one more piece).")
-    block_length: float = param(0.8, "Length of a full block along the wall, x (m).")
-    block_height: float = param(0.3, "Height of a course (m).")
-    thickness: float = param(0.3, "Thickness of the wall, y (m).")
-    material: str = param("stone", "Material of the blocks (stone or brick).")
+    courses: int = param(9, "Number of courses.", between(1, 200))
+    blocks: int = param(
+        4, "Full blocks per course (offset courses hold one more piece).", between(1, 200)
+    )
+    block_length: float = param(0.8, "Length of a full block along the wall, x (m).", positive)
+    block_height: float = param(0.3, "Height of a course (m).", positive)
+    thickness: float = param(0.3, "Thickness of the wall, y (m).", positive)
+    material: str = param(
+        "stone", "Material of the blocks (stone or brick).", lambda v: v in ("stone", "brick")
+    )
 
     def __post_init__(self) -> None:
-        require(
-            {
-                "courses": 1 <= self.courses <= 200,
-                "blocks": 1 <= self.blocks <= 200,
-                "block_length": self.block_length > 0,
-                "block_height": self.block_height > 0,
-                "thickness": self.thickness > 0,
-                "material": self.material in ("stone", "brick"),
-            },
-            self,
-        )
+        check_fields(self)
 
 
 def build_wall(p: WallParams) -> GeneratedDesign:

@@ -18,7 +18,15 @@ import numpy as np
 import trimesh
 
 from planner.samples._spec import make_design
-from planner.samples._types import GeneratedDesign, SampleParameterError, param, require
+from planner.samples._types import (
+    GeneratedDesign,
+    SampleParameterError,
+    between,
+    check_fields,
+    param,
+    positive,
+    require,
+)
 from planner.samples.pavilion._cassette import Cassette, cassettes
 from planner.samples.pavilion._shape import ShellShape, make_shape
 from planner.samples.pavilion._tessellation import tessellate
@@ -35,39 +43,37 @@ CROWN_RANGE = (0.05, 0.98)
 class PavilionParams:
     """Parameters of :func:`build_pavilion`."""
 
-    segments: int = param(376, "Number of cassettes (BUGA: 376).")
-    span: float = param(30.0, "Extent of the shell along x (m).")
-    across: float = param(32.0, "Extent of the shell along y (m).")
-    height: float = param(7.0, "Height of the mid-surface's apex above the ground (m).")
-    area: float = param(600.0, "Mid-surface area the openings' depth is tuned to (m²).")
-    feet: int = param(3, "Number of feet (support regions) the shell stands on, 3 to 7.")
-    foot_length: float = param(5.0, "Length of each foot's ground line along the rim (m).")
-    thickness: float = param(0.3, "Depth of a cassette, top plate to bottom plate (m).")
-    plate: float = param(0.04, "Thickness of a cassette's top and bottom plates (m).")
-    rim: float = param(0.08, "Least thickness of a cassette's side walls (m).")
-    relax: int = param(5, "Lloyd relaxation steps of the seeds: more gives more even cells.")
+    segments: int = param(376, "Number of cassettes (BUGA: 376).", between(20, 5000))
+    span: float = param(30.0, "Extent of the shell along x (m).", positive)
+    across: float = param(32.0, "Extent of the shell along y (m).", positive)
+    height: float = param(7.0, "Height of the mid-surface's apex above the ground (m).", positive)
+    area: float = param(600.0, "Mid-surface area the openings' depth is tuned to (m²).", positive)
+    feet: int = param(
+        3, "Number of feet (support regions) the shell stands on, 3 to 7.", between(3, 7)
+    )
+    foot_length: float = param(
+        5.0, "Length of each foot's ground line along the rim (m).", positive
+    )
+    thickness: float = param(0.3, "Depth of a cassette, top plate to bottom plate (m).", positive)
+    plate: float = param(0.04, "Thickness of a cassette's top and bottom plates (m).", positive)
+    rim: float = param(0.08, "Least thickness of a cassette's side walls (m).", positive)
+    relax: int = param(
+        5, "Lloyd relaxation steps of the seeds: more gives more even cells.", between(0, 200)
+    )
     seed: int = param(376, "Random seed of the tessellation.")
     scale: float = param(
         1.0,
         "Scale of each segment about its own centroid (the paper used 0.8); below 1 "
         "the segments no longer touch.",
+        lambda v: 0 < v <= 1.0,
     )
 
     def __post_init__(self) -> None:
+        check_fields(self)
         require(
             {
-                "segments": 20 <= self.segments <= 5000,
-                "span": self.span > 0,
-                "across": self.across > 0,
-                "height": self.height > 0,
-                "area": self.area > 0,
-                "feet": 3 <= self.feet <= 7,
-                "foot_length": self.foot_length > 0,
-                "thickness": 0 < self.thickness < 0.1 * min(self.span, self.across),
-                "plate": 0 < 2 * self.plate < self.thickness,
-                "rim": self.rim > 0,
-                "relax": 0 <= self.relax <= 200,
-                "scale": 0 < self.scale <= 1.0,
+                "thickness": self.thickness < 0.1 * min(self.span, self.across),
+                "plate": 2 * self.plate < self.thickness,
             },
             self,
         )
