@@ -21,6 +21,7 @@ from planner.config import PlannerConfig
 from planner.design import Design
 from planner.horizon import HorizonConfig
 from planner.horizon import plan_design as _plan_design
+from planner.paths import plan_paths
 from planner.plan import Plan
 from planner.search import SearchConfig
 
@@ -99,15 +100,6 @@ def configs(params: PlannerParams) -> tuple[PlannerConfig, SearchConfig, Horizon
     return planner, search, horizon
 
 
-def _path_planner() -> Any:
-    """The path bounds (P_full, then P_RRT and smoothing) when they are installed."""
-    try:
-        from planner.paths import plan_paths
-    except ImportError:
-        return None
-    return plan_paths
-
-
 def plan_design(
     design: Design,
     params: PlannerParams | dict[str, Any] | None = None,
@@ -136,7 +128,7 @@ def plan_design(
         on_event=on_event,
         resume=resume,
         deadline=deadline,
-        paths=_path_planner() if p.paths else None,
+        paths=plan_paths if p.paths else None,
         parameters=p.model_dump(),
     )
 

@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
+from typing import Any, cast
 
 import pytest
+from helpers import REPO
 from pydantic import ValidationError
 
+from planner.design import Design
 from planner.run import NLP_CACHE_ENV, PlannerParams, configs
 
 
@@ -34,3 +39,32 @@ def test_the_nlp_cache_directory_comes_from_the_environment(
     assert configs(PlannerParams())[0].nlp.compile_dir is None  # CasADi's VM by default
     monkeypatch.setenv(NLP_CACHE_ENV, str(tmp_path))
     assert configs(PlannerParams())[0].nlp.compile_dir == str(tmp_path)
+
+
+@pytest.mark.parametrize("paths", [True, False])
+def test_the_run_hands_the_path_planner_to_the_horizon_when_paths_are_asked_for(
+    monkeypatch: pytest.MonkeyPatch, paths: bool
+) -> None:
+    import planner.run
+    from planner.paths import plan_paths
+
+    seen: dict[str, Any] = {}
+    monkeypatch.setattr(planner.run, "_plan_design", lambda *a, **kw: seen.update(kw))
+    planner.run.plan_design(cast(Design, None), {"paths": paths})
+    assert seen["paths"] is (plan_paths if paths else None)
+
+
+def test_a_broken_path_planner_fails_the_import_instead_of_planning_without_motions() -> None:
+    """``planner.paths`` unimportable (a missing dependency, a bad edit): ``planner.run`` does
+    not import, rather than quietly giving plans without motions."""
+    code = (
+        "import sys; sys.modules['planner.paths'] = None\n"
+        "try:\n"
+        "    import planner.run\n"
+        "except ImportError as e:\n"
+        "    print('ImportError', e.name)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=REPO
+    )
+    assert out.stdout.split() == ["ImportError", "planner.paths"], out
