@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import json
+import os
 import socket
 import stat
 import threading
@@ -17,7 +18,15 @@ import httpx
 import trimesh
 
 REPO = Path(__file__).resolve().parents[1]
-SHARED_DESIGNS = REPO.parent / "shared" / "designs"
+#: The real designs, in ``shared/designs`` beside the checkout (or beside a folder above it, as
+#: for a git worktree in ``wt/<name>``); ``MONTAGE_SHARED_DESIGNS`` names another folder.
+SHARED_DESIGNS = Path(
+    os.environ.get("MONTAGE_SHARED_DESIGNS")
+    or next(
+        (p / "shared" / "designs" for p in REPO.parents if (p / "shared" / "designs").is_dir()),
+        REPO.parent / "shared" / "designs",
+    )
+)
 
 
 def obj_bytes(mesh: trimesh.Trimesh) -> bytes:
