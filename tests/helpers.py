@@ -90,14 +90,17 @@ def bundle(
 
 
 def wait_for(predicate: Callable[[], Any], timeout: float = 30, interval: float = 0.05) -> Any:
-    """Poll ``predicate()`` until it is truthy; returns its value."""
+    """Poll ``predicate()`` until it is truthy and return its value: as soon as the condition
+    holds, at most ``timeout`` seconds (then ``TimeoutError``). The one place the tests wait:
+    none sleeps a fixed time for something to happen."""
     deadline = time.monotonic() + timeout
     while True:
         value = predicate()
         if value:
             return value
         if time.monotonic() > deadline:
-            raise TimeoutError("condition not met")
+            name = getattr(predicate, "__name__", repr(predicate))
+            raise TimeoutError(f"{name} did not hold within {timeout} s (last: {value!r})")
         time.sleep(interval)
 
 
@@ -131,11 +134,16 @@ class LiveUvicorn:
 
     def __enter__(self) -> Self:
         self.thread.start()
-        deadline = time.monotonic() + 30
-        while not self.server.started:
-            if time.monotonic() > deadline or not self.thread.is_alive():
+
+        def started() -> bool:
+            if not self.thread.is_alive():
                 raise RuntimeError("uvicorn did not start")
-            time.sleep(0.02)
+            return bool(self.server.started)
+
+        try:
+            wait_for(started, timeout=30, interval=0.02)
+        except TimeoutError:
+            raise RuntimeError("uvicorn did not start") from None
         return self
 
     def __exit__(self, *exc: object) -> None:

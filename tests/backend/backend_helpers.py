@@ -8,8 +8,8 @@ import signal
 import socket
 import subprocess
 import sys
-import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
+from datetime import datetime, timedelta
 from pathlib import Path
 from typing import Any
 
@@ -82,6 +82,24 @@ class LiveServer(LiveUvicorn):
         return state
 
 
+class Clock:
+    """The job table's clock, driven by the test: :func:`backend.store.models.utcnow`, which
+    the queue reads for leases and heartbeats, runs ``advance``-d seconds ahead of the real
+    one. A lease expires because the test says the time has passed, not because it slept."""
+
+    def __init__(self, real: Callable[[], datetime]) -> None:
+        self.real = real
+        self.offset = timedelta()
+
+    def now(self) -> datetime:
+        """The real time plus what the test has advanced."""
+        return self.real() + self.offset
+
+    def advance(self, seconds: float) -> None:
+        """Move the clock ``seconds`` forward."""
+        self.offset += timedelta(seconds=seconds)
+
+
 def free_port() -> int:
     """A TCP port free on loopback right now."""
     with socket.socket() as s:
@@ -107,17 +125,21 @@ class ServerProcess:
         self.proc = subprocess.Popen(
             cmd, env=self.env, stdout=log, stderr=subprocess.STDOUT, cwd=REPO
         )
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if self.proc.poll() is not None:
+        proc = self.proc
+
+        def healthy() -> bool:
+            if proc.poll() is not None:
                 raise RuntimeError(f"server exited: {self.log()}")
             try:
-                if httpx.get(self.url + "/api/health", timeout=1).status_code == 200:
-                    return self
+                return httpx.get(self.url + "/api/health", timeout=1).status_code == 200
             except httpx.TransportError:
-                pass
-            time.sleep(0.1)
-        raise RuntimeError(f"server did not answer: {self.log()}")
+                return False
+
+        try:
+            wait_for(healthy, timeout=timeout, interval=0.1)
+        except TimeoutError:
+            raise RuntimeError(f"server did not answer: {self.log()}") from None
+        return self
 
     def log(self) -> str:
         """The last server log's tail."""
@@ -356,14 +378,17 @@ def wait_job(
     until: tuple[str, ...] = ("succeeded", "failed", "cancelled"),
 ) -> dict[str, Any]:
     """Poll a job until its status is one of ``until``."""
-    deadline = time.monotonic() + timeout
-    while True:
-        job: dict[str, Any] = client.get(f"/api/jobs/{job_id}").json()
-        if job["status"] in until:
-            return job
-        if time.monotonic() > deadline:
-            raise TimeoutError(f"job {job_id} still {job['status']}: {job}")
-        time.sleep(0.1)
+    last: dict[str, Any] = {}
+
+    def finished() -> dict[str, Any] | None:
+        last.update(client.get(f"/api/jobs/{job_id}").json())
+        return dict(last) if last["status"] in until else None
+
+    try:
+        job: dict[str, Any] = wait_for(finished, timeout=timeout, interval=0.1)
+    except TimeoutError:
+        raise TimeoutError(f"job {job_id} still {last.get('status')}: {last}") from None
+    return job
 
 
 def iter_lines(text: str) -> Iterator[str]:

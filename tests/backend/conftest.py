@@ -14,9 +14,9 @@ HERE = Path(__file__).resolve().parent
 # backend_helpers and the failure-injection engine are imported by name, here and in children.
 sys.path.insert(0, str(HERE))
 
-from backend_helpers import REPO, LiveServer  # noqa: E402
+from backend_helpers import REPO, Clock, LiveServer  # noqa: E402
 
-from backend.store import Store  # noqa: E402
+from backend.store import Store, models  # noqa: E402
 
 
 def pytest_configure(config: pytest.Config) -> None:
@@ -62,3 +62,11 @@ def store(db_url: str) -> Iterator[Store]:
     s.migrate()
     yield s
     s.dispose()
+
+
+@pytest.fixture
+def clock(monkeypatch: pytest.MonkeyPatch) -> Clock:
+    """The job table's clock, moved forward by the test (:class:`backend_helpers.Clock`)."""
+    c = Clock(models.utcnow)
+    monkeypatch.setattr(models, "utcnow", c.now)
+    return c

@@ -7,12 +7,11 @@ import os
 import socket
 import subprocess
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
 import pytest
-from backend_helpers import claim_in_processes, make_settings, queued_jobs, step
+from backend_helpers import Clock, claim_in_processes, make_settings, queued_jobs, step
 
 from backend.errors import ConflictError, NotFoundError, TooManyJobsError
 from backend.jobs.executor import owner_gone, worker_name
@@ -33,15 +32,15 @@ def test_four_processes_claim_each_job_exactly_once(store: Store, tmp_path: Path
 
 
 def test_an_expired_lease_is_reaped_and_the_old_owner_is_fenced_off(
-    store: Store, tmp_path: Path
+    store: Store, tmp_path: Path, clock: Clock
 ) -> None:
-    settings = make_settings(tmp_path, lease_seconds=0.3, heartbeat_seconds=0.1)
+    settings = make_settings(tmp_path, lease_seconds=60, heartbeat_seconds=1)
     q = JobQueue(store, settings)
     _, service, (job_id,) = queued_jobs(store, settings)
     first = q.claim_next("worker-a")
     assert first is not None and first.attempt == 1
     assert q.claim_next("worker-b") is None  # nothing else queued
-    time.sleep(0.4)
+    clock.advance(settings.lease_seconds + 1)  # worker-a sent no heartbeat for a lease
     assert q.reap() == [job_id]
     second = q.claim_next("worker-b")
     assert second is not None and second.attempt == 2
@@ -152,9 +151,9 @@ def test_event_numbers_count_per_job_without_gaps(store: Store, tmp_path: Path) 
 
 
 def test_a_dead_local_worker_is_reaped_before_its_lease_expires(
-    store: Store, tmp_path: Path
+    store: Store, tmp_path: Path, clock: Clock
 ) -> None:
-    settings = make_settings(tmp_path, lease_seconds=600, heartbeat_seconds=0.05)
+    settings = make_settings(tmp_path, lease_seconds=600, heartbeat_seconds=60)
     q = JobQueue(store, settings)
     _, _, (job_id,) = queued_jobs(store, settings)
     dead = subprocess.run(
@@ -170,7 +169,9 @@ def test_a_dead_local_worker_is_reaped_before_its_lease_expires(
     claim = q.claim_next(owner)
     assert claim is not None
     assert q.reap() == []  # the lease has ten minutes left
-    time.sleep(0.15)  # two heartbeats missed
+    assert q.reap(gone=owner_gone) == []  # gone, but no heartbeat missed yet
+    clock.advance(2 * settings.heartbeat_seconds + 1)  # two heartbeats missed
+    assert q.reap() == []  # the lease has eight minutes left
     assert q.reap(gone=owner_gone) == [job_id]
 
 

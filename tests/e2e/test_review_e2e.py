@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import base64
 import re
-import time
 from pathlib import Path
 from typing import Any
 
@@ -89,6 +88,18 @@ def _placed(page: Any) -> tuple[int, int]:
     return int(m.group(1)), int(m.group(2))
 
 
+def _drawn(page: Any, frames: int = 30) -> None:
+    """Wait until the browser has drawn ``frames`` more animation frames: software WebGL
+    draws viser's scene a frame at a time, and a screenshot should show it drawn."""
+    page.evaluate(
+        """(n) => new Promise((done) => {
+            const next = () => (--n <= 0 ? done() : requestAnimationFrame(next));
+            requestAnimationFrame(next);
+        })""",
+        frames,
+    )
+
+
 def _scrub_to(page: Any, k: int) -> None:
     """Move the review's step slider to ``k`` with the keyboard."""
     slider = page.locator("[role=slider]").first
@@ -137,12 +148,13 @@ def test_plan_from_the_list_watch_progress_read_the_plan_review_it(
 
     # Progress arrives from the event stream while the job runs.
     seen: set[str] = set()
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline:
+
+    def succeeded() -> bool:
         seen.add(page.locator("[data-role=placed]").inner_text())
-        if page.locator("[data-role=status] .badge").get_attribute("data-status") == "succeeded":
-            break
-        time.sleep(0.2)
+        badge = page.locator("[data-role=status] .badge")
+        return badge.get_attribute("data-status") == "succeeded"
+
+    wait_for(succeeded, 120, interval=0.2)
     assert page.locator("[data-role=placed]").inner_text() == "15 / 15"
     assert len(seen - {"0 / 15", "15 / 15"}) >= 1, seen
     assert int(page.locator("#chart").get_attribute("data-bars") or 0) >= 15
@@ -160,12 +172,12 @@ def test_plan_from_the_list_watch_progress_read_the_plan_review_it(
     page.wait_for_url(re.compile(rf"/viser/jobs/{job}/$"))
     page.get_by_text("15 elements · 15 steps").wait_for()
     assert _placed(page) == (15, 15)
-    time.sleep(3)  # software WebGL: let it draw
+    _drawn(page)
     page.screenshot(path=str(shots / "review-done.png"))
     _scrub_to(page, 3)
     wait_for(lambda: _placed(page) == (3, 15), 20)
     assert page.get_by_text(re.compile(r"step 4 · element")).count() >= 1
-    time.sleep(2)
+    _drawn(page)
     page.screenshot(path=str(shots / "review-step3.png"))
     page.get_by_role("button", name="Play").click()
     wait_for(lambda: _placed(page)[0] >= 5, 30)
@@ -185,22 +197,22 @@ def test_live_review_grows_and_two_reviewers_compare_side_by_side(
     page.goto(f"{server.url}/viser/jobs/{job}/")
     page.get_by_text(re.compile(r"40 elements · \d+ steps")).wait_for()
     counts: set[int] = set()
-    deadline = time.monotonic() + 300
-    shot = cancelled = False
-    while time.monotonic() < deadline:
+    done: dict[str, bool] = {"shot": False, "cancelled": False}
+
+    def finished() -> bool:
         k = _placed(page)[0]
         counts.add(k)
-        if not shot and k >= 4:
+        if not done["shot"] and k >= 4:
             page.screenshot(path=str(shots / "review-live.png"))
-            shot = True
+            done["shot"] = True
         # Three sizes with parts in them: the first reading may be the empty structure.
-        if len(counts - {0}) >= 3 and not cancelled:
+        if len(counts - {0}) >= 3 and not done["cancelled"]:
             with server.client() as c:
                 assert c.post(f"/api/jobs/{job}/cancel").status_code in (200, 202, 409)
-            cancelled = True
-        if page.get_by_text(re.compile(r"^(succeeded|failed|cancelled)")).count():
-            break
-        time.sleep(0.3)
+            done["cancelled"] = True
+        return bool(page.get_by_text(re.compile(r"^(succeeded|failed|cancelled)")).count())
+
+    wait_for(finished, 300, interval=0.3)
     with server.client() as c:
         assert wait_job(c, job)["status"] in ("succeeded", "failed", "cancelled")
         placed = int(c.get(f"/api/jobs/{job}/plan/steps", params={"limit": 1}).json()["count"])
@@ -224,7 +236,7 @@ def test_live_review_grows_and_two_reviewers_compare_side_by_side(
         wait_for(lambda: "A: Placed 4 / 15" in page.inner_text("body"), 20)
         assert "B: Placed 4 / 15" in page.inner_text("body")
         assert "A: Placed 15 / 15" in other.inner_text("body")
-        time.sleep(3)
+        _drawn(page)
         page.screenshot(path=str(shots / "review-compare.png"))
     finally:
         other.context.close()

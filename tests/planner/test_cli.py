@@ -92,7 +92,7 @@ def test_ctrl_c_stops_a_plan_and_writes_what_was_placed(tmp_path: Path) -> None:
     import signal
     import time
 
-    from helpers import REPO
+    from helpers import REPO, wait_for
 
     from planner.plan import Plan
 
@@ -108,12 +108,12 @@ def test_ctrl_c_stops_a_plan_and_writes_what_was_placed(tmp_path: Path) -> None:
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     ckpt = Path(f"{out}.ckpt")
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < 120:  # until the checkpoint holds a placed part
-        if ckpt.exists() and '"subgoal_solved"' in ckpt.read_text():
-            break
+
+    def a_part_is_placed() -> bool:
         assert proc.poll() is None, proc.communicate()
-        time.sleep(0.2)
+        return ckpt.exists() and '"subgoal_solved"' in ckpt.read_text()
+
+    wait_for(a_part_is_placed, timeout=120, interval=0.2)
     proc.send_signal(signal.SIGINT)
     t_signal = time.monotonic()
     stdout, stderr = proc.communicate(timeout=60)
