@@ -6,7 +6,7 @@ import shutil
 import subprocess
 
 import pytest
-from backend_helpers import REPO
+from helpers import REPO
 
 DOCKER = REPO / "docker"
 
