@@ -51,6 +51,7 @@ def _folder(root: Path) -> Path:
     return root
 
 
+@pytest.mark.slow  # a server process and a real job: 8 s
 def test_submit_uploads_a_folder_plans_it_and_downloads_the_plan(
     server: LiveServer, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -98,6 +99,7 @@ def test_serve_refuses_the_single_user_mode_off_loopback(
     assert code == 2 and "--auth token" in stderr
 
 
+@pytest.mark.slow  # two starts of a server process: 5 s
 def test_serve_preloads_a_design_once(tmp_path: Path) -> None:
     sample = tmp_path / "sample-wall.zip"
     sample.write_bytes(wall_zip(2, 2, name="sample"))

@@ -135,6 +135,7 @@ def test_upload_shows_errors_by_element_then_the_design(
     page.screenshot(path=str(shots / "upload-preview.png"), full_page=True)
 
 
+@pytest.mark.slow  # a plan watched in the browser: 30 s
 def test_plan_from_the_list_watch_progress_read_the_plan_review_it(
     server: LiveApp, arch: int, arch_statics: int, page: Any, shots: Path
 ) -> None:
@@ -185,6 +186,7 @@ def test_plan_from_the_list_watch_progress_read_the_plan_review_it(
     page.screenshot(path=str(shots / "review-playing.png"))
 
 
+@pytest.mark.slow  # the wall planned with paths, three tabs: 55 s
 def test_live_review_grows_and_two_reviewers_compare_side_by_side(
     server: LiveApp, arch: int, arch_statics: int, browser: Any, page: Any, shots: Path
 ) -> None:

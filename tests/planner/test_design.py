@@ -174,7 +174,7 @@ def test_zip_and_folder_are_the_same_bundle(make_bundle, stack, tmp_path: Path) 
 @pytest.mark.parametrize(
     ("bundle", "elements", "contacts", "on_ground"),
     [
-        ("pavilion-376.zip", 376, 1006, 14),
+        pytest.param("pavilion-376.zip", 376, 1006, 14, marks=pytest.mark.slow),  # 3 s
         ("arch-15.zip", 15, 14, 2),
         ("wall-40.zip", 40, 95, 4),
         ("dome-120.zip", 120, 220, 20),

@@ -145,6 +145,7 @@ def test_checkpoint_file_resumes_like_the_plan(tower: Design, tmp_path: Path) ->
     assert set(partial.summary.bound_seconds) >= {"stab", "pose", "seq"}
 
 
+@pytest.mark.slow  # a plan with paths: 8 s
 def test_a_plan_with_paths_embeds_its_robots_and_replays_without_violations(
     tower: Design,
 ) -> None:
@@ -292,6 +293,7 @@ def test_a_part_that_cannot_be_posed_goes_back_to_before_the_placement_that_took
     assert going_back(well_ctx, steps, 5, _failed("block", "pose"), (), 40, probe=probe) is None
 
 
+@pytest.mark.slow  # P_pose between the walls: 14 s
 def test_the_pose_probe_is_p_pose_on_the_structure_it_is_given(well_ctx: SearchContext) -> None:
     """The real probe: the block in the open well can be posed, under the lid it cannot.
 

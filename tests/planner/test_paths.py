@@ -56,6 +56,7 @@ def plan(subgoals: list[SubgoalPaths], design: Design) -> Plan:
     return make_plan(design, subgoals[0].problem.bound.fleet, steps, status="partial")
 
 
+@pytest.mark.slow  # a plan with paths and its replay: 17 s
 def test_every_block_gets_a_path_and_the_plan_replays_without_violations(
     plan: Plan, design: Design
 ) -> None:

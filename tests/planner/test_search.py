@@ -4,6 +4,8 @@ of tests/planner/conftest.py, and the demotion of candidates whose motions faile
 
 from __future__ import annotations
 
+import pytest
+
 from planner import Design
 from planner.bounds.base import BoundStatus, Deadline
 from planner.config import PlannerConfig
@@ -66,6 +68,7 @@ def test_p_stab_demotes_nothing() -> None:
     assert demoted([_step(0, t)], 1) == set()
 
 
+@pytest.mark.slow  # P_seq solved again, with paths: 7 s
 def test_a_part_whose_handover_admits_no_path_gets_another_p_seq_solution(tower: Design) -> None:
     """The real path planner behind a gate that turns down the first P_seq solution it is
     given for each order (as if its handover had no collision-free path): the search solves

@@ -212,6 +212,7 @@ def test_an_element_set_down_off_its_target_is_reported(plan: Plan, design: Desi
     assert target.depth == pytest.approx(0.01, abs=1e-3)
 
 
+@pytest.mark.slow  # 3 s
 def test_holders_that_disagree_at_the_handover_are_reported(plan: Plan, design: Design) -> None:
     doc = json.loads(plan.to_json())
     mobile = doc["steps"][0]["holding"][1]
@@ -325,6 +326,7 @@ def test_densify_bounds_the_motion_between_checked_states(design: Design) -> Non
     assert td[0] == 0.0 and td[-1] == 1.0
 
 
+@pytest.mark.slow  # two montage processes: 4 s
 def test_montage_verify_exits_zero_for_a_sound_plan_and_one_for_violations(
     plan: Plan, design: Design, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

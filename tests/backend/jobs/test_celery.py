@@ -39,6 +39,7 @@ POSTGRES = os.environ.get("MONTAGE_TEST_POSTGRES_URL")
 
 pytestmark = [
     pytest.mark.services,
+    pytest.mark.slow,  # Celery workers, planning children, PostgreSQL: 3 to 9 s each
     pytest.mark.skipif(
         not (REDIS and POSTGRES),
         reason="needs MONTAGE_TEST_REDIS_URL and MONTAGE_TEST_POSTGRES_URL: "

@@ -39,6 +39,9 @@ NAMES = {f"s{i}" for i in range(ELEMENTS)}
 #: Seconds to wait for a real job on a loaded machine (two child start-ups included).
 TIMEOUT = 240
 
+# Real jobs killed mid-run: 4 s with a child killed, 16 s with three starts of a server.
+pytestmark = pytest.mark.slow
+
 
 def _start_job(c: httpx.Client) -> tuple[dict[str, Any], dict[str, Any]]:
     design = upload(c, stack_zip(ELEMENTS)).json()
@@ -111,7 +114,6 @@ def _process(tmp_path: Path) -> ServerProcess:
     )
 
 
-@pytest.mark.slow  # three starts of a server process and two real jobs: about a minute
 def test_the_server_killed_or_stopped_mid_job_finishes_it_after_a_restart(tmp_path: Path) -> None:
     """First SIGKILL (a crash: the restarted server sees that the old worker process is gone
     and requeues the job, one more attempt), then SIGTERM (a clean stop: the job is given back

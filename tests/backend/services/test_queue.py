@@ -24,6 +24,7 @@ from backend.services.runstate import replay
 from backend.store import Store
 
 
+@pytest.mark.slow  # four processes: 3.5 s
 def test_four_processes_claim_each_job_exactly_once(store: Store, tmp_path: Path) -> None:
     settings = make_settings(tmp_path, max_active_jobs=10_000)
     _, _, ids = queued_jobs(store, settings, jobs=120)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import dataclasses
 
+import pytest
+
 from planner.bounds import BoundStatus, CancelToken, Deadline, pose_bound, seq_bound
 from planner.config import PlannerConfig, RestartConfig
 from planner.problem import make_problem
@@ -28,6 +30,7 @@ def test_an_element_out_of_reach_is_infeasible_and_named(stack) -> None:
         assert r.attempts == 0  # decided before any NLP
 
 
+@pytest.mark.slow  # every bound on the hut: 4 s
 def test_an_enclosed_target_is_infeasible_and_named(hut) -> None:
     walls = ["wall_n", "wall_s", "wall_e", "wall_w", "roof"]
     problem = make_problem(hut, ["inner"], walls)

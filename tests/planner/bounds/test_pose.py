@@ -23,6 +23,7 @@ def pavilion():
     return planner.load_design(PAVILION)
 
 
+@pytest.mark.slow  # the pavilion loaded and probed: 5 s
 def test_a_support_beside_a_placed_neighbour_is_placed(pavilion) -> None:
     """seg-004 stands on the ground; with seg-010 placed beside it the only free faces slope,
     so the mobile robot reaches in from the side with its mast a hand's breadth from the

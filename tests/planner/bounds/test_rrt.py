@@ -137,6 +137,7 @@ def trapped(tmp_path_factory: pytest.TempPathFactory) -> tuple[Design, BoundProb
     return design, problem
 
 
+@pytest.mark.slow  # P_full, then RRT-Connect round a wall: 8 s
 def test_p_full_is_trapped_behind_the_wall_and_the_rrt_branch_finds_the_door(
     trapped: tuple[Design, BoundProblem],
 ) -> None:

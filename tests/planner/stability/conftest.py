@@ -15,11 +15,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
+from helpers import SHARED_DESIGNS
 
 import planner
 from planner.design import Design
 
-SHARED = Path("/work/shared/designs")
+SHARED = SHARED_DESIGNS
 G = 9.81
 
 

@@ -8,11 +8,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import SHARED_DESIGNS
 
 import planner
 from planner.stability import StabilityConfig, StaticsModel
 
-SHARED = "/work/shared/designs"
+SHARED = SHARED_DESIGNS
 
 
 def load_into_supports(design, result) -> np.ndarray:
