@@ -42,12 +42,9 @@ def modules(root: Path, package: str) -> dict[str, Path]:
     """Every module of ``package`` under ``root``, by dotted name -> its source file."""
     found = {}
     for path in sorted((root / package).rglob("*.py")):
+        # A folder without __init__.py is a namespace package: its modules count too.
         parts = path.relative_to(root).with_suffix("").parts
-        if parts[-1] == "__init__":
-            parts = parts[:-1]
-        # A folder without __init__.py is no package of ours (data, a namespace).
-        if all((root.joinpath(*parts[:i]) / "__init__.py").exists() for i in range(1, len(parts))):
-            found[".".join(parts)] = path
+        found[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = path
     return found
 
 
@@ -123,19 +120,16 @@ print(json.dumps({
 
 def probe(root: Path, names: list[str], forbidden: tuple[str, ...]) -> dict[str, Any]:
     """Import ``names`` from ``root`` in a fresh interpreter: the :data:`_PROBE` report."""
-    env = {
-        **os.environ,
-        "PYTHONPATH": os.pathsep.join([str(root), os.environ.get("PYTHONPATH", "")]),
-    }
+    path = os.pathsep.join(p for p in (str(root), os.environ.get("PYTHONPATH")) if p)
     out = subprocess.run(
         [sys.executable, "-c", _PROBE, json.dumps(names), json.dumps(forbidden)],
         capture_output=True,
         text=True,
-        check=True,
         cwd=root,
-        env=env,
+        env={**os.environ, "PYTHONPATH": path},
         timeout=300,
     )
+    assert out.returncode == 0, out.stderr
     report: dict[str, Any] = json.loads(out.stdout.strip().splitlines()[-1])
     return report
 
@@ -166,25 +160,23 @@ def test_importing_every_module_loads_no_layer_above(package: str) -> None:
 
 def test_the_checks_name_the_module_that_breaks_the_layering(tmp_path: Path) -> None:
     """A made-up package whose ``b`` reaches ``http`` through the standard library's
-    ``xmlrpc.client`` and whose ``c.f`` imports it lazily: both checks find it, and the run
-    time check names ``b`` although ``a`` (which imports ``b``) was imported first."""
+    ``xmlrpc.client`` and whose ``ns.c.f`` (in a folder without ``__init__.py``) imports it
+    lazily: both checks find them, and the run time check names ``b`` although ``a`` (which
+    imports ``b``) was imported first."""
     pkg = tmp_path / "layered"
-    (pkg / "sub").mkdir(parents=True)
-    (pkg / "data").mkdir()
+    (pkg / "ns").mkdir(parents=True)
     files = {
         "__init__.py": "",
         "a.py": "from . import b\n",
         "b.py": "import xmlrpc.client\n",
-        "sub/__init__.py": "",
-        "sub/c.py": "def f():\n    from http import cookies\n",
-        "data/not_a_module.py": "import http\n",
+        "ns/c.py": "def f():\n    from http import cookies\n",
     }
     for rel, text in files.items():
         (pkg / rel).write_text(text)
     found = modules(tmp_path, "layered")
-    assert sorted(found) == ["layered", "layered.a", "layered.b", "layered.sub", "layered.sub.c"]
+    assert sorted(found) == ["layered", "layered.a", "layered.b", "layered.ns.c"]
     assert imported_names("layered.a", found["layered.a"]) == [(1, "layered")]
-    assert static_violations(tmp_path, "layered", ("http",)) == ["layered/sub/c.py:2: import http"]
+    assert static_violations(tmp_path, "layered", ("http",)) == ["layered/ns/c.py:2: import http"]
     assert static_violations(tmp_path, "layered", ("xmlrpc",)) == [
         "layered/b.py:1: import xmlrpc.client"
     ]

@@ -28,8 +28,6 @@ from frontend.web import frontend_state
 from planner import load_design
 from planner.robots.fleet import load_fleet
 
-pytestmark = pytest.mark.slow
-
 
 @pytest.fixture(scope="module")
 def app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveApp]:
