@@ -2,10 +2,9 @@
 
 A look-ahead of the search (:mod:`planner.search`), not one of the paper's bounds. A part whose
 neighbours all stand before it must be set down into the gap they leave; once that gap has
-closed around it, no motion of the robots reaches it. On the pavilion with ψ_neighbors the four
-parts a run could not place (seg-049, -264, -346, -356) all went that way: each was placeable
-(P_pose and P_seq feasible) until a neighbour's placement shut it in, after which 20 s of P_pose
-restarts found no pose.
+closed around it, no motion of the robots reaches it, and the bounds can only say so after
+their restarts have run out: such a part is placeable (P_pose and P_seq feasible) until a
+neighbour's placement shuts it in, and no pose is found afterwards.
 
 The test here is the classic one of assembly planning (a part is removable when some
 translation frees it, the local and global blocking of Wilson and Latombe's non-directional
@@ -14,9 +13,9 @@ vectors spread evenly over the sphere, its mesh moved from the target along that
 every ``step`` up to ``distance`` stays clear of the placed parts' meshes (within the element
 tolerance of :mod:`planner.scene`), of the keep-outs and of the ground. Translations only: a
 part may need a turn on its way in, so having no way in is not a proof that it cannot be placed
-(three of the pavilion's parts that were placed had none of 100 directions free at 0.3 m, and
-2 to 4 of 1000) — the search therefore only *defers* an order that takes a nearby part's last
-ways in (leaves it fewer than ``narrow``, :func:`shut_in`), it never rejects one.
+(parts that were placed can have none of 100 directions free at 0.3 m) — the search therefore
+only *defers* an order that takes a nearby part's last ways in (leaves it fewer than ``narrow``,
+:func:`shut_in`), it never rejects one.
 
 The directions are a lattice, about 20° apart at 100: a way in narrower than that — a part
 slid exactly along faces it touches, or straight down a well with a few millimetres to spare —
@@ -27,8 +26,8 @@ direction found for each part is tried first.
 
 Looking one step ahead misses the tangles: a placement that leaves two or three parts each a
 way in with the others absent, but none once the others stand — whichever is placed last is
-shut in. On the pavilion's crown these cost the runs of the last sessions their going back
-(each part undone and redone for the other). :meth:`WayIn.stuck` looks all the way ahead, by
+shut in, and going back must undo and redo each part for the other. :meth:`WayIn.stuck` looks
+all the way ahead, by
 disassembly (the other classic of assembly planning): from the complete structure, remove one by
 one any part that has a wide way *out* with the rest standing; reversed, that is an order placing
 each part with a wide way in. Removing a part never takes another's way out, so the greedy

@@ -276,7 +276,7 @@ def face_towards(robot: Robot, q: Array, xy: Array, base: tuple[int, int]) -> Ar
     above, by the smallest turn the yaw joint's limits allow (a turn of 2π less when the
     smallest would pass a limit). The IK then starts facing the element: from a yaw wound up
     next to its limit (a run of placements all turning one way) it cannot turn through the
-    limit, and every attempt failed (seg-278 of the pavilion, built in build order).
+    limit, and every attempt of the bound would fail.
 
     The yaw joint is the first revolute joint about the vertical after the base's
     translations; ``q`` is returned unchanged when there is none, or when the tool is over
