@@ -7,6 +7,7 @@ problem document. Planning failures are *not* exceptions: they are statuses with
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 
@@ -94,3 +95,63 @@ class GeometryError(DesignError):
     """Elements that cannot stand together: overlapping, unsupported, outside the site."""
 
     code = "geometry-invalid"
+
+
+@dataclass(frozen=True)
+class OverlapPair:
+    """Two elements whose solids overlap.
+
+    Attributes:
+        a, b: the element ids (``a < b``).
+        depth: how deep, m: the overlap's mean thickness (its volume over the area of its
+            bounding box's largest face).
+    """
+
+    a: str
+    b: str
+    depth: float
+
+
+class InterpenetrationError(GeometryError):
+    """Elements whose solids overlap deeper than the overlap tolerance, every such pair named.
+
+    Attributes:
+        pairs: the offending pairs, deepest first.
+        tolerance: the overlap tolerance (m) they exceed.
+    """
+
+    code = "elements-interpenetrate"
+
+    def __init__(self, pairs: tuple[OverlapPair, ...], tolerance: float) -> None:
+        pairs = tuple(sorted(pairs, key=lambda p: (-p.depth, p.a, p.b)))
+        listed = "; ".join(f"{p.a!r} and {p.b!r} by {p.depth * 1e3:.1f} mm" for p in pairs)
+        what = (
+            "two elements interpenetrate"
+            if len(pairs) == 1
+            else (f"{len(pairs)} pairs of elements interpenetrate")
+        )
+        message = (
+            f"{what}, deeper than the overlap tolerance of {tolerance * 1e3:.1f} mm: {listed}. "
+            "Move them apart; or, if these faces are meant to touch and the overlap is the "
+            "export's inaccuracy, raise the overlap tolerance (the load option "
+            f"overlap_tolerance, in metres) above {pairs[0].depth * 1e3:.1f} mm; or, if they are "
+            "joints whose joinery (lap, notch) the meshes leave out, declare them in "
+            'design.json \'joints\' or set "overlaps": "joints".'
+        )
+        ids = sorted({e for p in pairs for e in (p.a, p.b)} - {pairs[0].a})
+        super().__init__(message, element=pairs[0].a, field="elements", others=tuple(ids))
+        self.pairs = pairs
+        self.tolerance = tolerance
+
+    def __str__(self) -> str:
+        return f"elements: {self.message}"
+
+    def to_problem(self) -> dict[str, Any]:
+        """The problem document, with every pair and its depth."""
+        problem = super().to_problem()
+        problem["pairs"] = [
+            {"a": p.a, "b": p.b, "depth_m": p.depth, "depth_mm": round(p.depth * 1e3, 1)}
+            for p in self.pairs
+        ]
+        problem["overlap_tolerance_m"] = self.tolerance
+        return problem
