@@ -19,22 +19,64 @@ DEFAULT_MATERIAL = "timber"
 #: Metres per file unit.
 UNIT_SCALE: dict[str, float] = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048}
 
-#: Two faces are one contact when their planes are this close (m). Exported CAD geometry
-#: is usually exact to 1e-6 m; 2 mm absorbs rounding in mm-unit exports and timber tolerances.
-CONTACT_PLANE_TOLERANCE = 2e-3
+#: Two elements' faces bear on each other when their fitted planes come this close (m)
+#: somewhere on their overlap. Real exports are not clean: on a 399-block vault, faces that
+#: should meet sat a few millimetres apart; 1 cm takes those, and the cross vault with every
+#: voussoir turned by up to 1° and every vertex moved by up to 3 mm. No sample or real design
+#: gains a pair at 3 cm, so the margin is on the safe side.
+CONTACT_PLANE_TOLERANCE = 1e-2
 
-#: ... and when their normals are antiparallel within this angle (rad), about 2°.
-CONTACT_ANGLE_TOLERANCE = 0.035
+#: ... and when their normals are antiparallel within this angle (rad), 6°: the real vault's
+#: neighbouring faces were a few degrees apart, and a 3° turn of each of two elements puts
+#: their faces up to 6° apart. No sample or real design gains a pair at 11°.
+CONTACT_ANGLE_TOLERANCE = 0.105
 
 #: A contact smaller than this (m²) is an edge or a corner touching, not a bearing face:
 #: 1 cm² is far below any real joint yet above numerical slivers.
 CONTACT_MIN_AREA = 1e-4
 
+#: ... and so is one narrower than this (m; twice the area over the perimeter, a strip's
+#: width): where elements meet along an edge, misplacement overlaps their faces in a strip;
+#: the narrowest real joint here is a timber end face, 80 × 100 mm, 44 mm by this measure.
+CONTACT_MIN_WIDTH = 1.5e-2
+
+#: ... and so is one that covers less than this share of the smaller of the two faces: where
+#: faces met edge to edge, the perturbed cross vault overlaps them in strips of 1-5 % of a
+#: face, wider than the width above; real joints cover 37 % or more in every design here.
+CONTACT_MIN_COVER = 0.1
+
 #: Grid (m) of the contact polygons' overlay: snapping to it makes the intersection of
 #: two coincident faces robust; a nanometre is far below every tolerance here.
 CONTACT_GRID = 1e-9
 
-#: Elements whose solids overlap deeper than this (m) interpenetrate: 5 mm is more than
+#: Neighbours whose solids overlap up to this depth (m, the overlap's mean thickness) touch:
+#: the overlap is an export's inaccuracy, and the contact carries its depth. The real vault's
+#: seven overlapping pairs, all true contacts of its source, overlap by 5.3 to 10.3 mm; 12 mm
+#: takes them and is less than the laps the timber frame leaves uncut (24 mm and more).
+CONTACT_OVERLAP_TOLERANCE = 1.2e-2
+
+#: Overlaps of elements in face contact are measured once their boxes overlap by this much
+#: (m) on every axis; thinner, the depth is reported as 0: each measurement is a boolean of
+#: two solids, and a millimetre is a tenth of the overlap tolerance.
+CONTACT_DEPTH_RESOLUTION = 1e-3
+
+#: Triangles of one element form one planar patch when their vertices lie within this distance
+#: (m) of the patch's fitted plane: the pavilion's twisted side quads (1.2 mm off their plane)
+#: stay one patch, while two faces at a kink of 3° across 30 cm (16 mm off) stay two.
+PATCH_DISTANCE = 3e-3
+
+#: ... and their normals within this angle (rad) of the patch's, 4°: the triangles of a
+#: twisted quad turn by a degree or two; the distance above decides where a face ends.
+PATCH_ANGLE = 0.07
+
+#: A pair the file lists as a contact that the tolerances above find no interface for is tried
+#: again with its plane distance and angle this many times looser (``contacts="file"``): the
+#: file vouches for the pair, and the cross vault with its voussoirs turned by 3° opens a few
+#: joints by 19 mm, found at 3 cm.
+LISTED_CONTACT_LOOSENING = 3.0
+
+#: Elements whose solids overlap deeper than this (m) interpenetrate in the collision world of
+#: the planner (:class:`planner.config.SceneConfig`) and below the ground: 5 mm is more than
 #: fabrication tolerance and less than any lap or notch a designer would leave unmodelled.
 PENETRATION_TOLERANCE = 5e-3
 
