@@ -1,12 +1,15 @@
 """The contact graph: which elements touch which, with each interface's polygon and plane.
 
-Two elements are in *face contact* when a planar face of one lies on a planar face of the
-other (planes within :data:`~planner.constants.CONTACT_PLANE_TOLERANCE`, normals antiparallel
-within :data:`~planner.constants.CONTACT_ANGLE_TOLERANCE`) and the two face polygons overlap by
-at least :data:`~planner.constants.CONTACT_MIN_AREA`. The overlap polygon is the interface the
-statics of §IV-C put contact forces on. Solids that overlap deeper than
-:data:`~planner.constants.PENETRATION_TOLERANCE` interpenetrate: an error, unless the pair is
-a declared joint (or the design says overlaps are joints), whose joinery the meshes leave out.
+Two elements are in *face contact* where a planar patch of one (:mod:`planner.patches`) faces
+a planar patch of the other: normals antiparallel within the angle tolerance, and, where the
+two outlines overlap (both projected on the plane midway between their fitted planes), the
+planes at most the plane tolerance apart at the overlap's centroid (or overlapping by up to
+the overlap tolerance more), the overlap at least the minimum area large and minimum width
+wide (:class:`~planner.contact_config.ContactConfig`). The overlap polygon, on that mid-plane,
+is the interface the statics of §IV-C put contact forces on. Solids that overlap by up to the
+overlap tolerance touch, and the contact carries the depth; deeper, they interpenetrate — an
+error naming every such pair, unless the pair is a declared joint (or the design says
+overlaps are joints), whose joinery the meshes leave out.
 """
 
 from __future__ import annotations
@@ -17,91 +20,42 @@ from dataclasses import dataclass, field
 import manifold3d
 import numpy as np
 import shapely
-import trimesh
-from shapely.geometry import MultiPolygon, Polygon
+from shapely.geometry import Polygon
+from shapely.geometry.polygon import orient
 
 from planner import constants as K
+from planner.contact_config import ContactConfig
 from planner.design import GROUND, Array, Contact, Element, Interface, JointModel
-from planner.errors import GeometryError
+from planner.errors import InterpenetrationError, OverlapPair
+from planner.overlaps import Overlap, overlap, section_interface, solid
+from planner.patches import Patches, bases, element_patches
 
 
-@dataclass(eq=False)
-class Facets:
-    """The planar faces of one element at its target pose, with outlines made on demand.
-
-    Triangles are grouped by plane (normal and offset equal to about 1e-6); a group's outline
-    is the union of its triangles in the plane's (u, v) coordinates, computed only when the
-    group meets another element's face, which few groups do.
+@dataclass
+class Geometry:
+    """The elements' patches and solids, each made once, when first asked for.
 
     Attributes:
-        normals: (f, 3) outward unit normals.
-        offsets: (f,) plane offsets: ``normal · x = offset``.
-        centres: (f, 3) mean of each group's vertices (a point in its plane).
-        u, v: (f, 3) in-plane bases.
-        lo, hi: (f, 3) bounds of each group's vertices.
-        groups: triangle indices of each group.
-        triangles: (m, 3, 3) the element's triangles, world frame.
+        elements: the elements, by position.
+        config: the tolerances the patches are grouped with.
     """
 
-    normals: Array
-    offsets: Array
-    centres: Array
-    u: Array
-    v: Array
-    lo: Array
-    hi: Array
-    groups: list[np.ndarray]
-    triangles: Array
-    _outlines: dict[int, Polygon | MultiPolygon] = field(default_factory=dict)
+    elements: tuple[Element, ...]
+    config: ContactConfig
+    _patches: dict[int, Patches] = field(default_factory=dict)
+    _solids: dict[int, manifold3d.Manifold | None] = field(default_factory=dict)
 
-    def outline(self, k: int) -> Polygon | MultiPolygon:
-        """The outline of group k, in its (u, v) coordinates."""
-        if k not in self._outlines:
-            uv = np.stack(
-                [
-                    self.triangles[self.groups[k]] @ self.u[k],
-                    self.triangles[self.groups[k]] @ self.v[k],
-                ],
-                axis=-1,
-            )
-            polys = [Polygon(t) for t in uv]
-            self._outlines[k] = shapely.union_all([p for p in polys if p.area > 1e-12]).buffer(0)
-        return self._outlines[k]
+    def patches(self, i: int) -> Patches:
+        """The planar patches of element i."""
+        if i not in self._patches:
+            self._patches[i] = element_patches(self.elements[i], self.config)
+        return self._patches[i]
 
-
-def _bases(n: Array) -> tuple[Array, Array]:
-    """(f, 3) in-plane unit vectors u, v for normals n (f, 3)."""
-    a = np.where(np.abs(n[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
-    u = np.cross(n, a)
-    u /= np.linalg.norm(u, axis=1, keepdims=True)
-    return u, np.cross(n, u)
-
-
-def element_facets(element: Element) -> Facets:
-    """The planar faces of an element at its target pose (coplanar triangles grouped)."""
-    tri = element.vertices_world[element.faces]  # (m, 3, 3)
-    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    area2 = np.linalg.norm(cross, axis=1)
-    keep = area2 > 2e-12
-    tri, cross, area2 = tri[keep], cross[keep], area2[keep]
-    normals = cross / area2[:, None]
-    offsets = np.einsum("ij,ij->i", normals, tri[:, 0])
-    keys = np.round(np.column_stack([normals, offsets]) * 1e6).astype(np.int64)
-    _, label = np.unique(keys, axis=0, return_inverse=True)
-    label = label.ravel()
-    order = np.argsort(label, kind="stable")
-    cuts = np.flatnonzero(np.diff(label[order])) + 1
-    groups = np.split(order, cuts)
-    w = area2[:, None]
-    n = np.stack([(normals[g] * w[g]).sum(axis=0) for g in groups])
-    n /= np.linalg.norm(n, axis=1, keepdims=True)
-    pts = [tri[g].reshape(-1, 3) for g in groups]
-    centres = np.stack([p.mean(axis=0) for p in pts])
-    off = np.einsum("ij,ij->i", centres, n)
-    u, v = _bases(n)
-    lo = np.stack([p.min(axis=0) for p in pts])
-    hi = np.stack([p.max(axis=0) for p in pts])
-    return Facets(n, off, centres, u, v, lo, hi, groups, tri)
+    def solid(self, i: int) -> manifold3d.Manifold | None:
+        """The closed solid of element i, None when its mesh is open."""
+        if i not in self._solids:
+            self._solids[i] = solid(self.elements[i])
+        return self._solids[i]
 
 
 def candidate_pairs(boxes: Array, margin: float) -> list[tuple[int, int]]:
@@ -120,42 +74,6 @@ def candidate_pairs(boxes: Array, margin: float) -> list[tuple[int, int]]:
     return sorted(pairs)
 
 
-def _to_3d(poly: Polygon, u: Array, v: Array, n: Array, offset: float) -> Array:
-    xy = np.asarray(poly.exterior.coords)[:-1]
-    return xy[:, :1] * u + xy[:, 1:2] * v + offset * n
-
-
-def face_interfaces(fa: Facets, fb: Facets) -> list[Interface]:
-    """Interfaces between two elements' faces; normals point from a into b."""
-    cos_tol = np.cos(K.CONTACT_ANGLE_TOLERANCE)
-    tol = K.CONTACT_PLANE_TOLERANCE
-    # Coplanar: each face's centre lies within tol of the other's plane (both ways, since the
-    # normals may differ by up to the angle tolerance).
-    a_to_b = np.abs(fa.centres @ fb.normals.T - fb.offsets[None, :])  # (fa, fb)
-    b_to_a = np.abs(fb.centres @ fa.normals.T - fa.offsets[None, :]).T
-    match = (fa.normals @ fb.normals.T < -cos_tol) & (a_to_b <= tol) & (b_to_a <= tol)
-    match &= np.all(fa.lo[:, None] <= fb.hi[None] + tol, axis=2)
-    match &= np.all(fb.lo[None] <= fa.hi[:, None] + tol, axis=2)
-    found: list[Interface] = []
-    for i, j in zip(*np.nonzero(match), strict=True):
-        u, v, n, off = fa.u[i], fa.v[i], fa.normals[i], fa.offsets[i]
-        M = np.array([[fb.u[j] @ u, fb.v[j] @ u], [fb.u[j] @ v, fb.v[j] @ v]])
-        b_in_a = shapely.affinity.affine_transform(
-            fb.outline(j), [M[0, 0], M[0, 1], M[1, 0], M[1, 1], 0, 0]
-        )
-        # On a fixed grid far below any tolerance: GEOS 3.14's floating overlay returns an
-        # empty intersection for two equal faces whose vertices differ by 1e-17 (vault-49).
-        overlap = shapely.intersection(fa.outline(i), b_in_a, grid_size=K.CONTACT_GRID).buffer(0)
-        for part in _polygons(overlap):
-            if part.area < K.CONTACT_MIN_AREA:
-                continue
-            poly = _to_3d(shapely.geometry.polygon.orient(part, 1.0), u, v, n, off)
-            c = part.centroid
-            point = c.x * u + c.y * v + off * n
-            found.append(Interface(poly, n.copy(), point, float(part.area)))
-    return found
-
-
 def _polygons(g: object) -> list[Polygon]:
     if isinstance(g, Polygon):
         return [] if g.is_empty else [g]
@@ -164,168 +82,195 @@ def _polygons(g: object) -> list[Polygon]:
     return []
 
 
-def _manifold(e: Element) -> manifold3d.Manifold | None:
-    mesh = manifold3d.Mesh(
-        vert_properties=np.ascontiguousarray(e.vertices_world, dtype=np.float32),
-        tri_verts=np.ascontiguousarray(e.faces, dtype=np.uint32),
-    )
-    mesh.merge()
-    m = manifold3d.Manifold(mesh)
-    return None if m.status() != manifold3d.Error.NoError or m.is_empty() else m
+def _projected(p: Patches, k: int, origin: Array, u: Array, v: Array) -> object:
+    """Patch k's outline projected along the normal onto the plane (origin, u, v), in its
+    (u, v) coordinates: the affine map from the patch's plane, translation included."""
+    d = p.centres[k] - origin
+    matrix = [p.u[k] @ u, p.v[k] @ u, p.u[k] @ v, p.v[k] @ v, d @ u, d @ v]
+    return shapely.affinity.affine_transform(p.outline(k), matrix)
 
 
-@dataclass(frozen=True)
-class Overlap:
-    """The intersection of two solids, measured by its minimum-volume bounding box.
-
-    Attributes:
-        depth: mean thickness, m: the volume over the area of the box's largest face. For
-            two boxes pushed into each other by d it is d; for slivers along edges where
-            faces meet at a kink it stays near zero.
-        T_world_box: (4, 4) the box frame, its axes sorted thinnest first.
-        extents: (3,) the box's extents along those axes.
-    """
-
-    depth: float
-    T_world_box: Array
-    extents: Array
+def _heights(n: Array, c: Array, q: Array, along: Array) -> Array:
+    """Where the lines q + s·along (q: (k, 3) or (3,)) meet the plane through c with normal n:
+    s, (k,) or ()."""
+    return np.asarray((c - q) @ n / (n @ along))
 
 
-def overlap(ma: manifold3d.Manifold, mb: manifold3d.Manifold) -> Overlap | None:
-    """The overlap of two solids, or None when they do not overlap."""
-    inter = ma ^ mb
-    if inter.is_empty() or inter.volume() < 1e-12:
+def face_interfaces(pa: Patches, pb: Patches, config: ContactConfig) -> list[Interface]:
+    """Interfaces between two elements' patches; normals point from a into b."""
+    cos = -(pa.normals @ pb.normals.T)  # (p, q): 1 for antiparallel normals
+    reach = config.plane_tolerance + config.overlap_tolerance
+    match = cos >= np.cos(config.angle_tolerance)
+    match &= np.all(pa.lo[:, None] <= pb.hi[None] + reach, axis=2)
+    match &= np.all(pb.lo[None] <= pa.hi[:, None] + reach, axis=2)
+    # Neither patch's centre can be further from the other's plane than the gap allowed at
+    # their overlap plus what the tilt adds across the patch (a cheap test before the overlay).
+    sin = np.sqrt(np.clip(1.0 - cos**2, 0.0, None))
+    slack = reach + pa.residuals[:, None] + pb.residuals[None] + 1e-9
+    d = pb.centres[None] - pa.centres[:, None]  # (p, q, 3)
+    match &= np.abs(np.einsum("pqk,pk->pq", d, pa.normals)) <= slack + pb.radii[None] * sin
+    match &= np.abs(np.einsum("pqk,qk->pq", d, pb.normals)) <= slack + pa.radii[:, None] * sin
+    found: list[Interface] = []
+    for i, j in zip(*np.nonzero(match), strict=True):
+        na, nb, ca, cb = pa.normals[i], pb.normals[j], pa.centres[i], pb.centres[j]
+        n = (na - nb) / np.linalg.norm(na - nb)  # the mid-plane, from a into b
+        origin = (ca + cb) / 2
+        u_, v_ = bases(n[None])
+        u, v = u_[0], v_[0]
+        # On a fixed grid far below any tolerance: GEOS 3.14's floating overlay returns an
+        # empty intersection for two equal faces whose vertices differ by 1e-17 (vault-49).
+        common = shapely.intersection(
+            _projected(pa, i, origin, u, v),
+            _projected(pb, j, origin, u, v),
+            grid_size=K.CONTACT_GRID,
+        ).buffer(0)
+        smaller = min(pa.areas[i], pb.areas[j])
+        for part in _polygons(common):
+            if part.area < config.min_area or 2 * part.area / part.length < config.min_width:
+                continue
+            if part.area < config.min_cover * smaller:
+                continue
+            xy = np.asarray(orient(part, 1.0).exterior.coords)[:-1]
+            corners = origin + xy[:, :1] * u + xy[:, 1:2] * v
+            # The gap is linear over the overlap: its extremes are at the corners. The faces
+            # bear on each other when they come within the band somewhere (a voussoir turned
+            # by a few degrees rests on one edge of its joint and opens at the other).
+            gaps = _heights(nb, cb, corners, n) - _heights(na, ca, corners, n)
+            if gaps.min() > config.plane_tolerance or gaps.max() < -reach:
+                continue
+            c = part.centroid
+            q = origin + c.x * u + c.y * v
+            s_a, s_b = float(_heights(na, ca, q, n)), float(_heights(nb, cb, q, n))
+            gap = s_b - s_a
+            s = (s_a + s_b) / 2  # the interface lies midway between the two faces
+            polygon = corners + s * n
+            found.append(Interface(polygon, n.copy(), q + s * n, float(part.area), gap=gap))
+    return found
+
+
+def _overlap(geo: Geometry, i: int, j: int, boxes: Array, faces: bool) -> Overlap | None:
+    """The overlap of elements i and j, measured where it can matter: for a pair in face
+    contact once their boxes overlap by a millimetre, for any pair once by the tolerance."""
+    inner = np.minimum(boxes[i, 1], boxes[j, 1]) - np.maximum(boxes[i, 0], boxes[j, 0])
+    least = K.CONTACT_DEPTH_RESOLUTION if faces else geo.config.overlap_tolerance
+    if not np.all(inner > least):
         return None
-    out = inter.to_mesh()
-    solid = trimesh.Trimesh(np.asarray(out.vert_properties[:, :3], dtype=float), out.tri_verts)
-    with np.errstate(invalid="ignore", divide="ignore"):  # slivers have ~zero volume
-        obb = solid.bounding_box_oriented
-    extents = np.asarray(obb.primitive.extents, dtype=float)
-    order = np.argsort(extents)
-    T = np.asarray(obb.primitive.transform, dtype=float).copy()
-    T[:3, :3] = T[:3, order]
-    if np.linalg.det(T[:3, :3]) < 0:
-        T[:3, 2] *= -1
-    largest_face = float(extents[order[1]] * extents[order[2]])
-    return Overlap(inter.volume() / max(largest_face, 1e-12), T, extents[order])
+    sa, sb = geo.solid(i), geo.solid(j)
+    return overlap(sa, sb) if sa is not None and sb is not None else None
 
 
-def _joint_interface(ea: Element, ov: Overlap) -> Interface:
-    """The interface of an overlap joint (a lap the meshes leave uncut): the overlap box's
-    mid-section, a rectangle across its thinnest axis, with the normal pointing a → b."""
-    centre = ov.T_world_box[:3, 3]
-    n, u, v = ov.T_world_box[:3, 0], ov.T_world_box[:3, 1], ov.T_world_box[:3, 2]
-    if (centre - ea.com_world) @ n < 0:
-        n, v = -n, -v  # keep (n, u, v) right-handed, so the polygon runs counter-clockwise
-    hu, hv = ov.extents[1] / 2, ov.extents[2] / 2
-    poly = np.stack(
-        [centre + su * hu * u + sv * hv * v for su, sv in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+def pair_contact(
+    geo: Geometry,
+    i: int,
+    j: int,
+    boxes: Array,
+    *,
+    declared: tuple[str, JointModel | None] | None,
+    overlaps_are_joints: bool,
+    default_model: JointModel,
+    config: ContactConfig | None = None,
+) -> Contact | OverlapPair | None:
+    """The contact of elements i and j (``elements[i].id < elements[j].id``): a
+    :class:`Contact`, an :class:`OverlapPair` when they interpenetrate deeper than the
+    tolerance without being a joint, or None when they do not touch. ``config`` overrides the
+    geometry's tolerances for matching faces (a looser one for a pair the file lists)."""
+    cfg = config or geo.config
+    ea, eb = geo.elements[i], geo.elements[j]
+    ifaces = face_interfaces(geo.patches(i), geo.patches(j), cfg)
+    ov = _overlap(geo, i, j, boxes, bool(ifaces))
+    depth = ov.depth if ov is not None else 0.0
+    deep = depth > cfg.overlap_tolerance
+    is_joint = declared is not None or (deep and overlaps_are_joints)
+    if deep and not is_joint:
+        return OverlapPair(ea.id, eb.id, depth)
+    if not ifaces and is_joint and ov is not None:
+        ifaces = [section_interface(ea, ov)]
+    if not ifaces:
+        return None
+    joint_type, model = declared if declared is not None else (None, None)
+    return Contact(
+        a=ea.id,
+        b=eb.id,
+        kind="joint" if is_joint else "face",
+        interfaces=tuple(ifaces),
+        model=model or default_model,
+        joint_type=joint_type,
+        depth=depth,
     )
-    return Interface(poly, n.copy(), centre.copy(), float(ov.extents[1] * ov.extents[2]))
 
 
 def detect_contacts(
-    elements: tuple[Element, ...],
+    geo: Geometry,
     *,
     default_model: JointModel,
     joints: Mapping[frozenset[str], tuple[str, JointModel | None]],
     overlaps_are_joints: bool,
     progress: Callable[[str, int, int], None] | None = None,
 ) -> tuple[Contact, ...]:
-    """All element–element contacts; raises :class:`GeometryError` for interpenetration.
+    """All element–element contacts; raises :class:`InterpenetrationError` naming every pair
+    that overlaps deeper than the overlap tolerance (and is no joint).
 
     ``joints`` maps declared pairs to (joint type, joint model or None for the default).
     """
+    elements = geo.elements
     boxes = np.stack([e.aabb_world for e in elements])
-    pairs = candidate_pairs(boxes, K.CONTACT_PLANE_TOLERANCE)
-    facets: dict[int, Facets] = {}
-    solids: dict[int, manifold3d.Manifold | None] = {}
+    pairs = candidate_pairs(boxes, geo.config.plane_tolerance)
     contacts: list[Contact] = []
+    deep: list[OverlapPair] = []
     for n, (i, j) in enumerate(pairs):
         if progress is not None and (n % 50 == 0 or n == len(pairs) - 1):
             progress("contacts", n + 1, len(pairs))
-        ea, eb = elements[i], elements[j]
-        if ea.id > eb.id:
-            ea, eb, i, j = eb, ea, j, i
-        key = frozenset((ea.id, eb.id))
-        declared = joints.get(key)
-        for k in (i, j):
-            if k not in facets:
-                facets[k] = element_facets(elements[k])
-        ifaces = face_interfaces(facets[i], facets[j])
-        ov: Overlap | None = None
-        inner = np.minimum(boxes[i, 1], boxes[j, 1]) - np.maximum(boxes[i, 0], boxes[j, 0])
-        if np.all(inner > K.PENETRATION_TOLERANCE):
-            for k in (i, j):
-                if k not in solids:
-                    solids[k] = _manifold(elements[k])
-            sa, sb = solids[i], solids[j]
-            if sa is not None and sb is not None:
-                ov = overlap(sa, sb)
-        depth = ov.depth if ov is not None else 0.0
-        if depth > K.PENETRATION_TOLERANCE and declared is None and not overlaps_are_joints:
-            raise GeometryError(
-                f"elements {ea.id!r} and {eb.id!r} interpenetrate by {depth * 1000:.0f} mm "
-                f"(more than {K.PENETRATION_TOLERANCE * 1000:.0f} mm). Move one of them, or, if "
-                "this is a joint whose joinery (lap, notch) the meshes leave out, declare it in "
-                'design.json \'joints\' or set "overlaps": "joints".',
-                element=ea.id,
-                others=(eb.id,),
-                field="elements",
-                code="elements-interpenetrate",
-            )
-        is_joint = declared is not None or depth > K.PENETRATION_TOLERANCE
-        if not ifaces and not is_joint:
-            continue
-        if not ifaces and ov is not None:
-            ifaces = [_joint_interface(ea, ov)]
-        if not ifaces:
-            continue
-        joint_type, model = declared if declared is not None else (None, None)
-        contacts.append(
-            Contact(
-                a=ea.id,
-                b=eb.id,
-                kind="joint" if is_joint else "face",
-                interfaces=tuple(ifaces),
-                model=model or default_model,
-                joint_type=joint_type,
-                depth=depth,
-            )
+        if elements[i].id > elements[j].id:
+            i, j = j, i
+        found = pair_contact(
+            geo,
+            i,
+            j,
+            boxes,
+            declared=joints.get(frozenset((elements[i].id, elements[j].id))),
+            overlaps_are_joints=overlaps_are_joints,
+            default_model=default_model,
         )
+        if isinstance(found, OverlapPair):
+            deep.append(found)
+        elif found is not None:
+            contacts.append(found)
+    if deep:
+        raise InterpenetrationError(tuple(deep), geo.config.overlap_tolerance)
     return tuple(sorted(contacts, key=lambda c: (c.a, c.b)))
 
 
 def ground_contacts(
-    elements: Iterable[Element], ground_z: float, model: JointModel
+    geo: Geometry, ground_z: float, model: JointModel, which: Iterable[int] | None = None
 ) -> tuple[Contact, ...]:
-    """Contacts of elements whose downward faces lie on the ground plane z = ground_z."""
-    cos_tol = np.cos(K.CONTACT_ANGLE_TOLERANCE)
+    """Contacts of elements (all, or those at positions ``which``) whose downward patches lie
+    on the ground plane z = ground_z, within the plane and angle tolerances."""
+    cfg = geo.config
+    cos_tol = np.cos(cfg.angle_tolerance)
     out = []
-    for e in elements:
-        if e.aabb_world[0, 2] > ground_z + K.CONTACT_PLANE_TOLERANCE:
+    for i in range(len(geo.elements)) if which is None else which:
+        e = geo.elements[i]
+        if e.aabb_world[0, 2] > ground_z + cfg.plane_tolerance:
             continue
-        f = element_facets(e)
-        down = (f.normals[:, 2] <= -cos_tol) & (
-            np.abs(-f.offsets - ground_z) <= K.CONTACT_PLANE_TOLERANCE
-        )
+        p = geo.patches(i)
+        gap = p.centres[:, 2] - ground_z
+        down = (p.normals[:, 2] <= -cos_tol) & (gap <= cfg.plane_tolerance)
+        down &= gap >= -(cfg.plane_tolerance + cfg.overlap_tolerance)
         ifaces = []
         for k in np.flatnonzero(down):
-            for part in _polygons(f.outline(int(k))):
-                if part.area < K.CONTACT_MIN_AREA:
+            for part in _polygons(p.outline(int(k))):
+                tilt = abs(float(p.normals[k, 2]))
+                area = part.area * tilt  # its footprint on the ground
+                if area < cfg.min_area or 2 * part.area / part.length < cfg.min_width:
                     continue
-                poly = _to_3d(
-                    shapely.geometry.polygon.orient(part, 1.0),
-                    f.u[k],
-                    f.v[k],
-                    f.normals[k],
-                    f.offsets[k],
-                )
+                xy = np.asarray(orient(part, 1.0).exterior.coords)[:-1]
+                poly = p.centres[k] + xy[:, :1] * p.u[k] + xy[:, 1:2] * p.v[k]
                 poly[:, 2] = ground_z
                 c = part.centroid
-                point = c.x * f.u[k] + c.y * f.v[k] + f.offsets[k] * f.normals[k]
+                point = p.centres[k] + c.x * p.u[k] + c.y * p.v[k]
                 point[2] = ground_z
-                ifaces.append(Interface(poly, np.array([0.0, 0.0, -1.0]), point, float(part.area)))
+                down_n = np.array([0.0, 0.0, -1.0])
+                ifaces.append(Interface(poly, down_n, point, float(area), gap=float(gap[k])))
         if ifaces:
             out.append(Contact(e.id, GROUND, "face", tuple(ifaces), model))
     return tuple(out)

@@ -17,6 +17,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from planner.contact_config import ContactConfig
 from planner.geometry import apply
 
 Array = NDArray[np.float64]
@@ -85,12 +86,16 @@ class Interface:
         normal: (3,) unit normal pointing from element ``a`` into element ``b``.
         point: (3,) centroid of the polygon.
         area: m².
+        gap: signed distance (m) between the two faces' fitted planes at ``point``, along
+            ``normal``: positive where they stand apart, negative where they overlap; 0 for
+            the ground and for a joint's section.
     """
 
     polygon: Array
     normal: Array
     point: Array
     area: float
+    gap: float = 0.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -175,6 +180,7 @@ class Design:
         content_hash: sha256 of the uploaded bytes (or of the folder's files).
         warnings: things the loader assumed or repaired, in words.
         metadata: free-form information from the file.
+        contact_config: the tolerances the contacts were found with.
     """
 
     name: str
@@ -188,6 +194,7 @@ class Design:
     content_hash: str = ""
     warnings: tuple[str, ...] = ()
     metadata: dict[str, Any] = field(default_factory=dict)
+    contact_config: ContactConfig = field(default_factory=ContactConfig)
 
     @cached_property
     def index(self) -> dict[str, int]:
@@ -269,6 +276,12 @@ class Design:
             "ground_z": self.site.ground_z,
             "joint_model": self.structure.joint_model,
             "friction": self.structure.friction,
+            "tolerances": self.contact_config.summary(),
+            "overlaps": [
+                {"a": c.a, "b": c.b, "kind": c.kind, "depth_mm": round(c.depth * 1e3, 1)}
+                for c in sorted(self.contacts, key=lambda c: (-c.depth, c.a, c.b))
+                if round(c.depth * 1e3, 1) > 0  # what a tenth of a millimetre shows
+            ],
             "warnings": list(self.warnings),
         }
 
@@ -276,10 +289,12 @@ class Design:
 def load_design(source: str | Path | bytes, **options: Any) -> Design:
     """Load and check a design from a path (ZIP, folder, GLB/glTF, 3DM) or uploaded bytes.
 
-    Keyword options are those of :class:`planner.formats.LoadOptions` (``filename`` for bytes,
-    ``up_axis``, ``overlaps``, limits). Raises a :class:`planner.errors.DesignError` that names
-    the element and field when the input is bad.
+    Keyword options are those of :class:`planner.formats.load.LoadOptions` (``filename`` for
+    bytes, ``up_axis``, ``overlaps``, limits) and the contact tolerances, the
+    fields of :class:`planner.contact_config.ContactConfig` (``plane_tolerance``,
+    ``angle_tolerance``, ``min_area``, ``overlap_tolerance``, ...). Raises a
+    :class:`planner.errors.DesignError` that names the element and field when the input is bad.
     """
     from planner.formats.load import LoadOptions, load
 
-    return load(source, LoadOptions(**options))
+    return load(source, LoadOptions.from_options(**options))

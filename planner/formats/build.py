@@ -15,7 +15,8 @@ import numpy as np
 import trimesh
 
 from planner import constants as K
-from planner.contacts import detect_contacts, ground_contacts
+from planner.contact_config import ContactConfig
+from planner.contacts import Geometry, detect_contacts, ground_contacts
 from planner.design import Box, Design, Element, JointModel, Site, Structure
 from planner.errors import GeometryError, MeshError, SchemaError
 from planner.formats.meshes import check_arrays
@@ -184,8 +185,17 @@ def _check_far(elements: list[Element], site: Site) -> None:
             )
 
 
-def build(design: RawDesign, progress: Progress | None = None) -> Design:
-    """Check and convert a raw design; raises a :class:`~planner.errors.DesignError`."""
+def build(
+    design: RawDesign,
+    *,
+    tolerances: ContactConfig | None = None,
+    progress: Progress | None = None,
+) -> Design:
+    """Check and convert a raw design; raises a :class:`~planner.errors.DesignError`.
+
+    ``tolerances`` are those of contact detection (the defaults when None).
+    """
+    config = tolerances or ContactConfig()
     warnings = list(design.warnings)
     seen: dict[str, str] = {}
     for raw in design.elements:
@@ -205,7 +215,8 @@ def build(design: RawDesign, progress: Progress | None = None) -> Design:
     site = _site(design, elements, warnings)
     _check_far(elements, site)
     model: JointModel = design.structure.joint_model
-    grounded = ground_contacts(elements, site.ground_z, model)
+    geo = Geometry(tuple(elements), config)
+    grounded = ground_contacts(geo, site.ground_z, model)
     on_ground = {c.a for c in grounded}
     for e in elements:
         if e.aabb_world[0, 2] < site.ground_z - K.PENETRATION_TOLERANCE and not e.marked_support:
@@ -230,14 +241,15 @@ def build(design: RawDesign, progress: Progress | None = None) -> Design:
                     code="joint-unknown-element",
                 )
         joints[frozenset((j.a, j.b))] = (j.type, j.model)
-    contacts = detect_contacts(
-        tuple(elements),
+    geo.elements = tuple(elements)  # flagged on the ground; the same geometry
+    graph = detect_contacts(
+        geo,
         default_model=model,
         joints=joints,
         overlaps_are_joints=design.overlaps == "joints",
         progress=progress,
     )
-    found = {frozenset((c.a, c.b)) for c in contacts}
+    found = {frozenset((c.a, c.b)) for c in graph}
     missing = [tuple(sorted(k)) for k in joints if k not in found]
     if missing:
         a, b = missing[0]
@@ -264,7 +276,7 @@ def build(design: RawDesign, progress: Progress | None = None) -> Design:
     return Design(
         name=design.name,
         elements=tuple(elements),
-        contacts=contacts,
+        contacts=graph,
         ground_contacts=grounded,
         site=site,
         structure=Structure(model, design.structure.friction),
@@ -273,4 +285,5 @@ def build(design: RawDesign, progress: Progress | None = None) -> Design:
         content_hash=design.content_hash,
         warnings=tuple(warnings),
         metadata=dict(design.metadata),
+        contact_config=config,
     )

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import hashlib
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 from planner import constants as K
+from planner.contact_config import CONTACT_OPTIONS, ContactConfig
 from planner.design import Design
 from planner.errors import DesignError, SchemaError, UnsupportedFormatError
 from planner.formats.archive import Limits, content_hash, read_folder, read_zip
@@ -35,6 +36,7 @@ class LoadOptions:
         max_elements: cap on the number of elements.
         supports: ids of elements to mark as supports, beyond those the file marks.
         ground_z: ground height in metres, overriding the file's.
+        tolerances: the contact tolerances.
         progress: called as ``progress(stage, done, total)`` during slow stages.
     """
 
@@ -46,7 +48,26 @@ class LoadOptions:
     max_elements: int = 20_000
     supports: tuple[str, ...] = ()
     ground_z: float | None = None
+    tolerances: ContactConfig = field(default_factory=ContactConfig)
     progress: Callable[[str, int, int], None] | None = None
+
+    @classmethod
+    def from_options(cls, **options: Any) -> LoadOptions:
+        """Options from keyword arguments, where the contact tolerances may be given one by one
+        (``overlap_tolerance=0.015``; None keeps the default) on top of ``tolerances``."""
+        given = {k: options.pop(k) for k in CONTACT_OPTIONS if k in options}
+        given = {k: v for k, v in given.items() if v is not None}
+        if given:
+            base = options.get("tolerances") or ContactConfig()
+            try:
+                options["tolerances"] = replace(base, **{k: float(v) for k, v in given.items()})
+            except (TypeError, ValueError) as exc:
+                raise SchemaError(
+                    f"a contact tolerance is not valid: {exc}",
+                    field=", ".join(sorted(given)),
+                    code="tolerance-invalid",
+                ) from exc
+        return cls(**options)
 
 
 def _from_files(files: dict[str, bytes], opts: LoadOptions) -> RawDesign:
@@ -126,7 +147,7 @@ def load(source: str | Path | bytes, opts: LoadOptions) -> Design:
         scale = K.UNIT_SCALE[raw.units]
         raw = replace(raw, site=raw.site.model_copy(update={"ground_z": opts.ground_z / scale}))
     try:
-        return build(raw, progress=opts.progress)
+        return build(raw, tolerances=opts.tolerances, progress=opts.progress)
     except DesignError:
         raise
     except (ValueError, IndexError, RuntimeError) as exc:  # a geometry library gave up

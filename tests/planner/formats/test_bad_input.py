@@ -192,7 +192,7 @@ def test_interpenetrating_elements_are_both_named(make_bundle) -> None:
         load_design(make_bundle(meshes))
     assert err.value.code == "elements-interpenetrate"
     assert {err.value.element, *err.value.others} == {"a", "b"}
-    assert "'a'" in str(err.value) and "'b'" in str(err.value) and "100 mm" in str(err.value)
+    assert "'a'" in str(err.value) and "'b'" in str(err.value) and "100.0 mm" in str(err.value)
 
 
 def test_overlap_declared_as_joint_is_accepted(make_bundle) -> None:
