@@ -127,6 +127,49 @@ class Contact:
 
 
 @dataclass(frozen=True)
+class ContactListCheck:
+    """The file's own contact list against the contacts the geometry gives.
+
+    Attributes:
+        listed: how many pairs the file lists.
+        found: how many pairs the geometry gives (at the design's tolerances).
+        only_in_file: pairs (a < b) the file lists that the geometry finds no contact for.
+        only_in_geometry: pairs the geometry finds that the file does not list.
+        used: which of the two the design's contact graph is: ``geometry`` or ``file``.
+        loosened: with ``used == "file"``, listed pairs whose interfaces were found only at the
+            looser tolerances (:meth:`planner.contact_config.ContactConfig.loosened`).
+        left_out: with ``used == "file"``, listed pairs with no interface even so: they are
+            not in the graph.
+    """
+
+    listed: int
+    found: int
+    only_in_file: tuple[tuple[str, str], ...]
+    only_in_geometry: tuple[tuple[str, str], ...]
+    used: Literal["geometry", "file"] = "geometry"
+    loosened: tuple[tuple[str, str], ...] = ()
+    left_out: tuple[tuple[str, str], ...] = ()
+
+    @property
+    def agrees(self) -> bool:
+        """The geometry gives exactly the file's pairs."""
+        return not self.only_in_file and not self.only_in_geometry
+
+    def summary(self) -> dict[str, Any]:
+        """The comparison for ``montage validate`` and the API, every pair listed."""
+        return {
+            "listed": self.listed,
+            "found": self.found,
+            "agrees": self.agrees,
+            "used": self.used,
+            "only_in_file": [list(p) for p in self.only_in_file],
+            "only_in_geometry": [list(p) for p in self.only_in_geometry],
+            "loosened": [list(p) for p in self.loosened],
+            "left_out": [list(p) for p in self.left_out],
+        }
+
+
+@dataclass(frozen=True)
 class Box:
     """An axis-aligned box (keep-out zone), metres."""
 
@@ -181,6 +224,7 @@ class Design:
         warnings: things the loader assumed or repaired, in words.
         metadata: free-form information from the file.
         contact_config: the tolerances the contacts were found with.
+        contact_list: the file's own contact list against the geometry's, when the file has one.
     """
 
     name: str
@@ -195,6 +239,7 @@ class Design:
     warnings: tuple[str, ...] = ()
     metadata: dict[str, Any] = field(default_factory=dict)
     contact_config: ContactConfig = field(default_factory=ContactConfig)
+    contact_list: ContactListCheck | None = None
 
     @cached_property
     def index(self) -> dict[str, int]:
@@ -282,6 +327,7 @@ class Design:
                 for c in sorted(self.contacts, key=lambda c: (-c.depth, c.a, c.b))
                 if round(c.depth * 1e3, 1) > 0  # what a tenth of a millimetre shows
             ],
+            "contact_list": self.contact_list.summary() if self.contact_list else None,
             "warnings": list(self.warnings),
         }
 
@@ -290,7 +336,7 @@ def load_design(source: str | Path | bytes, **options: Any) -> Design:
     """Load and check a design from a path (ZIP, folder, GLB/glTF, 3DM) or uploaded bytes.
 
     Keyword options are those of :class:`planner.formats.load.LoadOptions` (``filename`` for
-    bytes, ``up_axis``, ``overlaps``, limits) and the contact tolerances, the
+    bytes, ``up_axis``, ``overlaps``, ``contacts``, limits) and the contact tolerances, the
     fields of :class:`planner.contact_config.ContactConfig` (``plane_tolerance``,
     ``angle_tolerance``, ``min_area``, ``overlap_tolerance``, ...). Raises a
     :class:`planner.errors.DesignError` that names the element and field when the input is bad.

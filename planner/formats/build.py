@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import replace
+from typing import Literal
 
 import numpy as np
 import trimesh
@@ -19,6 +20,7 @@ from planner.contact_config import ContactConfig
 from planner.contacts import Geometry, detect_contacts, ground_contacts
 from planner.design import Box, Design, Element, JointModel, Site, Structure
 from planner.errors import GeometryError, MeshError, SchemaError
+from planner.formats.contact_list import reconcile
 from planner.formats.meshes import check_arrays
 from planner.formats.raw import RawDesign, RawElement
 from planner.geometry import T_ZUP_YUP, apply, invert, transform
@@ -189,13 +191,23 @@ def build(
     design: RawDesign,
     *,
     tolerances: ContactConfig | None = None,
+    contacts: Literal["geometry", "file"] = "geometry",
     progress: Progress | None = None,
 ) -> Design:
     """Check and convert a raw design; raises a :class:`~planner.errors.DesignError`.
 
-    ``tolerances`` are those of contact detection (the defaults when None).
+    ``tolerances`` are those of contact detection (the defaults when None); ``contacts`` says
+    whether the contact graph is the geometry's or the file's own list (``file``, which the
+    design must have).
     """
     config = tolerances or ContactConfig()
+    if contacts == "file" and design.contact_list is None:
+        raise SchemaError(
+            'contacts="file" asks for the file\'s own contact list, and this design has none '
+            "(only the elements.json layout carries one, as 'contacts')",
+            field="contacts",
+            code="contact-list-missing",
+        )
     warnings = list(design.warnings)
     seen: dict[str, str] = {}
     for raw in design.elements:
@@ -249,6 +261,18 @@ def build(
         overlaps_are_joints=design.overlaps == "joints",
         progress=progress,
     )
+    checked = None
+    if design.contact_list is not None:
+        graph, checked, notes = reconcile(
+            geo,
+            graph,
+            design.contact_list,
+            use_file=contacts == "file",
+            joints=joints,
+            overlaps_are_joints=design.overlaps == "joints",
+            default_model=model,
+        )
+        warnings += notes
     found = {frozenset((c.a, c.b)) for c in graph}
     missing = [tuple(sorted(k)) for k in joints if k not in found]
     if missing:
@@ -286,4 +310,5 @@ def build(
         warnings=tuple(warnings),
         metadata=dict(design.metadata),
         contact_config=config,
+        contact_list=checked,
     )

@@ -15,7 +15,7 @@ from pydantic import ValidationError
 from planner.errors import MeshError, SchemaError
 from planner.formats.gltf import read_glb_meshes
 from planner.formats.meshes import mesh_type_of, parse_mesh
-from planner.formats.raw import RawDesign, RawElement
+from planner.formats.raw import ListedContact, RawDesign, RawElement
 from planner.formats.schema import DesignSpec, JointSpec, StructureSpec
 from planner.geometry import pose_to_matrix
 
@@ -159,11 +159,11 @@ def from_elements_json(files: dict[str, bytes], content_hash: str) -> RawDesign:
                 support=bool(e.get("is_support", e.get("support", False))),
             )
         )
-    joints = []
-    for c in doc.get("contacts", []):
-        if "joint_type" in c:  # typed joints (timber): their overlaps are the joinery
-            a, b = c["elements"]
-            joints.append(JointSpec(a=str(a), b=str(b), type=str(c["joint_type"])))
+    listed = _contact_list(doc)
+    # Typed joints (timber) are declared joints: their overlaps are the joinery.
+    joints = [
+        JointSpec(a=c.a, b=c.b, type=c.joint_type) for c in listed or [] if c.joint_type is not None
+    ]
     kind = str(doc.get("element_kind", ""))
     timber = "timber" in kind or "beam" in kind
     return RawDesign(
@@ -177,7 +177,33 @@ def from_elements_json(files: dict[str, bytes], content_hash: str) -> RawDesign:
         joints=joints,
         metadata={k: doc[k] for k in ("source", "origin", "license") if k in doc},
         content_hash=content_hash,
+        contact_list=listed,
     )
+
+
+def _contact_list(doc: dict[str, Any]) -> list[ListedContact] | None:
+    """elements.json ``contacts``: entries ``{"a", "b", ...}`` or ``{"elements": [a, b],
+    "joint_type"}``; None when the file has no such list."""
+    items = doc.get("contacts")
+    if items is None:
+        return None
+    if not isinstance(items, list):
+        raise SchemaError("'contacts' must be a list", field="elements.json.contacts")
+    out = []
+    for n, c in enumerate(items):
+        where = f"contacts[{n}]"
+        try:
+            a, b = (c["a"], c["b"]) if "a" in c else c["elements"]
+            kind = c.get("joint_type")
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+            raise SchemaError(
+                f"the contact entry is not readable ({exc}): it needs 'a' and 'b', or "
+                "'elements': [a, b]",
+                field=where,
+                code="contact-unreadable",
+            ) from exc
+        out.append(ListedContact(str(a), str(b), where, None if kind is None else str(kind)))
+    return out
 
 
 def _quat(q: Any, element: str, where: str) -> list[float]:

@@ -36,6 +36,10 @@ class LoadOptions:
         max_elements: cap on the number of elements.
         supports: ids of elements to mark as supports, beyond those the file marks.
         ground_z: ground height in metres, overriding the file's.
+        contacts: where the contact graph comes from: ``geometry`` (found from the meshes), or
+            ``file`` (the file's own contact list, elements.json ``contacts``, each pair's
+            interfaces found from the meshes, at looser tolerances when the strict ones find
+            none). Either way a file's list is compared with the geometry's.
         tolerances: the contact tolerances.
         progress: called as ``progress(stage, done, total)`` during slow stages.
     """
@@ -48,6 +52,7 @@ class LoadOptions:
     max_elements: int = 20_000
     supports: tuple[str, ...] = ()
     ground_z: float | None = None
+    contacts: Literal["geometry", "file"] = "geometry"
     tolerances: ContactConfig = field(default_factory=ContactConfig)
     progress: Callable[[str, int, int], None] | None = None
 
@@ -67,6 +72,12 @@ class LoadOptions:
                     field=", ".join(sorted(given)),
                     code="tolerance-invalid",
                 ) from exc
+        if options.get("contacts", "geometry") not in ("geometry", "file"):
+            raise SchemaError(
+                f"contacts must be 'geometry' or 'file', not {options['contacts']!r}",
+                field="contacts",
+                code="contacts-source-unknown",
+            )
         return cls(**options)
 
 
@@ -147,7 +158,9 @@ def load(source: str | Path | bytes, opts: LoadOptions) -> Design:
         scale = K.UNIT_SCALE[raw.units]
         raw = replace(raw, site=raw.site.model_copy(update={"ground_z": opts.ground_z / scale}))
     try:
-        return build(raw, tolerances=opts.tolerances, progress=opts.progress)
+        return build(
+            raw, tolerances=opts.tolerances, contacts=opts.contacts, progress=opts.progress
+        )
     except DesignError:
         raise
     except (ValueError, IndexError, RuntimeError) as exc:  # a geometry library gave up

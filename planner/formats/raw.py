@@ -42,6 +42,22 @@ class RawElement:
     support: bool = False
 
 
+@dataclass(frozen=True)
+class ListedContact:
+    """One entry of a file's own contact list (elements.json ``contacts``).
+
+    Attributes:
+        a, b: the element ids, as the file gives them.
+        field: where the entry is in the file (``contacts[3]``).
+        joint_type: the joint's type for a typed joint (timber), else None.
+    """
+
+    a: str
+    b: str
+    field: str
+    joint_type: str | None = None
+
+
 @dataclass
 class RawDesign:
     """A design as read from a file, before units, axes, frames and contacts are settled."""
@@ -61,3 +77,5 @@ class RawDesign:
     metadata: dict[str, object] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
     content_hash: str = ""
+    #: The file's own contact list, None when it has none.
+    contact_list: list[ListedContact] | None = None
