@@ -59,8 +59,50 @@ def _print_summary(s: dict[str, Any]) -> None:
     )
     if s["isolated"]:
         print(f"isolated   {', '.join(s['isolated'][:20])}")
+    t = s["tolerances"]
+    print(
+        f"tolerances plane {t['plane_tolerance_mm']:g} mm, angle {t['angle_tolerance_deg']:.1f}°, "
+        f"area {t['min_area_cm2']:g} cm², width {t['min_width_mm']:g} mm, cover "
+        f"{t['min_cover']:.0%}, overlap {t['overlap_tolerance_mm']:g} mm"
+    )
+    if s["overlaps"]:
+        overlaps = s["overlaps"]
+        print(
+            f"overlaps   {len(overlaps)} contact(s) overlap, deepest "
+            f"{overlaps[0]['depth_mm']:.1f} mm: "
+            + _pairs([(o["a"], o["b"], f"{o['depth_mm']:.1f} mm") for o in overlaps])
+        )
+    _print_contact_list(s["contact_list"])
     for w in s["warnings"]:
         print(f"warning    {w}")
+
+
+def _pairs(items: Sequence[tuple[str, ...]], limit: int = 20) -> str:
+    """Pairs ``(a, b[, note])`` in words, the first ``limit`` of them."""
+    words = [f"{i[0]!r}–{i[1]!r}" + (f" {i[2]}" if len(i) > 2 else "") for i in items[:limit]]
+    more = f" and {len(items) - limit} more (--json lists all)" if len(items) > limit else ""
+    return ", ".join(words) + more
+
+
+def _print_contact_list(c: dict[str, Any] | None) -> None:
+    """The file's own contact list against the geometry's, when the file has one."""
+    if c is None:
+        return
+    if c["agrees"]:
+        print(f"file list  {c['listed']} contacts: the geometry finds the same pairs")
+        return
+    print(
+        f"file list  {c['listed']} contacts, the geometry finds {c['found']}; the graph is the "
+        f"{c['used']}'s"
+    )
+    for key, words in (
+        ("only_in_file", "listed, not found"),
+        ("only_in_geometry", "found, not listed"),
+        ("loosened", "found at looser tolerances"),
+        ("left_out", "left out"),
+    ):
+        if c[key]:
+            print(f"           {words} ({len(c[key])}): {_pairs([tuple(p) for p in c[key]])}")
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
