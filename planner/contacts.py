@@ -28,7 +28,7 @@ from planner.contact_config import ContactConfig
 from planner.design import GROUND, Array, Contact, Element, Interface, JointModel
 from planner.errors import InterpenetrationError, OverlapPair
 from planner.overlaps import Overlap, overlap, section_interface, solid
-from planner.patches import Patches, bases, element_patches
+from planner.patches import Patches, element_patches
 
 
 @dataclass
@@ -96,6 +96,18 @@ def _heights(n: Array, c: Array, q: Array, along: Array) -> Array:
     return np.asarray((c - q) @ n / (n @ along))
 
 
+def _basis(n: Array) -> tuple[Array, Array]:
+    """In-plane unit vectors u, v for one unit normal n, with ``u × v = n`` (as
+    :func:`planner.patches.bases`, without numpy's slow cross product on single vectors)."""
+    x, y, z = float(n[0]), float(n[1]), float(n[2])
+    if abs(x) < 0.9:  # u = n × e_x
+        u = np.array([0.0, z, -y]) / np.hypot(y, z)
+    else:  # u = n × e_y
+        u = np.array([-z, 0.0, x]) / np.hypot(x, z)
+    v = np.array([y * u[2] - z * u[1], z * u[0] - x * u[2], x * u[1] - y * u[0]])
+    return u, v
+
+
 def face_interfaces(pa: Patches, pb: Patches, config: ContactConfig) -> list[Interface]:
     """Interfaces between two elements' patches; normals point from a into b."""
     cos = -(pa.normals @ pb.normals.T)  # (p, q): 1 for antiparallel normals
@@ -115,8 +127,7 @@ def face_interfaces(pa: Patches, pb: Patches, config: ContactConfig) -> list[Int
         na, nb, ca, cb = pa.normals[i], pb.normals[j], pa.centres[i], pb.centres[j]
         n = (na - nb) / np.linalg.norm(na - nb)  # the mid-plane, from a into b
         origin = (ca + cb) / 2
-        u_, v_ = bases(n[None])
-        u, v = u_[0], v_[0]
+        u, v = _basis(n)
         # On a fixed grid far below any tolerance: GEOS 3.14's floating overlay returns an
         # empty intersection for two equal faces whose vertices differ by 1e-17 (vault-49).
         common = shapely.intersection(
