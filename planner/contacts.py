@@ -14,7 +14,7 @@ overlaps are joints), whose joinery the meshes leave out.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import manifold3d
@@ -251,21 +251,20 @@ def detect_contacts(
     return tuple(sorted(contacts, key=lambda c: (c.a, c.b)))
 
 
-def ground_contacts(
-    geo: Geometry, ground_z: float, model: JointModel, which: Iterable[int] | None = None
-) -> tuple[Contact, ...]:
-    """Contacts of elements (all, or those at positions ``which``) whose downward patches lie
-    on the ground plane z = ground_z, within the plane and angle tolerances."""
+def ground_contacts(geo: Geometry, ground_z: float, model: JointModel) -> tuple[Contact, ...]:
+    """Contacts of elements whose downward patches lie on the ground plane z = ground_z, within
+    the plane and angle tolerances."""
     cfg = geo.config
     cos_tol = np.cos(cfg.angle_tolerance)
     out = []
-    for i in range(len(geo.elements)) if which is None else which:
-        e = geo.elements[i]
+    for i, e in enumerate(geo.elements):
         if e.aabb_world[0, 2] > ground_z + cfg.plane_tolerance:
             continue
         p = geo.patches(i)
         gap = p.centres[:, 2] - ground_z
-        down = (p.normals[:, 2] <= -cos_tol) & (gap <= cfg.plane_tolerance)
+        # As between faces: on the ground when it comes within the band somewhere (its
+        # lowest corner), a bed turned by a few degrees rests on one edge.
+        down = (p.normals[:, 2] <= -cos_tol) & (p.lo[:, 2] - ground_z <= cfg.plane_tolerance)
         down &= gap >= -(cfg.plane_tolerance + cfg.overlap_tolerance)
         ifaces = []
         for k in np.flatnonzero(down):

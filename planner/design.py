@@ -109,7 +109,9 @@ class Contact:
         interfaces: the planar patches; several when the faces meet in more than one plane.
         model: how the statics treat it: ``dry`` or ``connected``.
         joint_type: the declared joint's type, when there is one.
-        depth: how far the solids overlap (m), 0 for touching faces.
+        depth: how deep the two solids overlap (m, the overlap's mean thickness), 0 when they
+            only touch; at most the overlap tolerance of the design's ``contact_config``,
+            unless the contact is a joint.
     """
 
     a: str

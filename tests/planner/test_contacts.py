@@ -50,8 +50,9 @@ def test_faces_a_degree_and_a_half_apart_ten_metres_up_overlap_by_their_true_are
     """Two 0.6 m blocks, the upper one's bed face turned by 1.5° about its centre, which sits
     on the lower one's top face 10 m above the origin. Projected on the plane midway between
     the two faces, each face is 0.6 cos(0.75°) by 0.6 and they coincide: that is the
-    interface. The projection used to drop its translation, the plane's offset times the
-    sine of the angle: it moved the upper outline by 26 cm here and gave 0.2 m²."""
+    interface. Mapping one face's outline into the other's plane needs the translation too
+    (the plane's offset times the sine of the angle): without it the upper outline would move
+    by 26 cm here and the overlap shrink to 0.2 m²."""
     from helpers import box
 
     from planner import load_design
@@ -193,3 +194,21 @@ def test_the_overlap_tolerance_is_a_keyword_of_the_loader(make_bundle) -> None:
     with pytest.raises(SchemaError) as bad:
         load_design(src, angle_tolerance=-1.0)
     assert bad.value.code == "tolerance-invalid" and bad.value.field == "angle_tolerance"
+
+
+def test_a_block_resting_on_one_edge_of_its_bed_is_on_the_ground(make_bundle) -> None:
+    """A 1 m block turned by 3° about one edge of its bed: that edge is on the ground, the
+    bed's centre 26 mm above it. It stands on the ground, and the interface says how far off
+    its bed is there."""
+    from helpers import box
+
+    from planner import GROUND, load_design
+
+    theta = np.radians(3)
+    block = _tilted(box((1, 1, 0.5), (0.5, 0, 0.25)), -theta, np.array([0.0, 0.0, 0.0]))
+    design = load_design(make_bundle({"a": block}, site={"ground_z": 0.0}))
+    (g,) = design.ground_contacts
+    assert g.b == GROUND and design.element("a").on_ground
+    (iface,) = g.interfaces
+    assert iface.gap == pytest.approx(0.5 * np.sin(theta), abs=1e-6)
+    assert iface.area == pytest.approx(np.cos(theta), abs=1e-6)  # the bed's footprint

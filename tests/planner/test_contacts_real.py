@@ -148,8 +148,8 @@ def test_the_timber_frames_joints_are_its_overlaps_and_mitre_faces() -> None:
     assert folder.contact_list is not None and folder.contact_list.agrees
 
 
-#: The samples' contact graphs as the detector before planar patches gave them (main at
-#: 452faaf, ``bench/contacts.py``): pairs and elements on the ground, and a digest of both.
+#: The samples' contact graphs as the triangle-to-triangle detector of 452faaf gives them
+#: (``bench/contacts.py``): pairs, elements on the ground, and a digest of both.
 SAMPLE_GRAPHS = {
     "wall-40": (95, 4, "3aae2767a237d510"),
     "arch-15": (14, 2, "fdc81fec98b480ed"),
