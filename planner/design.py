@@ -18,6 +18,7 @@ from typing import Any, Literal, TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
+from planner.contact_config import ContactConfig
 from planner.geometry import apply
 
 T = TypeVar("T")
@@ -87,12 +88,16 @@ class Interface:
         normal: (3,) unit normal pointing from element ``a`` into element ``b``.
         point: (3,) centroid of the polygon.
         area: m².
+        gap: signed distance (m) between the two faces' fitted planes at ``point``, along
+            ``normal``: positive where they stand apart, negative where they overlap; 0 for
+            the ground and for a joint's section.
     """
 
     polygon: Array
     normal: Array
     point: Array
     area: float
+    gap: float = 0.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -106,7 +111,9 @@ class Contact:
         interfaces: the planar patches; several when the faces meet in more than one plane.
         model: how the statics treat it: ``dry`` or ``connected``.
         joint_type: the declared joint's type, when there is one.
-        depth: how far the solids overlap (m), 0 for touching faces.
+        depth: how deep the two solids overlap (m, the overlap's mean thickness), 0 when they
+            only touch; at most the overlap tolerance of the design's ``contact_config``,
+            unless the contact is a joint.
     """
 
     a: str
@@ -121,6 +128,49 @@ class Contact:
     def area(self) -> float:
         """Total contact area, m²."""
         return float(sum(i.area for i in self.interfaces))
+
+
+@dataclass(frozen=True)
+class ContactListCheck:
+    """The file's own contact list against the contacts the geometry gives.
+
+    Attributes:
+        listed: how many pairs the file lists.
+        found: how many pairs the geometry gives (at the design's tolerances).
+        only_in_file: pairs (a < b) the file lists that the geometry finds no contact for.
+        only_in_geometry: pairs the geometry finds that the file does not list.
+        used: which of the two the design's contact graph is: ``geometry`` or ``file``.
+        loosened: with ``used == "file"``, listed pairs whose interfaces were found only at the
+            looser tolerances (:meth:`planner.contact_config.ContactConfig.loosened`).
+        left_out: with ``used == "file"``, listed pairs with no interface even so: they are
+            not in the graph.
+    """
+
+    listed: int
+    found: int
+    only_in_file: tuple[tuple[str, str], ...]
+    only_in_geometry: tuple[tuple[str, str], ...]
+    used: Literal["geometry", "file"] = "geometry"
+    loosened: tuple[tuple[str, str], ...] = ()
+    left_out: tuple[tuple[str, str], ...] = ()
+
+    @property
+    def agrees(self) -> bool:
+        """The geometry gives exactly the file's pairs."""
+        return not self.only_in_file and not self.only_in_geometry
+
+    def summary(self) -> dict[str, Any]:
+        """The comparison for ``montage validate`` and the API, every pair listed."""
+        return {
+            "listed": self.listed,
+            "found": self.found,
+            "agrees": self.agrees,
+            "used": self.used,
+            "only_in_file": [list(p) for p in self.only_in_file],
+            "only_in_geometry": [list(p) for p in self.only_in_geometry],
+            "loosened": [list(p) for p in self.loosened],
+            "left_out": [list(p) for p in self.left_out],
+        }
 
 
 @dataclass(frozen=True)
@@ -177,6 +227,8 @@ class Design:
         content_hash: sha256 of the uploaded bytes (or of the folder's files).
         warnings: things the loader assumed or repaired, in words.
         metadata: free-form information from the file.
+        contact_config: the tolerances the contacts were found with.
+        contact_list: the file's own contact list against the geometry's, when the file has one.
     """
 
     name: str
@@ -190,6 +242,8 @@ class Design:
     content_hash: str = ""
     warnings: tuple[str, ...] = ()
     metadata: dict[str, Any] = field(default_factory=dict)
+    contact_config: ContactConfig = field(default_factory=ContactConfig)
+    contact_list: ContactListCheck | None = None
 
     @cached_property
     def _memo(self) -> dict[object, Any]:
@@ -287,6 +341,13 @@ class Design:
             "ground_z": self.site.ground_z,
             "joint_model": self.structure.joint_model,
             "friction": self.structure.friction,
+            "tolerances": self.contact_config.summary(),
+            "overlaps": [
+                {"a": c.a, "b": c.b, "kind": c.kind, "depth_mm": round(c.depth * 1e3, 1)}
+                for c in sorted(self.contacts, key=lambda c: (-c.depth, c.a, c.b))
+                if round(c.depth * 1e3, 1) > 0  # what a tenth of a millimetre shows
+            ],
+            "contact_list": self.contact_list.summary() if self.contact_list else None,
             "warnings": list(self.warnings),
         }
 
@@ -294,10 +355,12 @@ class Design:
 def load_design(source: str | Path | bytes, **options: Any) -> Design:
     """Load and check a design from a path (ZIP, folder, GLB/glTF, 3DM) or uploaded bytes.
 
-    Keyword options are those of :class:`planner.formats.LoadOptions` (``filename`` for bytes,
-    ``up_axis``, ``overlaps``, limits). Raises a :class:`planner.errors.DesignError` that names
-    the element and field when the input is bad.
+    Keyword options are those of :class:`planner.formats.load.LoadOptions` (``filename`` for
+    bytes, ``up_axis``, ``overlaps``, ``contacts``, limits) and the contact tolerances, the
+    fields of :class:`planner.contact_config.ContactConfig` (``plane_tolerance``,
+    ``angle_tolerance``, ``min_area``, ``overlap_tolerance``, ...). Raises a
+    :class:`planner.errors.DesignError` that names the element and field when the input is bad.
     """
     from planner.formats.load import LoadOptions, load
 
-    return load(source, LoadOptions(**options))
+    return load(source, LoadOptions.from_options(**options))

@@ -10,14 +10,17 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import replace
+from typing import Literal
 
 import numpy as np
 import trimesh
 
 from planner import constants as K
-from planner.contacts import detect_contacts, ground_contacts
+from planner.contact_config import ContactConfig
+from planner.contacts import Geometry, detect_contacts, ground_contacts
 from planner.design import Box, Design, Element, JointModel, Site, Structure
 from planner.errors import GeometryError, MeshError, SchemaError
+from planner.formats.contact_list import reconcile
 from planner.formats.meshes import check_arrays
 from planner.formats.raw import RawDesign, RawElement
 from planner.geometry import T_ZUP_YUP, apply, invert, transform
@@ -184,8 +187,27 @@ def _check_far(elements: list[Element], site: Site) -> None:
             )
 
 
-def build(design: RawDesign, progress: Progress | None = None) -> Design:
-    """Check and convert a raw design; raises a :class:`~planner.errors.DesignError`."""
+def build(
+    design: RawDesign,
+    *,
+    tolerances: ContactConfig | None = None,
+    contacts: Literal["geometry", "file"] = "geometry",
+    progress: Progress | None = None,
+) -> Design:
+    """Check and convert a raw design; raises a :class:`~planner.errors.DesignError`.
+
+    ``tolerances`` are those of contact detection (the defaults when None); ``contacts`` says
+    whether the contact graph is the geometry's or the file's own list (``file``, which the
+    design must have).
+    """
+    config = tolerances or ContactConfig()
+    if contacts == "file" and design.contact_list is None:
+        raise SchemaError(
+            'contacts="file" asks for the file\'s own contact list, and this design has none '
+            "(only the elements.json layout carries one, as 'contacts')",
+            field="contacts",
+            code="contact-list-missing",
+        )
     warnings = list(design.warnings)
     seen: dict[str, str] = {}
     for raw in design.elements:
@@ -205,7 +227,8 @@ def build(design: RawDesign, progress: Progress | None = None) -> Design:
     site = _site(design, elements, warnings)
     _check_far(elements, site)
     model: JointModel = design.structure.joint_model
-    grounded = ground_contacts(elements, site.ground_z, model)
+    geo = Geometry(tuple(elements), config)
+    grounded = ground_contacts(geo, site.ground_z, model)
     on_ground = {c.a for c in grounded}
     for e in elements:
         if e.aabb_world[0, 2] < site.ground_z - K.PENETRATION_TOLERANCE and not e.marked_support:
@@ -230,14 +253,27 @@ def build(design: RawDesign, progress: Progress | None = None) -> Design:
                     code="joint-unknown-element",
                 )
         joints[frozenset((j.a, j.b))] = (j.type, j.model)
-    contacts = detect_contacts(
-        tuple(elements),
+    geo.elements = tuple(elements)  # flagged on the ground; the same geometry
+    graph = detect_contacts(
+        geo,
         default_model=model,
         joints=joints,
         overlaps_are_joints=design.overlaps == "joints",
         progress=progress,
     )
-    found = {frozenset((c.a, c.b)) for c in contacts}
+    checked = None
+    if design.contact_list is not None:
+        graph, checked, notes = reconcile(
+            geo,
+            graph,
+            design.contact_list,
+            use_file=contacts == "file",
+            joints=joints,
+            overlaps_are_joints=design.overlaps == "joints",
+            default_model=model,
+        )
+        warnings += notes
+    found = {frozenset((c.a, c.b)) for c in graph}
     missing = [tuple(sorted(k)) for k in joints if k not in found]
     if missing:
         a, b = missing[0]
@@ -264,7 +300,7 @@ def build(design: RawDesign, progress: Progress | None = None) -> Design:
     return Design(
         name=design.name,
         elements=tuple(elements),
-        contacts=contacts,
+        contacts=graph,
         ground_contacts=grounded,
         site=site,
         structure=Structure(model, design.structure.friction),
@@ -273,4 +309,6 @@ def build(design: RawDesign, progress: Progress | None = None) -> Design:
         content_hash=design.content_hash,
         warnings=tuple(warnings),
         metadata=dict(design.metadata),
+        contact_config=config,
+        contact_list=checked,
     )
