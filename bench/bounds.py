@@ -42,8 +42,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from planner import load_design  # noqa: E402
-from planner.bounds import BoundResult, Deadline, pose_bound, seq_bound  # noqa: E402
+from planner.bounds import BoundResult, pose_bound, seq_bound  # noqa: E402
 from planner.config import NlpConfig, PlannerConfig  # noqa: E402
+from planner.deadline import Deadline  # noqa: E402
 from planner.design import Design  # noqa: E402
 from planner.problem import BoundProblem, make_problem  # noqa: E402
 from planner.scene import Held, State  # noqa: E402

@@ -36,9 +36,10 @@ from paths import growth_order, stats
 
 import planner.nlp.komo as komo
 from planner import load_design
-from planner.bounds import Deadline, pose_bound, seq_bound
+from planner.bounds import pose_bound, seq_bound
 from planner.bounds.full import FullConfig
 from planner.config import NlpConfig, PlannerConfig
+from planner.deadline import Deadline
 from planner.paths import PathsConfig, plan_paths
 from planner.problem import make_problem
 

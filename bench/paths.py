@@ -45,9 +45,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bounds import pose_hint  # noqa: E402
 
 from planner import load_design  # noqa: E402
-from planner.bounds import Deadline, pose_bound, seq_bound  # noqa: E402
+from planner.bounds import pose_bound, seq_bound  # noqa: E402
 from planner.bounds.full import FullConfig  # noqa: E402
 from planner.config import NlpConfig, PlannerConfig  # noqa: E402
+from planner.deadline import Deadline  # noqa: E402
 from planner.design import Design  # noqa: E402
 from planner.paths import PathsConfig, make_plan, plan_paths, to_plan_steps  # noqa: E402
 from planner.problem import make_problem  # noqa: E402

@@ -34,8 +34,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from bounds import PAVILION, build_order, element_problem, pose_hint, replay, stats
 
 from planner import load_design
-from planner.bounds import Deadline, pose_bound, seq_bound
+from planner.bounds import pose_bound, seq_bound
 from planner.config import NlpConfig, PlannerConfig
+from planner.deadline import Deadline
 from planner.nlp.komo import BLAS_THREADS, set_blas_threads
 from planner.problem import make_problem
 

@@ -36,8 +36,9 @@ from bounds import PAVILION, build_order, element_problem, pose_hint
 
 import planner.nlp.komo as komo
 from planner import load_design
-from planner.bounds import Deadline, pose_bound, seq_bound
+from planner.bounds import pose_bound, seq_bound
 from planner.config import NlpConfig, PlannerConfig
+from planner.deadline import Deadline
 from planner.problem import make_problem
 
 #: CasADi's statistic → what it times.

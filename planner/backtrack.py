@@ -23,10 +23,10 @@ from functools import partial
 
 import numpy as np
 
-from planner.bounds.base import Deadline
 from planner.bounds.pose import pose_bound
 from planner.bounds.wayin import WayIn
 from planner.config import PlannerConfig
+from planner.deadline import Deadline
 from planner.plan import Backtrack, PlanStep, failed_on
 from planner.search import SearchContext, SubgoalResult, bound_problem
 

@@ -29,10 +29,11 @@ from typing import Any
 import numpy as np
 
 from planner.backtrack import PoseProbe, going_back, pose_probe, urgent
-from planner.bounds.base import BoundStatus, Deadline
+from planner.bounds.base import BoundStatus
 from planner.bounds.stab import shoring
 from planner.bounds.wayin import WayIn
 from planner.config import PlannerConfig
+from planner.deadline import Deadline
 from planner.design import Design
 from planner.events import (
     Backtracked,

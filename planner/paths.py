@@ -24,10 +24,11 @@ from typing import Literal, cast
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.bounds.base import BoundResult, BoundStatus, Deadline
+from planner.bounds.base import BoundResult, BoundStatus
 from planner.bounds.full import FullConfig, PathCache, PathProblem, PhasePath, solve_full
 from planner.bounds.rrt import RrtConfig, solve_rrt
 from planner.config import PlannerConfig
+from planner.deadline import Deadline
 from planner.design import Design
 from planner.geometry import matrix_to_quat
 from planner.logic import ELEMENT_ACTIONS

@@ -14,10 +14,10 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, StrictBool
 
-from planner.bounds.base import CancelToken, Deadline
 from planner.bounds.stab import StabConfig
 from planner.bounds.wayin import WayInConfig
 from planner.config import PlannerConfig
+from planner.deadline import CancelToken, Deadline
 from planner.design import Design
 from planner.events import EventDict
 from planner.horizon import HorizonConfig, run_horizon

@@ -24,12 +24,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.bounds.base import BoundResult, BoundStatus, Deadline
+from planner.bounds.base import BoundResult, BoundStatus
 from planner.bounds.pose import pose_bound
 from planner.bounds.seq import seq_bound
 from planner.bounds.stab import StabConfig, StabProblem, StabResult, stab_bound
 from planner.bounds.wayin import WayIn, WayInConfig, shut_in
 from planner.config import PlannerConfig
+from planner.deadline import Deadline
 from planner.design import Design
 from planner.logic import Domain, Skeleton, SymbolicState, expand
 from planner.nlp.workspace import Workspace

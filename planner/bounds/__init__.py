@@ -7,8 +7,6 @@ the KOMO-style NLPs: P_pose (:func:`pose_bound`) and P_seq (:func:`seq_bound`).
 from planner.bounds.base import BoundFailure as BoundFailure
 from planner.bounds.base import BoundResult as BoundResult
 from planner.bounds.base import BoundStatus as BoundStatus
-from planner.bounds.base import CancelToken as CancelToken
-from planner.bounds.base import Deadline as Deadline
 from planner.bounds.pose import pose_bound as pose_bound
 from planner.bounds.seq import seq_bound as seq_bound
 
@@ -16,8 +14,6 @@ __all__ = [
     "BoundFailure",
     "BoundResult",
     "BoundStatus",
-    "CancelToken",
-    "Deadline",
     "pose_bound",
     "seq_bound",
 ]

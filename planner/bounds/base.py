@@ -8,9 +8,6 @@ condition failed; ``TIMEOUT`` means the caller's deadline or cancel token stoppe
 
 from __future__ import annotations
 
-import math
-import threading
-import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import Enum
@@ -21,61 +18,6 @@ from numpy.typing import NDArray
 from planner.scene import Collision
 
 Array = NDArray[np.float64]
-
-
-class CancelToken:
-    """A flag a worker sets to stop a running bound (thread-safe)."""
-
-    def __init__(self) -> None:
-        """A token that is not cancelled."""
-        self._event = threading.Event()
-
-    def cancel(self) -> None:
-        """Ask every bound that watches this token to stop."""
-        self._event.set()
-
-    @property
-    def cancelled(self) -> bool:
-        """True once :meth:`cancel` was called."""
-        return self._event.is_set()
-
-
-@dataclass(frozen=True)
-class Deadline:
-    """When a bound must stop: a monotonic-clock instant and an optional cancel token.
-
-    Attributes:
-        at: ``time.monotonic()`` value after which the bound stops (inf: never).
-        token: a cancel token, or None.
-    """
-
-    at: float = math.inf
-    token: CancelToken | None = None
-
-    @classmethod
-    def after(cls, seconds: float, token: CancelToken | None = None) -> Deadline:
-        """A deadline ``seconds`` from now."""
-        return cls(time.monotonic() + seconds, token)
-
-    @classmethod
-    def never(cls, token: CancelToken | None = None) -> Deadline:
-        """No time limit (only the token, if any)."""
-        return cls(math.inf, token)
-
-    def remaining(self) -> float:
-        """Seconds left (0 when expired or cancelled)."""
-        if self.cancelled:
-            return 0.0
-        return max(0.0, self.at - time.monotonic())
-
-    @property
-    def cancelled(self) -> bool:
-        """The token was cancelled."""
-        return self.token is not None and self.token.cancelled
-
-    def expired(self) -> bool:
-        """The time is up or the token was cancelled."""
-        return self.cancelled or time.monotonic() >= self.at
 
 
 class BoundStatus(Enum):

@@ -8,9 +8,10 @@ anywhere valid. Necessary for P_seq: when no such configuration exists, no seque
 
 from __future__ import annotations
 
-from planner.bounds.base import BoundResult, Deadline
+from planner.bounds.base import BoundResult
 from planner.bounds.restarts import construction_bound
 from planner.config import PlannerConfig
+from planner.deadline import Deadline
 from planner.problem import BoundProblem
 
 

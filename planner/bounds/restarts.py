@@ -21,9 +21,10 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.bounds.base import BoundFailure, BoundResult, BoundStatus, Deadline
+from planner.bounds.base import BoundFailure, BoundResult, BoundStatus
 from planner.bounds.detour import travel_extent
 from planner.config import PlannerConfig, RestartConfig
+from planner.deadline import Deadline
 from planner.logic import ELEMENT_ACTIONS
 from planner.nlp.construction import BoundKind
 from planner.nlp.guess import base_centre, base_joints

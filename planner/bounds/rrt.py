@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.bounds.base import BoundResult, BoundStatus, Deadline
+from planner.bounds.base import BoundResult, BoundStatus
 from planner.bounds.full import (
     FullSolution,
     PathHit,
@@ -40,6 +40,7 @@ from planner.bounds.full import (
     to_bound_result,
 )
 from planner.config import PlannerConfig
+from planner.deadline import Deadline
 
 Array = NDArray[np.float64]
 log = logging.getLogger(__name__)

@@ -10,9 +10,10 @@ problem carries it); restarts sample the mobile robot's base translation (§V-D.
 
 from __future__ import annotations
 
-from planner.bounds.base import BoundResult, Deadline
+from planner.bounds.base import BoundResult
 from planner.bounds.restarts import construction_bound
 from planner.config import PlannerConfig
+from planner.deadline import Deadline
 from planner.problem import BoundProblem
 
 

@@ -21,7 +21,8 @@ from collections.abc import Collection
 from dataclasses import dataclass
 from typing import Literal
 
-from planner.bounds.base import BoundStatus, Deadline
+from planner.bounds.base import BoundStatus
+from planner.deadline import Deadline
 from planner.design import Design
 from planner.stability import StaticsModel, floating_candidates, psi_neighbors
 
@@ -140,18 +141,22 @@ def stab_bound(problem: StabProblem, config: StabConfig, deadline: Deadline) -> 
     notes: list[str | None] = []
     standing = set(problem.placed)
     score = 0.0
+
+    def timeout() -> StabResult:
+        return StabResult(
+            BoundStatus.TIMEOUT,
+            float("inf"),
+            tuple(psis),
+            tuple(stable),
+            tuple(support),
+            tuple(notes),
+            "the deadline passed during P_stab",
+            time.perf_counter() - t0,
+        )
+
     for w in problem.order:
         if deadline.expired():
-            return StabResult(
-                BoundStatus.TIMEOUT,
-                float("inf"),
-                tuple(psis),
-                tuple(stable),
-                tuple(support),
-                tuple(notes),
-                "the deadline passed during P_stab",
-                time.perf_counter() - t0,
-            )
+            return timeout()
         if config.psi == "neighbors":
             psi = psi_neighbors(problem.design, standing, (w,))
             psis.append(psi)
@@ -162,7 +167,11 @@ def stab_bound(problem: StabProblem, config: StabConfig, deadline: Deadline) -> 
             if not config.check_statics or problem.model is None:
                 stable.append(None)
                 continue
-            verdict = problem.model.evaluate(standing, (), held=problem.held & standing)
+            verdict = problem.model.evaluate(
+                standing, (), held=problem.held & standing, deadline=deadline
+            )
+            if verdict.status == "timeout" and deadline.expired():
+                return timeout()
             stable.append(verdict.stable)
             if verdict.stable:
                 continue
@@ -176,7 +185,9 @@ def stab_bound(problem: StabProblem, config: StabConfig, deadline: Deadline) -> 
             continue
         model = problem.model or StaticsModel.build(problem.design)
         standing.add(w)
-        result = model.evaluate(standing, (), held=problem.held & standing)
+        result = model.evaluate(standing, (), held=problem.held & standing, deadline=deadline)
+        if result.status == "timeout" and deadline.expired():
+            return timeout()
         psis.append(float(result.psi))
         stable.append(result.stable)
         support.append(())

@@ -51,7 +51,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.bounds.base import Deadline
+from planner.deadline import Deadline
 from planner.design import Design
 from planner.meshes import ElementMeshes
 from planner.scene import Scene

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from planner.deadline import Deadline
 from planner.stability.lp import LPStatus
 from planner.stability.neighbors import floating_candidates
 from planner.stability.results import StabilityResult, Status
@@ -42,7 +43,7 @@ def _torque(model: StaticsModel, st: State, sol: StateSolution) -> tuple[float, 
 
 
 def failing_parts(
-    model: StaticsModel, st: State, deadline: float | None
+    model: StaticsModel, st: State, deadline: Deadline | None
 ) -> tuple[tuple[str, ...], StateSolution]:
     """Parts that need an external wrench in the least-support equilibrium (no tension)."""
     sol = model.solve_lp(st, "locate", model.time_left(deadline))
@@ -69,7 +70,7 @@ def evaluate_state(
     placed: Collection[str],
     candidates: Sequence[str],
     held: Collection[str],
-    deadline: float | None,
+    deadline: Deadline | None,
 ) -> StabilityResult:
     """See :meth:`planner.stability.StaticsModel.evaluate`."""
     t0 = time.perf_counter()
@@ -99,7 +100,7 @@ def evaluate_state(
     return _connected(model, st, deadline, t0)
 
 
-def _dry(model: StaticsModel, st: State, deadline: float | None, t0: float) -> StabilityResult:
+def _dry(model: StaticsModel, st: State, deadline: Deadline | None, t0: float) -> StabilityResult:
     cfg = model.config
     sol = model.solve_lp(st, "psi", model.time_left(deadline))
     if sol.status != "optimal":
@@ -135,7 +136,7 @@ def _dry(model: StaticsModel, st: State, deadline: float | None, t0: float) -> S
 
 
 def _connected(
-    model: StaticsModel, st: State, deadline: float | None, t0: float
+    model: StaticsModel, st: State, deadline: Deadline | None, t0: float
 ) -> StabilityResult:
     cfg = model.config
     elastic = model.elastic_solve(st)

@@ -25,6 +25,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 from scipy.sparse.csgraph import connected_components
 
+from planner.deadline import Deadline
 from planner.design import Design
 from planner.stability import connected as conn_mod
 from planner.stability.config import StabilityConfig
@@ -273,11 +274,12 @@ class StaticsModel:
         """(k,) capacity share used by joint wrenches (k, 6) in scaled units."""
         return conn_mod.contact_utilisation(wrench.ravel(), self.caps)
 
-    def time_left(self, deadline: float | None) -> float:
-        """Seconds one solve may take: the config's limit, shortened by the deadline."""
+    def time_left(self, deadline: Deadline | None) -> float:
+        """Seconds one solve may take: the config's limit, shortened by the deadline (0 once
+        it has passed or its token was cancelled)."""
         if deadline is None:
             return self.config.time_limit
-        return min(self.config.time_limit, deadline - time.monotonic())
+        return min(self.config.time_limit, deadline.remaining())
 
     # -- the public API (evaluate.py, support.py) -------------------------------------------
 
@@ -287,7 +289,7 @@ class StaticsModel:
         candidates: Sequence[str] = (),
         *,
         held: Collection[str] = (),
-        deadline: float | None = None,
+        deadline: Deadline | None = None,
     ) -> StabilityResult:
         """ψ_statics of U ∪ W and the bound's verdict (see :class:`StabilityResult`).
 
@@ -295,7 +297,8 @@ class StaticsModel:
             placed: U, the parts already standing.
             candidates: W, the parts a candidate action sequence places, in order.
             held: parts held fixed (by a robot, a shore or falsework) in this state.
-            deadline: ``time.monotonic()`` by which to give up (status ``timeout``).
+            deadline: when to give up (status ``timeout``); None: each solve within the
+                config's ``time_limit`` only.
         """
         return evaluate_state(self, placed, candidates, held, deadline)
 
@@ -305,7 +308,7 @@ class StaticsModel:
         candidates: Sequence[str] = (),
         *,
         held: Collection[str] = (),
-        deadline: float | None = None,
+        deadline: Deadline | None = None,
     ) -> SupportResult:
         """The parts that must be held or shored for U ∪ W to stand, and where.
 

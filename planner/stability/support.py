@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
+from planner.deadline import Deadline
 from planner.stability.equilibrium import Array
 from planner.stability.results import SupportPoint, SupportResult
 from planner.stability.solution import StateSolution
@@ -70,7 +71,7 @@ def needed_support(
     model: StaticsModel,
     placed: Collection[str],
     candidates: Sequence[str],
-    deadline: float | None,
+    deadline: Deadline | None,
     held: Collection[str] = (),
 ) -> SupportResult:
     """See :meth:`planner.stability.StaticsModel.needed_support`."""
@@ -147,7 +148,7 @@ def _elastic_support(
     placed: Collection[str],
     candidates: Sequence[str],
     failing: tuple[str, ...],
-    deadline: float | None,
+    deadline: Deadline | None,
     t0: float,
     already: tuple[str, ...] = (),
 ) -> SupportResult:

@@ -10,10 +10,11 @@ from helpers import box
 
 from planner import Design, load_design
 from planner.backtrack import going_back, pose_probe, urgent
-from planner.bounds.base import BoundStatus, CancelToken, Deadline
+from planner.bounds.base import BoundStatus
 from planner.bounds.stab import StabConfig
 from planner.bounds.wayin import WayIn, WayInConfig
 from planner.config import PlannerConfig
+from planner.deadline import CancelToken, Deadline
 from planner.horizon import HorizonConfig, run_horizon
 from planner.logic import domain_of
 from planner.nlp.workspace import Workspace

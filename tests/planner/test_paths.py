@@ -9,8 +9,9 @@ import pytest
 from helpers import REPO
 
 from planner import load_design
-from planner.bounds import BoundStatus, Deadline, seq_bound
+from planner.bounds import BoundStatus, seq_bound
 from planner.config import PlannerConfig
+from planner.deadline import Deadline
 from planner.design import Design
 from planner.paths import SubgoalPaths, make_plan, plan_paths, to_plan_steps
 from planner.plan import Plan

@@ -7,8 +7,9 @@ from __future__ import annotations
 import pytest
 
 from planner import Design
-from planner.bounds.base import BoundStatus, Deadline
+from planner.bounds.base import BoundStatus
 from planner.config import PlannerConfig
+from planner.deadline import Deadline
 from planner.horizon import DEMOTE_SUBGOALS, demoted
 from planner.logic import domain_of
 from planner.plan import BoundTiming, PlanStep

@@ -17,8 +17,9 @@ import trimesh
 from helpers import REPO
 
 from planner import load_design
-from planner.bounds import Deadline, seq_bound
+from planner.bounds import seq_bound
 from planner.config import PlannerConfig
+from planner.deadline import Deadline
 from planner.design import Design
 from planner.geometry import pose_to_matrix
 from planner.meshes import ElementMeshes, primitive_geometry

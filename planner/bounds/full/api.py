@@ -17,12 +17,13 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.bounds.base import BoundFailure, BoundResult, BoundStatus, Deadline
+from planner.bounds.base import BoundFailure, BoundResult, BoundStatus
 from planner.bounds.full.cache import PathCache
 from planner.bounds.full.config import FullConfig
 from planner.bounds.full.phases import Phase, phases_of
 from planner.bounds.full.solver import PhasePath, solve_phase
 from planner.config import PlannerConfig
+from planner.deadline import Deadline
 from planner.problem import BoundProblem
 from planner.scene import Collision
 

@@ -8,13 +8,15 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from planner.bounds import BoundResult, BoundStatus, CancelToken, Deadline, base
+from planner import deadline
+from planner.bounds import BoundResult, BoundStatus
+from planner.deadline import CancelToken, Deadline
 
 
 def test_deadline_counts_down_and_expires(monkeypatch: pytest.MonkeyPatch) -> None:
     # The deadlines' monotonic clock, driven by the test: 60 ms pass when it says so.
     now = [1000.0]
-    monkeypatch.setattr(base, "time", SimpleNamespace(monotonic=lambda: now[0]))
+    monkeypatch.setattr(deadline, "time", SimpleNamespace(monotonic=lambda: now[0]))
     d = Deadline.after(0.05)
     assert not d.expired() and 0 < d.remaining() <= 0.05
     now[0] += 0.06

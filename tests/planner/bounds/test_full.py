@@ -10,7 +10,7 @@ import pytest
 from helpers import REPO
 
 from planner import load_design
-from planner.bounds import BoundStatus, Deadline, seq_bound
+from planner.bounds import BoundStatus, seq_bound
 from planner.bounds.full import (
     FullConfig,
     PathCache,
@@ -22,6 +22,7 @@ from planner.bounds.full import (
     straight_path,
 )
 from planner.config import PlannerConfig
+from planner.deadline import Deadline
 from planner.design import Design
 from planner.problem import BoundProblem, make_problem
 

@@ -6,8 +6,9 @@ import dataclasses
 
 import pytest
 
-from planner.bounds import BoundStatus, CancelToken, Deadline, pose_bound, seq_bound
+from planner.bounds import BoundStatus, pose_bound, seq_bound
 from planner.config import PlannerConfig, RestartConfig
+from planner.deadline import CancelToken, Deadline
 from planner.problem import make_problem
 from planner.robots import default_fleet_spec, parse_fleet, resolve_fleet
 

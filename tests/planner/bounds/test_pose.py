@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 import planner
-from planner.bounds import Deadline, pose_bound
+from planner.bounds import pose_bound
 from planner.config import PlannerConfig
+from planner.deadline import Deadline
 from planner.problem import make_problem
 
 PAVILION = Path(__file__).resolve().parents[3] / "samples" / "pavilion-376.zip"

@@ -14,10 +14,11 @@ import pytest
 from helpers import box, obj_bytes
 
 from planner import load_design
-from planner.bounds import BoundStatus, Deadline, seq_bound
+from planner.bounds import BoundStatus, seq_bound
 from planner.bounds.full import FullConfig, PathProblem, phases_of, solve_full
 from planner.bounds.rrt import RrtConfig, _ompl_connect, rrt_bound, shortcut, solve_rrt
 from planner.config import PlannerConfig
+from planner.deadline import Deadline
 from planner.design import Design
 from planner.paths import PathsConfig, make_plan, plan_paths, to_plan_steps
 from planner.problem import BoundProblem, make_problem

@@ -9,8 +9,9 @@ import pytest
 from helpers import SHARED_DESIGNS
 
 import planner
-from planner.bounds import BoundResult, BoundStatus, Deadline, pose_bound, seq_bound
+from planner.bounds import BoundResult, BoundStatus, pose_bound, seq_bound
 from planner.config import PlannerConfig
+from planner.deadline import Deadline
 from planner.design import Design
 from planner.problem import BoundProblem, make_problem
 from planner.scene import Held, State

@@ -7,8 +7,9 @@ import functools
 from helpers import SHARED_DESIGNS
 
 from planner import Design, load_design
-from planner.bounds.base import BoundStatus, Deadline
+from planner.bounds.base import BoundStatus
 from planner.bounds.stab import UNSUPPORTED_PENALTY, StabConfig, StabProblem, shoring, stab_bound
+from planner.deadline import Deadline
 from planner.stability import StaticsModel
 
 

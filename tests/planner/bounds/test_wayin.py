@@ -7,9 +7,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from planner.bounds.base import Deadline
 from planner.bounds.stab import StabConfig
 from planner.bounds.wayin import WayIn, WayInConfig, shut_in, sphere_directions
+from planner.deadline import Deadline
 from planner.design import Design
 from planner.logic import domain_of
 from planner.nlp.workspace import Workspace

@@ -8,6 +8,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from planner.deadline import Deadline
 from planner.stability import (
     StabilityConfig,
     StaticsModel,
@@ -81,7 +82,7 @@ def test_bad_input_names_the_elements(wall) -> None:
 def test_deadline_in_the_past_times_out(wall) -> None:
     """Every solve takes a deadline; one already passed gives a status, not an exception."""
     model = StaticsModel.build(wall)
-    r = model.evaluate(C0, ("c1b0",), deadline=time.monotonic() - 1.0)
+    r = model.evaluate(C0, ("c1b0",), deadline=Deadline(time.monotonic() - 1.0))
     assert r.status == "timeout" and not r.admissible
 
 
