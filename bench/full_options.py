@@ -37,10 +37,9 @@ from paths import growth_order, stats
 import planner.nlp.komo as komo
 from planner import load_design
 from planner.bounds import pose_bound, seq_bound
-from planner.bounds.full import FullConfig
 from planner.config import NlpConfig, PlannerConfig
 from planner.deadline import Deadline
-from planner.paths import PathsConfig, plan_paths
+from planner.paths import plan_paths
 from planner.problem import make_problem
 
 PAVILION = Path(__file__).resolve().parents[1] / "samples" / "pavilion-376.zip"
@@ -85,7 +84,6 @@ def record(design_path: Path, count: int, compile_dir: str) -> list[tuple[Any, .
     try:
         design = load_design(design_path)
         config = replace(PlannerConfig(), nlp=replace(NlpConfig(), compile_dir=compile_dir))
-        options = PathsConfig(full=FullConfig(compile_dir=compile_dir))
         order = growth_order(design)[:count]
         problem = make_problem(design, [order[0]], [])
         start = problem.fleet.home()
@@ -101,7 +99,7 @@ def record(design_path: Path, count: int, compile_dir: str) -> list[tuple[Any, .
             seq = seq_bound(problem.with_hint(hint), config, Deadline.never())
             if not seq.feasible:
                 break
-            sp = plan_paths(problem, seq, config, Deadline.never(), options)
+            sp = plan_paths(problem, seq, config, Deadline.never())
             print(f"{eid}: {sp.status.value} via {sp.branch}; {len(solves)} solves", flush=True)
             if not sp.feasible:
                 break

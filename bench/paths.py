@@ -33,6 +33,7 @@ import os
 import platform
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -46,11 +47,15 @@ from bounds import pose_hint  # noqa: E402
 
 from planner import load_design  # noqa: E402
 from planner.bounds import pose_bound, seq_bound  # noqa: E402
-from planner.bounds.full import FullConfig  # noqa: E402
-from planner.config import NlpConfig, PlannerConfig  # noqa: E402
+from planner.config import (  # noqa: E402
+    FullConfig,
+    NlpConfig,
+    PathsConfig,
+    PlannerConfig,
+)
 from planner.deadline import Deadline  # noqa: E402
 from planner.design import Design  # noqa: E402
-from planner.paths import PathsConfig, make_plan, plan_paths, to_plan_steps  # noqa: E402
+from planner.paths import make_plan, plan_paths, to_plan_steps  # noqa: E402
 from planner.problem import make_problem  # noqa: E402
 from planner.search import path_restart_config  # noqa: E402
 from planner.verify import verify_plan  # noqa: E402
@@ -179,8 +184,13 @@ def main(argv: list[str] | None = None) -> int:
     config = PlannerConfig(
         nlp=NlpConfig(compile_dir=args.compile_dir or None, **json.loads(args.nlp))
     )
-    full = FullConfig(compile_dir=args.paths_compile_dir or None, **json.loads(args.full))
-    options = PathsConfig(full=full)
+    # The path bounds get their own compile directory (or none) for comparing compiled and
+    # interpreted P_full with P_seq alike: the same configuration otherwise.
+    paths_config = replace(
+        config,
+        nlp=replace(config.nlp, compile_dir=args.paths_compile_dir or None),
+        paths=PathsConfig(full=FullConfig(**json.loads(args.full))),
+    )
     order = growth_order(design)[: args.count]
     problem = make_problem(design, [order[0]], [])
     fleet = problem.fleet
@@ -199,7 +209,7 @@ def main(argv: list[str] | None = None) -> int:
         seq = seq_bound(problem.with_hint(hint), config, Deadline.never())
         rec["seq"] = _bound(seq)
         if seq.feasible:
-            sp = plan_paths(problem, seq, config, Deadline.never(), options)
+            sp = plan_paths(problem, seq, paths_config, Deadline.never())
             # As the planner does (SearchConfig.path_restarts): when the hinted P_seq
             # solution admits no path, one more from a sampled mobile base, and its paths.
             rec["path_restarts"] = 0
@@ -211,7 +221,7 @@ def main(argv: list[str] | None = None) -> int:
                 rec["seq_restart"] = _bound(again)
                 if again.feasible:
                     first = sp
-                    sp = plan_paths(problem, again, config, Deadline.never(), options)
+                    sp = plan_paths(problem, again, paths_config, Deadline.never())
                     rec["paths_before_restart"] = {
                         "status": first.status.value,
                         "reason": first.reason,

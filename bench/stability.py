@@ -41,13 +41,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import planner  # noqa: E402
+from planner.config import StabilityConfig  # noqa: E402
 from planner.design import Design  # noqa: E402
-from planner.stability import (  # noqa: E402
-    StabilityConfig,
-    StaticsModel,
-    psi_neighbors,
-    statics_geometry,
-)
+from planner.stability import StaticsModel, psi_neighbors, statics_geometry  # noqa: E402
 
 log = logging.getLogger("bench.stability")
 PAVILION = ROOT / "samples" / "pavilion-376.zip"

@@ -28,7 +28,8 @@ from _common import machine, write
 from stability import build_order
 
 from planner import load_design
-from planner.bounds.wayin import WayIn, WayInConfig
+from planner.bounds.wayin import WayIn
+from planner.config import WayInConfig
 from planner.problem import make_problem
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -5,12 +5,12 @@ The receding horizon (paper §IV-B) commits to each subgoal's placements and, as
 may leave a later element no way into its place, or no pose at its target. The paper names
 this a limitation and has no remedy for it; this planner looks back. When an element's motion
 fails and the look-ahead (:class:`~planner.bounds.wayin.WayIn`) finds it all but shut in
-(fewer than :attr:`~planner.bounds.wayin.WayInConfig.narrow` ways in), and a placement of the
+(fewer than :attr:`~planner.config.WayInConfig.narrow` ways in), and a placement of the
 last few steps did that, :func:`going_back` says to undo the steps from that placement on and
 place the element first. Likewise when P_pose first fails on an element whose way in is open,
 for the placement without which P_pose poses it (:func:`pose_probe`). The horizon loop
 (:mod:`planner.horizon`) applies the answer within its allowance (``backtracks``,
-``backtrack_depth`` and ``backtracks_per_part`` of :class:`~planner.horizon.HorizonConfig`),
+``backtrack_depth`` and ``backtracks_per_part`` of :class:`~planner.config.HorizonConfig`),
 and its ``backtrack`` event (:class:`~planner.events.Backtracked`) says which steps went and
 why; :func:`urgent` keeps the elements gone back for first in line until they are placed.
 """
@@ -49,7 +49,7 @@ def going_back(
     """Where to go back to, if anywhere, after a subgoal tried on the first ``tried_on`` steps.
 
     An element whose motion failed (P_pose, P_seq or the paths) is all but shut in when fewer
-    than :attr:`~planner.bounds.wayin.WayInConfig.narrow` directions are a way in for it; the
+    than :attr:`~planner.config.WayInConfig.narrow` directions are a way in for it; the
     run goes back to just before the placement among the last ``depth`` steps that left it so,
     to the start of that step's subgoal (a failure with ways in left is not the structure's
     doing: the element waits, see :func:`planner.horizon.demoted`). A part shut in by one the

@@ -32,7 +32,7 @@ from planner.backtrack import PoseProbe, going_back, pose_probe, urgent
 from planner.bounds.base import BoundStatus
 from planner.bounds.stab import shoring
 from planner.bounds.wayin import WayIn
-from planner.config import PlannerConfig
+from planner.config import HorizonConfig, PlannerConfig
 from planner.deadline import Deadline
 from planner.design import Design
 from planner.events import (
@@ -62,42 +62,11 @@ from planner.plan import (
 )
 from planner.problem import make_problem
 from planner.robots.serialize import fleet_to_dict
-from planner.search import (
-    PathPlanner,
-    SearchConfig,
-    SearchContext,
-    SubgoalResult,
-    solve_subgoal,
-)
+from planner.search import PathPlanner, SearchContext, SubgoalResult, solve_subgoal
 from planner.stability import StaticsModel
 from planner.steps import steps_of
 
 log = logging.getLogger(__name__)
-
-
-@dataclass(frozen=True)
-class HorizonConfig:
-    """The receding horizon.
-
-    Attributes:
-        n_max: the largest horizon n_h (the paper compares 1 to 4).
-        t_subgoal: budget of one subgoal, s; a subgoal that runs out fails at this n_h.
-        t_total: budget of the whole run, s (inf: none).
-        paths: plan the motions between switches (P_full / P_RRT) — False keeps P_seq's
-            switching configurations only.
-        backtracks: how often the run may go back (:func:`planner.backtrack.going_back`;
-            0: never).
-        backtrack_depth: how many steps back it may go at most.
-        backtracks_per_part: how often it may go back for one element.
-    """
-
-    n_max: int = 1
-    t_subgoal: float = 60.0
-    t_total: float = float("inf")
-    paths: bool = True
-    backtracks: int = 12
-    backtrack_depth: int = 20
-    backtracks_per_part: int = 2
 
 
 @dataclass
@@ -149,8 +118,6 @@ def _rewind(run: _Run, steps: Sequence[PlanStep], fleet_home: Mapping[str, np.nd
 def run_horizon(
     design: Design,
     config: PlannerConfig,
-    search: SearchConfig,
-    horizon: HorizonConfig,
     *,
     on_event: Callable[[EventDict], None] | None = None,
     resume: Plan | None = None,
@@ -160,14 +127,19 @@ def run_horizon(
     robots: Mapping[str, Any] | None = None,
 ) -> Plan:
     """Plan the whole design, subgoal after subgoal; the plan's status says whether it is
-    complete. Each event goes to ``on_event`` as its JSON object (:mod:`planner.events`)."""
+    complete. Each event goes to ``on_event`` as its JSON object (:mod:`planner.events`).
+    The run stops at ``deadline`` (its cancel token included) or after
+    :attr:`HorizonConfig.t_total`, whichever comes first."""
     t_start = time.perf_counter()
+    search, horizon = config.search, config.horizon
 
     def emit(event: Event) -> None:
         if on_event is not None:
             on_event(event.to_dict())
 
     overall = deadline or Deadline.never()
+    if horizon.t_total < float("inf"):
+        overall = Deadline(min(overall.at, time.monotonic() + horizon.t_total), overall.token)
     problem = make_problem(design, ())
     workspace: Workspace = problem.workspace
     wants_statics = search.stab.psi == "statics" or search.stab.check_statics
@@ -218,7 +190,6 @@ def run_horizon(
             run.start,
             min(run.n_h, len(remaining)),
             config,
-            search,
             budget,
             paths=paths if horizon.paths else None,
             seed=run.subgoal,

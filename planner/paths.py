@@ -18,15 +18,15 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Literal, cast
 
 import numpy as np
 from numpy.typing import NDArray
 
 from planner.bounds.base import BoundResult, BoundStatus
-from planner.bounds.full import FullConfig, PathCache, PathProblem, PhasePath, solve_full
-from planner.bounds.rrt import RrtConfig, solve_rrt
+from planner.bounds.full import PathCache, PathProblem, PhasePath, solve_full
+from planner.bounds.rrt import solve_rrt
 from planner.config import PlannerConfig
 from planner.deadline import Deadline
 from planner.design import Design
@@ -59,24 +59,6 @@ Branch = Literal["full", "rrt", "none"]
 #: so the holding windows of :mod:`planner.steps` and these trajectories agree.
 PRISMATIC_SPEED = 0.5
 REVOLUTE_SPEED = 0.5
-
-
-@dataclass(frozen=True)
-class PathsConfig:
-    """The path bounds of §IV-F."""
-
-    full: FullConfig = field(default_factory=FullConfig)
-    """P_full and its smoothing solve."""
-
-    rrt: RrtConfig = field(default_factory=RrtConfig)
-    """P_RRT."""
-
-    rrt_trees: int = 2
-    """Trees RRT-Connect may grow for a phase whose found path grazes something (the exact
-    check's finer sampling) and whose smoothing then fails: each new tree is another random
-    path (OMPL's generator moves on). Phases where RRT-Connect found nothing in its budget
-    are not tried again. On the pavilion's first 50 parts the place of seg-125 failed so in
-    one run and not in another, by the generator's state alone."""
 
 
 @dataclass(frozen=True)
@@ -218,20 +200,17 @@ def plan_paths(
     seq: BoundResult,
     config: PlannerConfig,
     deadline: Deadline,
-    options: PathsConfig | None = None,
 ) -> SubgoalPaths:
-    """The paths of a subgoal from its P_seq solution, in the order of §IV-F.
+    """The paths of a subgoal from its P_seq solution, in the order of §IV-F, as
+    ``config.paths`` says.
 
     The signature of :data:`planner.search.PathPlanner`. Never raises for planning failures:
     an infeasible result says which bound gave up and why.
     """
-    if options is None:
-        # P_full's phase NLPs are compiled where the construction NLPs are (if anywhere).
-        options = PathsConfig(full=FullConfig(compile_dir=config.nlp.compile_dir))
-    opt = options
+    opt = config.paths
     t0 = time.perf_counter()
     paths_problem = PathProblem(problem, seq, PathCache.of(problem))
-    full = solve_full(paths_problem, config, deadline, opt.full)
+    full = solve_full(paths_problem, config, deadline)
     records = [_record("full", full.paths, full.wall_time, full.cpu_time)]
     chosen: dict[int, tuple[PhasePath, str]] = {
         p.phase.k: (p, p.method) for p in full.paths if p.feasible
@@ -242,7 +221,7 @@ def plan_paths(
     while failed and not deadline.expired() and tree < opt.rrt_trees:
         tree += 1
         branch = "rrt"
-        rrt = solve_rrt(paths_problem, config, deadline, opt.rrt, only=failed)
+        rrt = solve_rrt(paths_problem, config, deadline, only=failed)
         records.append(_record("rrt", rrt.paths, rrt.wall_time, rrt.cpu_time))
         found = rrt.initial()
         failed = []
@@ -251,7 +230,6 @@ def plan_paths(
                 paths_problem,
                 config,
                 deadline,
-                opt.full,
                 only=sorted(found),
                 init=found,
                 steps=opt.full.smooth_steps,

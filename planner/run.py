@@ -1,8 +1,9 @@
 """The planner's entry point for scripts, the CLI and the service: parameters in, plan out.
 
 :class:`PlannerParams` is the edge format of a planning request (validated, documented, with a
-JSON Schema); :func:`plan_design` turns it into the engine's frozen configurations and runs the
-receding-horizon loop of :mod:`planner.horizon`.
+JSON Schema); :func:`configs` maps it onto the engine's one frozen configuration
+(:class:`planner.config.PlannerConfig`), and :func:`plan_design` runs the receding-horizon loop of
+:mod:`planner.horizon` with it.
 """
 
 from __future__ import annotations
@@ -14,16 +15,13 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, StrictBool
 
-from planner.bounds.stab import StabConfig
-from planner.bounds.wayin import WayInConfig
 from planner.config import PlannerConfig
 from planner.deadline import CancelToken, Deadline
 from planner.design import Design
 from planner.events import EventDict
-from planner.horizon import HorizonConfig, run_horizon
+from planner.horizon import run_horizon
 from planner.paths import plan_paths
 from planner.plan import Plan
-from planner.search import SearchConfig
 
 #: When this environment variable names a directory, the NLPs (P_pose, P_seq, P_full) are
 #: compiled to machine code there on first use (C, by the system's compiler; minutes per
@@ -77,27 +75,29 @@ class PlannerParams(BaseModel):
     )
 
 
-def configs(params: PlannerParams) -> tuple[PlannerConfig, SearchConfig, HorizonConfig]:
-    """The engine's configurations for a request."""
+def configs(params: PlannerParams) -> PlannerConfig:
+    """The engine's configuration for a request: the defaults with the request's choices."""
     base = PlannerConfig()
-    planner = replace(
+    search = base.search
+    return replace(
         base,
         pose=replace(base.pose, seed=params.seed),
         seq=replace(base.seq, seed=params.seed),
         nlp=replace(base.nlp, compile_dir=os.environ.get(NLP_CACHE_ENV) or None),
+        search=replace(
+            search,
+            stab=replace(search.stab, psi=params.stability, allow_support=params.allow_support),
+            max_candidates=params.max_candidates,
+            way_in=replace(search.way_in, enabled=params.look_ahead),
+        ),
+        horizon=replace(
+            base.horizon,
+            n_max=params.n_max,
+            t_subgoal=params.t_subgoal,
+            t_total=params.time_limit_s if params.time_limit_s is not None else float("inf"),
+            paths=params.paths,
+        ),
     )
-    search = SearchConfig(
-        stab=StabConfig(psi=params.stability, allow_support=params.allow_support),
-        max_candidates=params.max_candidates,
-        way_in=WayInConfig(enabled=params.look_ahead),
-    )
-    horizon = HorizonConfig(
-        n_max=params.n_max,
-        t_subgoal=params.t_subgoal,
-        t_total=params.time_limit_s if params.time_limit_s is not None else float("inf"),
-        paths=params.paths,
-    )
-    return planner, search, horizon
 
 
 def plan_design(
@@ -112,23 +112,14 @@ def plan_design(
     turning true. ``resume`` continues a partial plan exactly where it stood. ``on_event``
     gets the run's events as JSON objects (:mod:`planner.events`)."""
     p = params if isinstance(params, PlannerParams) else PlannerParams.model_validate(params or {})
-    planner, search, horizon = configs(p)
-    token = CancelToken()
-    if cancel is not None:
-        token = _PolledToken(cancel)
-    deadline = (
-        Deadline.after(horizon.t_total, token)
-        if horizon.t_total < float("inf")
-        else Deadline(float("inf"), token)
-    )
+    config = configs(p)
+    token = CancelToken() if cancel is None else _PolledToken(cancel)
     return run_horizon(
         design,
-        planner,
-        search,
-        horizon,
+        config,
         on_event=on_event,
         resume=resume,
-        deadline=deadline,
+        deadline=Deadline.never(token),
         paths=plan_paths if p.paths else None,
         parameters=p.model_dump(),
     )

@@ -27,9 +27,9 @@ from numpy.typing import NDArray
 from planner.bounds.base import BoundResult, BoundStatus
 from planner.bounds.pose import pose_bound
 from planner.bounds.seq import seq_bound
-from planner.bounds.stab import StabConfig, StabProblem, StabResult, stab_bound
-from planner.bounds.wayin import WayIn, WayInConfig, shut_in
-from planner.config import PlannerConfig
+from planner.bounds.stab import StabProblem, StabResult, stab_bound
+from planner.bounds.wayin import WayIn, shut_in
+from planner.config import PlannerConfig, SearchConfig
 from planner.deadline import Deadline
 from planner.design import Design
 from planner.logic import Domain, Skeleton, SymbolicState, expand
@@ -42,34 +42,6 @@ Array = NDArray[np.float64]
 #: A path planner for a skeleton whose switching configurations P_seq found: returns an
 #: object with ``status``, ``reason`` and the trajectories (see :mod:`planner.paths`).
 PathPlanner = Callable[[BoundProblem, BoundResult, PlannerConfig, Deadline], Any]
-
-
-@dataclass(frozen=True)
-class SearchConfig:
-    """How one subgoal is searched.
-
-    Attributes:
-        stab: the stability bound's settings.
-        min_candidates: expand at least this many orders before the ε rule may stop it.
-        max_candidates: |B'| ≤ this (the paper's 20).
-        epsilon: ε₀ of the ε rule, in units of ψ.
-        expansion_nodes: node budget of the breadth-first expansion.
-        max_attempts: orders tried on the geometric bounds before the subgoal fails.
-        path_restarts: when no path is found for an order's P_seq solution, P_seq solved this
-            many times more from a sampled mobile base (another handover and approach,
-            §IV-E's restarts one level up) and the paths tried again, before the next order.
-        way_in: the look-ahead that defers an order which would shut a nearby part in
-            (:mod:`planner.bounds.wayin`).
-    """
-
-    stab: StabConfig = field(default_factory=StabConfig)
-    min_candidates: int = 3
-    max_candidates: int = 20
-    epsilon: float = 0.5
-    expansion_nodes: int = 20_000
-    max_attempts: int = 4
-    path_restarts: int = 1
-    way_in: WayInConfig = field(default_factory=WayInConfig)
 
 
 @dataclass(frozen=True)
@@ -179,7 +151,6 @@ def solve_subgoal(
     start: Mapping[str, Array],
     n_h: int,
     config: PlannerConfig,
-    search: SearchConfig,
     deadline: Deadline,
     *,
     paths: PathPlanner | None = None,
@@ -199,6 +170,7 @@ def solve_subgoal(
     Orders that place an element of ``urgent`` first (the run went back to place it, see
     :func:`planner.backtrack.going_back`) are tried before all others, demoted or not, and
     without the look-ahead's deferral; when B' holds none, the order is scored on its own."""
+    search = config.search
     calls: list[BoundCall] = []
     found, stab_seconds, rejected = candidate_orders(
         ctx, placed, held, n_h, search, deadline, demoted

@@ -39,47 +39,11 @@ from planner.bounds.full import (
     joint_scale,
     to_bound_result,
 )
-from planner.config import PlannerConfig
+from planner.config import PlannerConfig, RrtConfig
 from planner.deadline import Deadline
 
 Array = NDArray[np.float64]
 log = logging.getLogger(__name__)
-
-
-@dataclass(frozen=True)
-class RrtConfig:
-    """P_RRT's budget and OMPL settings (lengths in scaled joint units ≈ metres)."""
-
-    phase_time: float = 10.0
-    """Budget (s) of RRT-Connect for one phase (eq. (4) is solved phase by phase)."""
-
-    t_max: float = 30.0
-    """Budget (s) of one call for all its phases."""
-
-    range: float = 1.5
-    """RRT-Connect's largest extension step."""
-
-    resolution: float = 0.05
-    """OMPL checks motions at states this far apart; the found path is then checked exactly
-    at ``check_step`` (and the smoothing solve keeps its clearance)."""
-
-    fine_resolution: float = 0.02
-    """When the exact check finds the path grazing something between OMPL's states, the
-    phase is planned again at this resolution in what is left of its budget (2.5 times the
-    checks per motion: not the first try; on the pavilion a path at 0.05 grazed a neighbour
-    by 5–10 mm, and its smoothing then failed)."""
-
-    simplify_time: float = 0.3
-    """Budget (s) of the greedy shortcuts (:func:`shortcut`): short, since the smoothing solve
-    of P_full does the smoothing (§IV-F); shortcuts only give it a straighter start. (OMPL's own
-    simplifier — random shortcuts, then B-spline smoothing — spent its whole budget in every
-    phase and more than half of P_RRT's time on the pavilion's first 50 elements.)"""
-
-    check_step: float = 0.02
-    """The exact check of the found path (see :class:`planner.bounds.full.PathChecker`)."""
-
-    seed: int = 0
-    """Seed of OMPL's generator (set once per process, before the first planner)."""
 
 
 @dataclass(frozen=True)
@@ -382,13 +346,12 @@ def solve_rrt(
     problem: PathProblem,
     config: PlannerConfig,
     deadline: Deadline,
-    opt: RrtConfig | None = None,
     *,
     only: Sequence[int] | None = None,
 ) -> RrtSolution:
-    """P_RRT phase by phase (``only`` the phase numbers k given; default all)."""
-    opt = opt or RrtConfig()
-    del config  # P_RRT has no setting in the shared configuration yet
+    """P_RRT phase by phase, as ``config.paths.rrt`` says (``only`` the phase numbers k
+    given; default all)."""
+    opt = config.paths.rrt
     t0, c0 = time.perf_counter(), time.process_time()
     end = time.monotonic() + opt.t_max
 
@@ -417,7 +380,6 @@ def rrt_bound(
     problem: PathProblem,
     config: PlannerConfig,
     deadline: Deadline,
-    opt: RrtConfig | None = None,
 ) -> BoundResult:
     """P_RRT of every phase of a subgoal; never raises for planning failures.
 
@@ -427,6 +389,6 @@ def rrt_bound(
         return BoundResult(
             "rrt", BoundStatus.TIMEOUT, "P_RRT: the deadline passed before it started"
         )
-    sol = solve_rrt(problem, config, deadline, opt)
+    sol = solve_rrt(problem, config, deadline)
     as_full = FullSolution(sol.paths, sol.wall_time, sol.cpu_time)
     return to_bound_result("RRT", problem, as_full)

@@ -19,14 +19,12 @@ from __future__ import annotations
 import time
 from collections.abc import Collection
 from dataclasses import dataclass
-from typing import Literal
 
 from planner.bounds.base import BoundStatus
+from planner.config import StabConfig
 from planner.deadline import Deadline
 from planner.design import Design
 from planner.stability import StaticsModel, floating_candidates, psi_neighbors
-
-PsiKind = Literal["neighbors", "statics"]
 
 #: Rank of a sequence that needs temporary support: behind every sequence that stands.
 UNSUPPORTED_PENALTY = 1e6
@@ -49,27 +47,6 @@ class StabProblem:
     order: tuple[str, ...]
     held: frozenset[str] = frozenset()
     model: StaticsModel | None = None
-
-
-@dataclass(frozen=True)
-class StabConfig:
-    """How P_stab scores and filters.
-
-    Attributes:
-        psi: which stability function (§V-D.3).
-        allow_support: with ``statics``, keep unstable sequences as a last resort, flagged as
-            needing temporary support (dry vaults are built on falsework), instead of failing.
-        threshold: with ``statics``, a stable state whose ψ exceeds this is inadmissible
-            (inf: only stability counts).
-        check_statics: with ``neighbors``, still require every partial state to stand by the
-            equilibrium analysis (the necessary condition), while ranking by ψ_neighbors. The
-            paper's ψ_neighbors alone lets a block overhang on one neighbour.
-    """
-
-    psi: PsiKind = "neighbors"
-    allow_support: bool = True
-    threshold: float = float("inf")
-    check_statics: bool = True
 
 
 @dataclass(frozen=True)

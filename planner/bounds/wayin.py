@@ -51,44 +51,13 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from planner.config import WayInConfig
 from planner.deadline import Deadline
 from planner.design import Design
 from planner.meshes import ElementMeshes
 from planner.scene import Scene
 
 Array = NDArray[np.float64]
-
-
-@dataclass(frozen=True)
-class WayInConfig:
-    """The way-in test.
-
-    Attributes:
-        enabled: run the look-ahead at all.
-        directions: unit vectors tried, spread evenly over the sphere (a Fibonacci lattice).
-        distance: how far (m) the part must travel clear: beyond its neighbours' thickness and
-            the gripper's reach past it, short of parts across the shell.
-        step: spacing (m) of the tested poses along a direction (twice the element tolerance).
-        narrow: a part with fewer free directions than this is as good as shut in: when its
-            motion then fails, the run goes back to before the placement that left it so
-            (:func:`planner.backtrack.going_back`). A part with a single free direction of 100
-            gets no place motion within the RRT's budget, one with seven or more does: 5 lies
-            between.
-        disassembly: also defer an order that leaves a nearby part stuck (:meth:`WayIn.stuck`:
-            no order of the rest gives it a wide way in), not only one that shuts it in at once.
-        seconds: budget (s) of the disassemblies of one order; past it, that order is looked
-            at one step ahead only, and the verdicts found so far serve the next. A run takes
-            the structure apart once before its first subgoal (about a minute on the pavilion);
-            after that an order's disassembly costs milliseconds to a second.
-    """
-
-    enabled: bool = True
-    directions: int = 100
-    distance: float = 0.3
-    step: float = 0.01
-    narrow: int = 5
-    disassembly: bool = True
-    seconds: float = 5.0
 
 
 def sphere_directions(n: int) -> Array:

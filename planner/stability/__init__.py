@@ -6,7 +6,6 @@ contacts, elastic joints with capacities for connected ones), plus where a state
 stand needs temporary support (:meth:`StaticsModel.needed_support`).
 """
 
-from planner.stability.config import StabilityConfig as StabilityConfig
 from planner.stability.interfaces import StaticsGeometry as StaticsGeometry
 from planner.stability.interfaces import statics_geometry as statics_geometry
 from planner.stability.model import State as State
@@ -21,7 +20,6 @@ from planner.stability.results import UnknownElementError as UnknownElementError
 
 __all__ = [
     "ContactForce",
-    "StabilityConfig",
     "StabilityResult",
     "State",
     "StaticsGeometry",

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.stability.config import StabilityConfig
+from planner.config import StabilityConfig
 from planner.stability.equilibrium import Array, Block, make_block, wrench_entries
 from planner.stability.interfaces import StaticsGeometry
 

@@ -25,10 +25,10 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 from scipy.sparse.csgraph import connected_components
 
+from planner.config import StabilityConfig
 from planner.deadline import Deadline
 from planner.design import Design
 from planner.stability import connected as conn_mod
-from planner.stability.config import StabilityConfig
 from planner.stability.elastic import ElasticSystem
 from planner.stability.equilibrium import (
     Array,

@@ -11,31 +11,24 @@ from helpers import box
 from planner import Design, load_design
 from planner.backtrack import going_back, pose_probe, urgent
 from planner.bounds.base import BoundStatus
-from planner.bounds.stab import StabConfig
-from planner.bounds.wayin import WayIn, WayInConfig
-from planner.config import PlannerConfig
+from planner.bounds.wayin import WayIn
+from planner.config import HorizonConfig, PlannerConfig, SearchConfig, StabConfig, WayInConfig
 from planner.deadline import CancelToken, Deadline
-from planner.horizon import HorizonConfig, run_horizon
+from planner.horizon import run_horizon
 from planner.logic import domain_of
 from planner.nlp.workspace import Workspace
 from planner.plan import Backtrack, BoundTiming, Plan, PlanStep
 from planner.robots import load_fleet
 from planner.scene import Scene
-from planner.search import (
-    SearchConfig,
-    SearchContext,
-    SubgoalResult,
-    _urgent_orders,
-    candidate_orders,
-)
+from planner.search import SearchContext, SubgoalResult, _urgent_orders, candidate_orders
 from tests.planner.conftest import WALLS
 
-HORIZON = HorizonConfig(paths=False, t_subgoal=40.0)
+CONFIG = PlannerConfig(horizon=HorizonConfig(paths=False, t_subgoal=40.0))
 
 
 def test_plans_every_element_in_a_standing_order(tower: Design) -> None:
     events: list[dict] = []
-    plan = run_horizon(tower, PlannerConfig(), SearchConfig(), HORIZON, on_event=events.append)
+    plan = run_horizon(tower, CONFIG, on_event=events.append)
     assert plan.status == "complete", plan.summary.failures
     order = [s.element for s in plan.steps]
     assert sorted(order) == ["a", "b", "c", "d"]
@@ -54,12 +47,12 @@ def test_plans_every_element_in_a_standing_order(tower: Design) -> None:
 
 
 def test_resume_continues_exactly(tower: Design) -> None:
-    full = run_horizon(tower, PlannerConfig(), SearchConfig(), HORIZON)
+    full = run_horizon(tower, CONFIG)
     partial = full.model_copy(update={"steps": full.steps[:2], "status": "partial"})
     partial = partial.model_copy(
         update={"summary": full.summary.model_copy(update={"horizon": full.summary.horizon[:2]})}
     )
-    resumed = run_horizon(tower, PlannerConfig(), SearchConfig(), HORIZON, resume=partial)
+    resumed = run_horizon(tower, CONFIG, resume=partial)
     assert [s.element for s in resumed.steps] == [s.element for s in full.steps]
     for a, b in zip(resumed.steps[2:], full.steps[2:], strict=True):
         assert a.trajectories == b.trajectories  # same seeds, same start: the same solution
@@ -74,9 +67,7 @@ def test_cancel_stops_the_run(tower: Design) -> None:
 
     plan = run_horizon(
         tower,
-        PlannerConfig(),
-        SearchConfig(),
-        HORIZON,
+        CONFIG,
         on_event=on_event,
         deadline=Deadline.never(token),
     )
@@ -85,8 +76,8 @@ def test_cancel_stops_the_run(tower: Design) -> None:
 
 def test_a_run_whose_subgoals_run_out_of_time_says_so(tower: Design) -> None:
     events: list[dict] = []
-    hurried = replace(HORIZON, t_subgoal=1e-9)  # out of time before P_stab
-    plan = run_horizon(tower, PlannerConfig(), SearchConfig(), hurried, on_event=events.append)
+    hurried = replace(CONFIG, horizon=replace(CONFIG.horizon, t_subgoal=1e-9))  # before P_stab
+    plan = run_horizon(tower, hurried, on_event=events.append)
     assert plan.status == "failed" and not plan.steps
     # Tried three times, not set aside as unstable; every part told why.
     failed = [e for e in events if e["type"] == "subgoal_failed"]
@@ -114,9 +105,7 @@ def test_an_element_out_of_reach_is_diagnosed(tmp_path: Path) -> None:
     }
     (tmp_path / "design.json").write_text(json.dumps(doc))
     design = load_design(tmp_path)
-    plan = run_horizon(
-        design, PlannerConfig(), SearchConfig(), HorizonConfig(paths=False, t_subgoal=15)
-    )
+    plan = run_horizon(design, PlannerConfig(horizon=HorizonConfig(paths=False, t_subgoal=15)))
     assert plan.status == "failed" and not plan.steps
     reasons = {f.element: f for f in plan.summary.failures}
     assert set(reasons) == {"a", "b"}
@@ -129,13 +118,13 @@ def test_checkpoint_file_resumes_like_the_plan(tower: Design, tmp_path: Path) ->
 
     ckpt = tmp_path / "run.ckpt"
     writer = CheckpointWriter(ckpt, tower.name, tower.content_hash, {})
-    full = run_horizon(tower, PlannerConfig(), SearchConfig(), HORIZON, on_event=writer)
+    full = run_horizon(tower, CONFIG, on_event=writer)
     lines = ckpt.read_text().splitlines()
     # a crash while writing the third subgoal: keep two, tear the third line
     ckpt.write_text("\n".join(lines[:3]) + "\n" + lines[3][: len(lines[3]) // 2])
     partial = partial_plan(read_events(ckpt))
     assert [s.element for s in partial.steps] == [s.element for s in full.steps[:2]]
-    resumed = run_horizon(tower, PlannerConfig(), SearchConfig(), HORIZON, resume=partial)
+    resumed = run_horizon(tower, CONFIG, resume=partial)
 
     def same(step: object) -> dict:  # everything but the wall-clock timings
         return step.model_dump(exclude={"timings"})  # type: ignore[attr-defined]
@@ -371,8 +360,8 @@ def test_a_budget_running_out_in_p_stab_lowers_the_horizon_before_the_run_stops(
     tower: Design,
 ) -> None:
     events: list[dict] = []
-    hurried = replace(HORIZON, t_subgoal=1e-9, n_max=3)
-    plan = run_horizon(tower, PlannerConfig(), SearchConfig(), hurried, on_event=events.append)
+    hurried = replace(CONFIG, horizon=replace(CONFIG.horizon, t_subgoal=1e-9, n_max=3))
+    plan = run_horizon(tower, hurried, on_event=events.append)
     drops = [e["n_h"] for e in events if e["type"] == "horizon"]
     assert drops[:2] == [2, 1]  # n_h 3 → 2 → 1, then the three tries at n_h = 1
     failed = [e for e in events if e["type"] == "subgoal_failed"]

@@ -1,4 +1,4 @@
-"""The engine's entry point: request parameters validated, turned into the bounds' configs."""
+"""The engine's entry point: request parameters validated, mapped onto the one configuration."""
 
 from __future__ import annotations
 
@@ -16,9 +16,10 @@ from planner.run import NLP_CACHE_ENV, PlannerParams, configs
 
 
 def test_parameters_map_onto_the_bounds_configurations() -> None:
-    planner, search, horizon = configs(
+    planner = configs(
         PlannerParams(stability="statics", n_max=3, seed=7, t_subgoal=20, time_limit_s=600)
     )
+    search, horizon = planner.search, planner.horizon
     assert planner.pose.seed == planner.seq.seed == 7
     assert search.stab.psi == "statics"
     assert (horizon.n_max, horizon.t_subgoal, horizon.t_total) == (3, 20, 600)
@@ -36,9 +37,9 @@ def test_the_nlp_cache_directory_comes_from_the_environment(
     monkeypatch: pytest.MonkeyPatch, tmp_path: Path
 ) -> None:
     monkeypatch.delenv(NLP_CACHE_ENV, raising=False)
-    assert configs(PlannerParams())[0].nlp.compile_dir is None  # CasADi's VM by default
+    assert configs(PlannerParams()).nlp.compile_dir is None  # CasADi's VM by default
     monkeypatch.setenv(NLP_CACHE_ENV, str(tmp_path))
-    assert configs(PlannerParams())[0].nlp.compile_dir == str(tmp_path)
+    assert configs(PlannerParams()).nlp.compile_dir == str(tmp_path)
 
 
 @pytest.mark.parametrize("paths", [True, False])

@@ -8,13 +8,13 @@ import pytest
 
 from planner import Design
 from planner.bounds.base import BoundStatus
-from planner.config import PlannerConfig
+from planner.config import PlannerConfig, SearchConfig
 from planner.deadline import Deadline
 from planner.horizon import DEMOTE_SUBGOALS, demoted
 from planner.logic import domain_of
 from planner.plan import BoundTiming, PlanStep
 from planner.problem import make_problem
-from planner.search import SearchConfig, SearchContext, solve_subgoal
+from planner.search import SearchContext, solve_subgoal
 
 
 def _first_tried(design: Design, demote: frozenset[str]) -> tuple[str, ...]:
@@ -27,7 +27,6 @@ def _first_tried(design: Design, demote: frozenset[str]) -> tuple[str, ...]:
         problem.workspace.fleet.home(),
         1,
         PlannerConfig(),
-        SearchConfig(),
         Deadline.after(60),
         demoted=demote,
     )
@@ -102,8 +101,7 @@ def test_a_part_whose_handover_admits_no_path_gets_another_p_seq_solution(tower:
             frozenset(),
             problem.workspace.fleet.home(),
             1,
-            PlannerConfig(),
-            SearchConfig(path_restarts=restarts),
+            PlannerConfig(search=SearchConfig(path_restarts=restarts)),
             Deadline.after(300),
             paths=gated,
         )

@@ -9,7 +9,8 @@ every phase is a path between two fixed configurations (eq. (4)) and an NLP of i
 
 The modules, in the order they build on each other:
 
-* :mod:`~planner.bounds.full.config` — :class:`FullConfig` and the named constants;
+* :mod:`~planner.bounds.full.constants` — the named constants (the options are
+  :class:`planner.config.FullConfig`);
 * :mod:`~planner.bounds.full.phases` — the phases of a skeleton (:func:`phases_of`);
 * :mod:`~planner.bounds.full.distances` — the coal adapter (nearest points, clearance bound);
 * :mod:`~planner.bounds.full.check` — the exact check of a path (:class:`PathChecker`);
@@ -29,11 +30,10 @@ from planner.bounds.full.api import to_bound_result as to_bound_result
 from planner.bounds.full.cache import PathCache as PathCache
 from planner.bounds.full.check import PathChecker as PathChecker
 from planner.bounds.full.check import PathHit as PathHit
-from planner.bounds.full.config import CLEARANCE_HORIZON as CLEARANCE_HORIZON
-from planner.bounds.full.config import MOTION_CHUNK as MOTION_CHUNK
-from planner.bounds.full.config import NEAR_FEASIBLE as NEAR_FEASIBLE
-from planner.bounds.full.config import STAGNATION as STAGNATION
-from planner.bounds.full.config import FullConfig as FullConfig
+from planner.bounds.full.constants import CLEARANCE_HORIZON as CLEARANCE_HORIZON
+from planner.bounds.full.constants import MOTION_CHUNK as MOTION_CHUNK
+from planner.bounds.full.constants import NEAR_FEASIBLE as NEAR_FEASIBLE
+from planner.bounds.full.constants import STAGNATION as STAGNATION
 from planner.bounds.full.guess import joint_scale as joint_scale
 from planner.bounds.full.guess import resample as resample
 from planner.bounds.full.guess import resample_legs as resample_legs
@@ -54,7 +54,6 @@ __all__ = [
     "MOVING",
     "NEAR_FEASIBLE",
     "STAGNATION",
-    "FullConfig",
     "FullSolution",
     "PathCache",
     "PathChecker",

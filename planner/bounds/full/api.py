@@ -19,7 +19,6 @@ from numpy.typing import NDArray
 
 from planner.bounds.base import BoundFailure, BoundResult, BoundStatus
 from planner.bounds.full.cache import PathCache
-from planner.bounds.full.config import FullConfig
 from planner.bounds.full.phases import Phase, phases_of
 from planner.bounds.full.solver import PhasePath, solve_phase
 from planner.config import PlannerConfig
@@ -79,15 +78,15 @@ def solve_full(
     problem: PathProblem,
     config: PlannerConfig,
     deadline: Deadline,
-    opt: FullConfig | None = None,
     *,
     only: Sequence[int] | None = None,
     init: Mapping[int, Mapping[str, Array]] | None = None,
     steps: int | None = None,
 ) -> FullSolution:
-    """P_full phase by phase: ``only`` the given phase numbers k (default all); ``init`` maps
-    k to an initial path (agent → (m, n_dof)) to start from instead of the straight line."""
-    opt = opt or FullConfig()
+    """P_full phase by phase, as ``config.paths.full`` says: ``only`` the given phase numbers k
+    (default all); ``init`` maps k to an initial path (agent → (m, n_dof)) to start from
+    instead of the straight line; ``steps`` waypoints per phase instead of its ``steps``."""
+    opt = config.paths.full
     t0, c0 = time.perf_counter(), time.process_time()
     budget = time.monotonic() + opt.t_max
 
@@ -103,7 +102,7 @@ def solve_full(
             status = BoundStatus.TIMEOUT if deadline.expired() else BoundStatus.INFEASIBLE
             out.append(PhasePath(phase, None, status, f"{phase.label}: no time left (t_max)"))
             continue
-        path = solve_phase(problem.bound, problem.cache, phase, config, opt, stop, start, steps)
+        path = solve_phase(problem.bound, problem.cache, phase, config, stop, start, steps)
         if path.status is BoundStatus.TIMEOUT and not deadline.expired():
             path = PhasePath(
                 phase,
@@ -131,7 +130,6 @@ def full_bound(
     problem: PathProblem,
     config: PlannerConfig,
     deadline: Deadline,
-    opt: FullConfig | None = None,
 ) -> BoundResult:
     """P_full of a subgoal from its P_seq solution; never raises for planning failures.
 
@@ -142,7 +140,7 @@ def full_bound(
         return BoundResult(
             "full", BoundStatus.TIMEOUT, "P_full: the deadline passed before it started"
         )
-    return to_bound_result("full", problem, solve_full(problem, config, deadline, opt))
+    return to_bound_result("full", problem, solve_full(problem, config, deadline))
 
 
 def to_bound_result(bound: str, problem: PathProblem, sol: FullSolution) -> BoundResult:

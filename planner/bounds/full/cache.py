@@ -16,10 +16,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.bounds.full.check import PathChecker
-from planner.bounds.full.config import FullConfig
 from planner.bounds.full.distances import _Distances
 from planner.bounds.full.nlp import PhaseNlp, PhaseShape, build_phase_nlp
 from planner.bounds.route import footprint
+from planner.config import FullConfig
 from planner.design import Design
 from planner.meshes import ElementMeshes
 from planner.problem import BoundProblem
@@ -38,7 +38,7 @@ class PathCache:
 
     problem_workspace: Any
     meshes: ElementMeshes
-    _nlps: dict[tuple[PhaseShape, FullConfig], PhaseNlp] = field(default_factory=dict)
+    _nlps: dict[tuple[PhaseShape, FullConfig, str | None], PhaseNlp] = field(default_factory=dict)
     _checkers: dict[int, PathChecker] = field(default_factory=dict)
     _dist: _Distances | None = None
     _outlines: dict[tuple[str, float], Array | None] = field(default_factory=dict)
@@ -64,12 +64,15 @@ class PathCache:
         ws = problem.workspace
         return ws.memo(cls, lambda: cls(ws, ws.meshes))
 
-    def nlp(self, fleet: Fleet, shape: PhaseShape, opt: FullConfig) -> PhaseNlp:
-        """The compiled NLP of a phase shape (built on first use)."""
-        key = (shape, opt)
+    def nlp(
+        self, fleet: Fleet, shape: PhaseShape, opt: FullConfig, compile_dir: str | None
+    ) -> PhaseNlp:
+        """The NLP of a phase shape (built on first use; compiled in ``compile_dir``, see
+        :func:`build_phase_nlp`)."""
+        key = (shape, opt, compile_dir)
         if key not in self._nlps:
             t0 = time.perf_counter()
-            self._nlps[key] = build_phase_nlp(fleet, shape, opt)
+            self._nlps[key] = build_phase_nlp(fleet, shape, opt, compile_dir)
             log.info("built P_full phase NLP %s in %.2f s", shape.moving, time.perf_counter() - t0)
         return self._nlps[key]
 

@@ -20,7 +20,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.bounds.full.config import MOTION_CHUNK
+from planner.bounds.full.constants import MOTION_CHUNK
 from planner.bounds.full.distances import _Distances
 from planner.bounds.full.phases import Phase
 from planner.contact_rules import CONTACT_SLACK, contact_run, tool_distance

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.bounds.full.config import CLEARANCE_HORIZON
+from planner.bounds.full.constants import CLEARANCE_HORIZON
 from planner.bounds.full.phases import Phase
 from planner.meshes import (
     aabb,

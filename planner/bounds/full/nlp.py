@@ -37,7 +37,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.bounds.full.config import FullConfig
+from planner.config import FullConfig
 from planner.nlp import features as ft
 from planner.nlp.construction import CapsuleDef, robot_capsules
 from planner.nlp.komo import AgentVars, KomoBuilder, KomoNlp
@@ -130,8 +130,15 @@ def _halfspaces(
     kb.constrain(f"{name}/rows", ca.vertcat(*rows), curvature=curvature)
 
 
-def build_phase_nlp(fleet: Fleet, shape: PhaseShape, opt: FullConfig) -> PhaseNlp:
-    """Build the NLP of one phase shape with the KOMO builder (done once per shape)."""
+def build_phase_nlp(
+    fleet: Fleet, shape: PhaseShape, opt: FullConfig, compile_dir: str | None = None
+) -> PhaseNlp:
+    """Build the NLP of one phase shape with the KOMO builder (done once per shape).
+
+    A shape of ``opt.steps`` waypoints is compiled to machine code in ``compile_dir``
+    (:attr:`planner.config.NlpConfig.compile_dir`) when one is given; the smoothing solves'
+    longer shapes (``opt.smooth_steps``) run in CasADi's virtual machine, since compiling
+    takes minutes per shape and they are rarely needed."""
     crane, mobile = fleet.crane, fleet.mobile
     robots = {crane.name: crane, mobile.name: mobile}
     n = shape.steps
@@ -278,7 +285,7 @@ def build_phase_nlp(fleet: Fleet, shape: PhaseShape, opt: FullConfig) -> PhaseNl
             "print_level": 0,
             **dict(opt.ipopt_options),
         },
-        None if opt.compile_dir is None or n != opt.steps else Path(opt.compile_dir),
+        None if compile_dir is None or n != opt.steps else Path(compile_dir),
     )
     outs = [ca.vertcat(*[ca.vec(ca.vertcat(A, B)).T for A, B in ends[a]]) for a in names]
     outs.append(ca.vertcat(*[ca.horzcat(ca.vec(R).T, p.T) for R, p in poses]))

@@ -22,7 +22,6 @@ from numpy.typing import NDArray
 
 from planner.bounds.full.cache import PathCache
 from planner.bounds.full.check import PathHit
-from planner.bounds.full.config import FullConfig
 from planner.bounds.full.nlp import PhaseShape
 from planner.bounds.full.phases import Phase
 from planner.config import PlannerConfig
@@ -49,8 +48,8 @@ class _PhaseSolver:
         phase: Phase,
         steps: int,
         config: PlannerConfig,
-        opt: FullConfig,
     ) -> None:
+        opt = config.paths.full
         self.problem, self.phase, self.opt = problem, phase, opt
         fleet = problem.fleet
         self.fleet = fleet
@@ -68,7 +67,7 @@ class _PhaseSolver:
             opt.element_capsules,
             opt.robot_pairs,
         )
-        self.nlp = cache.nlp(fleet, self.shape, opt)
+        self.nlp = cache.nlp(fleet, self.shape, opt, config.nlp.compile_dir)
         self.checker = cache.checker(problem)
         hull = problem.scene.hulls[phase.element]
         self.e_verts = hull.vertices

@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 from planner.bounds.base import BoundStatus
 from planner.bounds.full.cache import PathCache
 from planner.bounds.full.check import PathHit
-from planner.bounds.full.config import NEAR_FEASIBLE, STAGNATION, FullConfig
+from planner.bounds.full.constants import NEAR_FEASIBLE, STAGNATION
 from planner.bounds.full.guess import _detour, joint_scale, resample, straight_path
 from planner.bounds.full.phases import Phase
 from planner.bounds.full.slots import _PhaseSolver
@@ -72,7 +72,6 @@ def solve_phase(
     cache: PathCache,
     phase: Phase,
     config: PlannerConfig,
-    opt: FullConfig,
     stop: Callable[[], bool],
     init: Mapping[str, Array] | None = None,
     steps: int | None = None,
@@ -80,9 +79,11 @@ def solve_phase(
     """P_full of one phase: the straight line if it is valid, else the NLP with refinements.
 
     ``init`` (agent → (m, n_dof), e.g. an RRT path) is resampled to the NLP's waypoints and
-    used as the initial guess instead of the straight line (§IV-F smoothing).
+    used as the initial guess instead of the straight line (§IV-F smoothing). ``steps``
+    waypoints instead of ``config.paths.full.steps``.
     """
     t0 = time.perf_counter()
+    opt = config.paths.full
     n = steps or opt.steps
     checker = cache.checker(problem)
     problem.scene.sync(phase.placed)
@@ -116,7 +117,7 @@ def solve_phase(
             Q = lifted  # a better start for the NLP than the line through the structure
     else:
         Q = resample(init, n, joint_scale(problem.fleet))
-    solver = _PhaseSolver(problem, cache, phase, n, config, opt)
+    solver = _PhaseSolver(problem, cache, phase, n, config)
     x = solver.pack(Q)
     forced: dict[tuple[int, str], set[tuple[str, str]]] = {}
     solves = iterations = 0

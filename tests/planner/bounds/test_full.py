@@ -12,7 +12,6 @@ from helpers import REPO
 from planner import load_design
 from planner.bounds import BoundStatus, seq_bound
 from planner.bounds.full import (
-    FullConfig,
     PathCache,
     PathProblem,
     full_bound,
@@ -21,7 +20,7 @@ from planner.bounds.full import (
     solve_full,
     straight_path,
 )
-from planner.config import PlannerConfig
+from planner.config import FullConfig, PlannerConfig
 from planner.deadline import Deadline
 from planner.design import Design
 from planner.problem import BoundProblem, make_problem
@@ -98,7 +97,7 @@ def test_where_the_straight_line_collides_the_nlp_finds_a_path(second: PathProbl
     config = PlannerConfig()
     cache: PathCache = second.cache
     checker = cache.checker(second.bound)
-    opt = FullConfig()
+    opt = config.paths.full
     blocked = []
     for p in second.phases:
         second.bound.scene.sync(p.placed)
@@ -109,7 +108,7 @@ def test_where_the_straight_line_collides_the_nlp_finds_a_path(second: PathProbl
             blocked.append(p)
     assert blocked, "the straight lines of this subgoal were expected to collide somewhere"
     phase = min(blocked, key=lambda p: len(p.moving))  # the smallest NLP to build
-    sol = solve_full(second, config, Deadline.never(), opt, only=[phase.k])
+    sol = solve_full(second, config, Deadline.never(), only=[phase.k])
     (path,) = sol.paths
     assert path.status is BoundStatus.FEASIBLE, path.reason
     assert path.method == "nlp" and path.solves >= 1 and path.iterations > 0

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import itertools
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -15,12 +16,12 @@ from helpers import box, obj_bytes
 
 from planner import load_design
 from planner.bounds import BoundStatus, seq_bound
-from planner.bounds.full import FullConfig, PathProblem, phases_of, solve_full
-from planner.bounds.rrt import RrtConfig, _ompl_connect, rrt_bound, shortcut, solve_rrt
-from planner.config import PlannerConfig
+from planner.bounds.full import PathProblem, phases_of, solve_full
+from planner.bounds.rrt import _ompl_connect, rrt_bound, shortcut, solve_rrt
+from planner.config import FullConfig, PathsConfig, PlannerConfig, RrtConfig
 from planner.deadline import Deadline
 from planner.design import Design
-from planner.paths import PathsConfig, make_plan, plan_paths, to_plan_steps
+from planner.paths import make_plan, plan_paths, to_plan_steps
 from planner.problem import BoundProblem, make_problem
 from planner.scene import State
 from planner.verify import verify_plan
@@ -151,7 +152,7 @@ def test_p_full_is_trapped_behind_the_wall_and_the_rrt_branch_finds_the_door(
     assert seq.configurations["mobile"][3][1] > -4.5 > seq.configurations["mobile"][0][1]
 
     options = PathsConfig(full=FullConfig(smooth_steps=10), rrt=RrtConfig(phase_time=90, t_max=90))
-    paths = plan_paths(problem, seq, config, Deadline.never(), options)
+    paths = plan_paths(problem, seq, replace(config, paths=options), Deadline.never())
     assert paths.feasible, paths.reason
     assert paths.branch == "rrt"
     full, rrt, smooth = paths.records
@@ -192,7 +193,8 @@ def test_rrt_bound_answers_for_every_phase(trapped: tuple[Design, BoundProblem])
     seq = seq_bound(problem, config, Deadline.never())
     pp = PathProblem(problem, seq)
     # The first phases are short: the crane picks and lifts in free space.
-    sol = solve_rrt(pp, config, Deadline.never(), RrtConfig(phase_time=20), only=[1, 2])
+    quick = replace(config, paths=PathsConfig(rrt=RrtConfig(phase_time=20)))
+    sol = solve_rrt(pp, quick, Deadline.never(), only=[1, 2])
     assert sol.feasible and sol.checks > 0
     for p in sol.paths:
         assert p.q is not None

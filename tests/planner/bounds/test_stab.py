@@ -8,7 +8,8 @@ from helpers import SHARED_DESIGNS
 
 from planner import Design, load_design
 from planner.bounds.base import BoundStatus
-from planner.bounds.stab import UNSUPPORTED_PENALTY, StabConfig, StabProblem, shoring, stab_bound
+from planner.bounds.stab import UNSUPPORTED_PENALTY, StabProblem, shoring, stab_bound
+from planner.config import StabConfig
 from planner.deadline import Deadline
 from planner.stability import StaticsModel
 

@@ -7,22 +7,15 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from planner.bounds.stab import StabConfig
-from planner.bounds.wayin import WayIn, WayInConfig, shut_in, sphere_directions
+from planner.bounds.wayin import WayIn, shut_in, sphere_directions
+from planner.config import SearchConfig, StabConfig, WayInConfig
 from planner.deadline import Deadline
 from planner.design import Design
 from planner.logic import domain_of
 from planner.nlp.workspace import Workspace
 from planner.robots import load_fleet
 from planner.scene import Scene
-from planner.search import (
-    BoundCall,
-    Candidate,
-    SearchConfig,
-    SearchContext,
-    _looking_ahead,
-    candidate_orders,
-)
+from planner.search import BoundCall, Candidate, SearchContext, _looking_ahead, candidate_orders
 from tests.planner.conftest import WALLS
 
 

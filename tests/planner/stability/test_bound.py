@@ -8,14 +8,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from planner.config import StabilityConfig
 from planner.deadline import Deadline
-from planner.stability import (
-    StabilityConfig,
-    StaticsModel,
-    UnknownElementError,
-    floating_candidates,
-    psi_neighbors,
-)
+from planner.stability import StaticsModel, UnknownElementError, floating_candidates, psi_neighbors
 
 
 @pytest.fixture(scope="module")

@@ -11,7 +11,8 @@ import pytest
 from helpers import SHARED_DESIGNS
 
 import planner
-from planner.stability import StabilityConfig, StaticsModel
+from planner.config import StabilityConfig
+from planner.stability import StaticsModel
 
 SHARED = SHARED_DESIGNS
 

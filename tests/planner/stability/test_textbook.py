@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from planner.stability import StabilityConfig, StaticsModel
+from planner.config import StabilityConfig
+from planner.stability import StaticsModel
 
 G = 9.81
 STONE = 2500.0  # kg/m³, planner.constants.MATERIAL_DENSITY["stone"]

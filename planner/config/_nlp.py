@@ -1,35 +1,8 @@
-"""The planner's configuration: one frozen, nested value passed to every bound (DESIGN.md).
-
-Each bound of the hierarchy (5) has its own sub-config; the stability bound's lives with it
-(:class:`planner.stability.config.StabilityConfig`). Lengths in metres, angles in radians,
-times in seconds.
-"""
+"""The KOMO-style NLPs of §III-B: P_pose, P_seq and P_full's phase NLPs are built with it."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Literal
-
-from planner import constants as K
-from planner.stability.config import StabilityConfig
-
-
-@dataclass(frozen=True)
-class SceneConfig:
-    """The collision world (:mod:`planner.scene`)."""
-
-    penetration_tolerance: float = 3e-3
-    """A robot shape may overlap another object by this much (m) before it counts as a
-    collision: coal's security margin is set to its negative, so touching is not colliding."""
-
-    element_tolerance: float = K.PENETRATION_TOLERANCE
-    """The same for an element against a placed element or the ground (m): elements resting on
-    their neighbours at a contact face touch, and the design loader accepts overlaps up to
-    this depth as touching."""
-
-    segment_resolution: float = 0.02
-    """Largest step (∞-norm of the joint change, m or rad) between two configurations checked
-    along a straight segment."""
+from dataclasses import dataclass
 
 
 @dataclass(frozen=True)
@@ -63,9 +36,9 @@ class NlpConfig:
     and ``lean_element_slots`` per carried element (a smaller NLP: fewer rows for IPOPT to
     carry), and again with the full counts above once coal finds a collision with a pair
     the lean NLP did not carry. 0 in either: always the full counts. Over the pavilion in
-    build order (``bench/bounds.py``), old and new code one after the other: P_seq 71 against
-    148 ms median, the same 375 parts feasible (292 rows instead of 443; 256 since the self
-    rows went, ``lean_self_rows``)."""
+    build order (``bench/bounds.py``), lean first against the full counts always, one after the
+    other: P_seq 71 against 148 ms median, the same 375 parts feasible (the lean NLP has 292
+    rows where the full one has 443; 256 without its self rows, ``lean_self_rows``)."""
 
     lean_element_slots: int = 2
     """See ``lean_obstacle_slots``. One slot grew to the full NLP in 147 of the pavilion's 376
@@ -170,8 +143,11 @@ class NlpConfig:
 
     compile_dir: str | None = None
     """Directory where the NLPs are compiled to machine code (C, by the system's compiler)
-    and cached by the hash of their code; None runs them in CasADi's virtual machine.
-    Compiling a P_seq problem takes minutes once; the compiled one solves faster."""
+    and cached by the hash of their code (:meth:`planner.nlp.komo.KomoBuilder.build`); None
+    runs them in CasADi's virtual machine. It serves P_pose, P_seq and P_full's phase NLPs of
+    :attr:`FullConfig.steps` waypoints alike; the rarely needed smoothing NLPs
+    (:attr:`FullConfig.smooth_steps`) always run in the virtual machine, since compiling takes
+    minutes per NLP shape (once per machine)."""
 
     ipopt_print_level: int = 0
     """IPOPT's print level (0: silent; 5: one line per iteration, for debugging)."""
@@ -208,59 +184,3 @@ class NlpConfig:
     ipopt_options: tuple[tuple[str, str | float | int], ...] = ()
     """Further IPOPT options as (name, value) pairs, applied last (over the ones above):
     what ``bench/seq_options.py`` compares side by side."""
-
-
-@dataclass(frozen=True)
-class RestartConfig:
-    """Stochastic restarts of one bound (§IV-E, §V-D.4) under a time budget t_max."""
-
-    t_max: float = 5.0
-    """Budget for all attempts, in seconds of this process's CPU (not wall-clock, so the
-    answer does not depend on what else runs on the machine); a bound with no solution by
-    then is infeasible."""
-
-    max_attempts: int = 200
-    """Upper bound on attempts even within t_max."""
-
-    sample_region: Literal["ring", "square"] = "ring"
-    """Where the mobile robot's base translation is sampled, uniformly (§V-D.4; the crane is
-    not randomised): ``ring`` — the annulus around the target at the horizontal distances the
-    robot's tool reaches from its base (:func:`planner.bounds.restarts.tool_ring`), positions
-    whose chassis would stand on a placed element or keep-out zone drawn again; ``square`` —
-    the square of half width ``sample_half_width`` around the target, as in the paper."""
-
-    sample_half_width: float = 3.0
-    """Half width (m) of the ``square`` sample region."""
-
-    base_radius: float | None = None
-    """Radius (m) of the mobile robot's chassis on the floor, for the ``ring``'s redraws; None:
-    from the robot's shapes (:func:`planner.bounds.restarts.chassis_radius`; 0.78 m for the
-    default fleet's 1.2 × 1.0 m chassis)."""
-
-    seed: int = 0
-    """Seed of the restart sampler (a bound with the same inputs gives the same answer)."""
-
-    sample_first: bool = False
-    """Sample the mobile robot's base from the first attempt on, instead of starting from the
-    hint: another solution than the hinted one (a path restart, when the hinted handover
-    admits no path)."""
-
-
-@dataclass(frozen=True)
-class PlannerConfig:
-    """Everything the planner can be told, passed as one value."""
-
-    scene: SceneConfig = field(default_factory=SceneConfig)
-    """The collision world."""
-
-    nlp: NlpConfig = field(default_factory=NlpConfig)
-    """The NLP builder shared by P_pose and P_seq."""
-
-    pose: RestartConfig = field(default_factory=lambda: RestartConfig(t_max=2.0))
-    """Restarts of P_pose (the final configuration)."""
-
-    seq: RestartConfig = field(default_factory=RestartConfig)
-    """Restarts of P_seq (the switching configurations)."""
-
-    stability: StabilityConfig = field(default_factory=StabilityConfig)
-    """The stability bound P_stab."""

@@ -1,19 +1,16 @@
-"""P_full's options and named constants (paper §III-B: n_t waypoints per phase; §IV-F).
-
-Owns :class:`FullConfig` — the discretisation, the phase NLP's slots and IPOPT options, the
-exact check's spacing — and the constants of the exact check and of the solver, each with the
-reason for its value.
-"""
+"""The path bounds of §IV-F: P_full (§III-B, n_t waypoints per phase), P_RRT (§IV-D) and how
+:func:`planner.paths.plan_paths` combines them."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 
 @dataclass(frozen=True)
 class FullConfig:
-    """P_full's discretisation, NLP and exact check (lengths in m, times in s)."""
+    """P_full's discretisation, NLP and exact check (lengths in m, times in s); its phase NLPs
+    are compiled where the construction NLPs are (:attr:`NlpConfig.compile_dir`)."""
 
     steps: int = 10
     """n_t: waypoints per phase (the phase's end is the last)."""
@@ -69,13 +66,6 @@ class FullConfig:
     t_max: float = 30.0
     """Budget (s) of one call for all phases; a phase unsolved by then is infeasible."""
 
-    compile_dir: str | None = None
-    """Compile the phase NLPs of ``steps`` waypoints to machine code there (C, by the
-    system's compiler; cached by the hash of their code, see :meth:`planner.nlp.komo.
-    KomoBuilder.build`); None runs them in CasADi's virtual machine. Compiling takes minutes
-    per phase shape, so the rarely needed smoothing NLPs (``smooth_steps``) always run in the
-    virtual machine."""
-
     ipopt_options: tuple[tuple[str, Any], ...] = ()
     """Further IPOPT options (name, value), e.g. (("mu_strategy", "adaptive"),)."""
 
@@ -85,21 +75,55 @@ class FullConfig:
     :class:`planner.config.NlpConfig`'s field of the same name)."""
 
 
-#: Beyond this distance (m) from what moves, nothing is looked at by the clearance bound of
-#: the exact check: a state that far from everything lets it skip 25 cm of motion at once.
-CLEARANCE_HORIZON = 0.5
+@dataclass(frozen=True)
+class RrtConfig:
+    """P_RRT's budget and OMPL settings (lengths in scaled joint units ≈ metres)."""
 
-#: States of a motion the scene checks in one batch (:meth:`planner.bounds.full.check.
-#: PathChecker.valid_motion`): a motion that fails early is not checked to its end.
-MOTION_CHUNK = 10
+    phase_time: float = 10.0
+    """Budget (s) of RRT-Connect for one phase (eq. (4) is solved phase by phase)."""
 
-#: An iterate whose rows are violated by at most this much (m, or m² for the robot pairs) is
-#: judged by the exact check like a converged one: the rows are conservative stand-ins for
-#: the geometry, and IPOPT often stops at its time limit a fraction of a millimetre short
-#: when an element settles between its neighbours.
-NEAR_FEASIBLE = 1e-3
+    t_max: float = 30.0
+    """Budget (s) of one call for all its phases."""
 
-#: A refinement that leaves the exact check finding only pairs it found before, each at least
-#: this share of its depth then, stops the phase: the NLP carried them and could not clear
-#: them (its rows sample the geometry), so more solves only cost time before P_RRT.
-STAGNATION = 0.5
+    range: float = 1.5
+    """RRT-Connect's largest extension step."""
+
+    resolution: float = 0.05
+    """OMPL checks motions at states this far apart; the found path is then checked exactly
+    at ``check_step`` (and the smoothing solve keeps its clearance)."""
+
+    fine_resolution: float = 0.02
+    """When the exact check finds the path grazing something between OMPL's states, the
+    phase is planned again at this resolution in what is left of its budget (2.5 times the
+    checks per motion: not the first try; on the pavilion a path at 0.05 grazed a neighbour
+    by 5–10 mm, and its smoothing then failed)."""
+
+    simplify_time: float = 0.3
+    """Budget (s) of the greedy shortcuts (:func:`shortcut`): short, since the smoothing solve
+    of P_full does the smoothing (§IV-F); shortcuts only give it a straighter start. (OMPL's own
+    simplifier — random shortcuts, then B-spline smoothing — spent its whole budget in every
+    phase and more than half of P_RRT's time on the pavilion's first 50 elements.)"""
+
+    check_step: float = 0.02
+    """The exact check of the found path (see :class:`planner.bounds.full.PathChecker`)."""
+
+    seed: int = 0
+    """Seed of OMPL's generator (set once per process, before the first planner)."""
+
+
+@dataclass(frozen=True)
+class PathsConfig:
+    """The path bounds of §IV-F."""
+
+    full: FullConfig = field(default_factory=FullConfig)
+    """P_full and its smoothing solve."""
+
+    rrt: RrtConfig = field(default_factory=RrtConfig)
+    """P_RRT."""
+
+    rrt_trees: int = 2
+    """Trees RRT-Connect may grow for a phase whose found path grazes something (the exact
+    check's finer sampling) and whose smoothing then fails: each new tree is another random
+    path (OMPL's generator moves on). Phases where RRT-Connect found nothing in its budget
+    are not tried again. On the pavilion's first 50 parts the place of seg-125 failed so in
+    one run and not in another, by the generator's state alone."""

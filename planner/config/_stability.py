@@ -1,4 +1,5 @@
-"""Configuration of the static stability bound P_stab (paper §IV-C, §V-D.3)."""
+"""The statics behind ψ_statics and the stability bound P_stab (paper §IV-C, §V-D.3;
+:mod:`planner.stability`)."""
 
 from __future__ import annotations
 
