@@ -70,6 +70,24 @@ class Settings(BaseSettings):
         default="planner.run:plan_design",
         description="`module:function` the job child calls to plan (the engine's entry point).",
     )
+    nlp_cache: str | None = Field(
+        default=None,
+        description="Folder where a job compiles the NLPs (P_pose, P_seq, P_full) to machine "
+        "code on first use and loads them afterwards (`compile_dir` of the engine); unset: "
+        "CasADi's virtual machine, which is not slower on the measured machine.",
+    )
+    blas_threads: int | None = Field(
+        default=None,
+        ge=1,
+        description="Threads of the BLAS under IPOPT's MUMPS in a job; unset: the engine's "
+        "default (1), or OpenBLAS's own `OPENBLAS_NUM_THREADS` when that is set.",
+    )
+    openblas_num_threads: str | None = Field(
+        default=None,
+        validation_alias="OPENBLAS_NUM_THREADS",
+        description="OpenBLAS's own variable (no `MONTAGE_` prefix; OpenBLAS reads its value), "
+        "read only to leave it standing: a job whose `blas_threads` is unset then keeps it.",
+    )
     lease_seconds: float = Field(
         default=60.0, gt=0, description="A running job whose heartbeat is older is requeued."
     )
@@ -118,6 +136,13 @@ class Settings(BaseSettings):
         if self.heartbeat_seconds >= self.lease_seconds:
             raise ValueError("heartbeat_seconds must be shorter than lease_seconds")
         return self
+
+    @property
+    def job_blas_threads(self) -> int | None:
+        """The BLAS threads a job's process sets (None: OpenBLAS keeps its own count)."""
+        from planner.nlp.komo import blas_threads_for
+
+        return blas_threads_for(self.blas_threads, self.openblas_num_threads is not None)
 
     @property
     def url(self) -> str:

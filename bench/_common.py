@@ -50,6 +50,17 @@ def code_version(root: Path | None = None) -> str | None:
     return head + ("+changes" if dirty else "")
 
 
+def engine_environment() -> str | None:
+    """What ``montage plan`` takes from its environment (:mod:`planner.cli`), for a benchmark:
+    sets this process's BLAS threads (``MONTAGE_BLAS_THREADS``, ``OPENBLAS_NUM_THREADS``) and
+    returns the NLP cache directory ``MONTAGE_NLP_CACHE`` names (None: CasADi's VM)."""
+    from planner.cli import blas_threads, nlp_cache
+    from planner.nlp.komo import set_blas_threads
+
+    set_blas_threads(blas_threads())
+    return nlp_cache()
+
+
 def run(design: Design, params: dict[str, Any], *, verify: bool = False) -> tuple[Plan, dict]:
     """Plan a design and return the plan with its figures (wall and CPU time per element,
     Table III columns, and, with ``verify``, the replay's violations)."""
@@ -72,7 +83,12 @@ def run(design: Design, params: dict[str, Any], *, verify: bool = False) -> tupl
             marks["wall"], marks["cpu"] = now_wall, now_cpu
 
     t0, c0 = time.perf_counter(), time.process_time()
-    plan = plan_design(design, PlannerParams.model_validate(params), on_event=on_event)
+    plan = plan_design(
+        design,
+        PlannerParams.model_validate(params),
+        on_event=on_event,
+        compile_dir=engine_environment(),
+    )
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     solved = [s for s in per_subgoal if s["solved"] and s["placed"]]
     cpu_per_element = [s["cpu"] / s["placed"] for s in solved]

@@ -192,6 +192,10 @@ def main(argv: list[str] | None = None) -> int:
         '\'{"sample_region": "square"}\'',
     )
     args = parser.parse_args(argv)
+    from planner.cli import blas_threads
+    from planner.nlp.komo import set_blas_threads
+
+    set_blas_threads(blas_threads())  # as montage plan does; the NLP cache is --compile-dir
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
     if args.verbose:
         logging.getLogger("planner.bounds").setLevel(logging.DEBUG)

@@ -122,6 +122,10 @@ def main(argv: list[str] | None = None) -> int:
         default=Path(__file__).resolve().parent / "results" / "full_options.json",
     )
     args = ap.parse_args(argv)
+    from planner.cli import blas_threads
+    from planner.nlp.komo import set_blas_threads
+
+    set_blas_threads(blas_threads())  # as montage plan does; the NLP cache is --compile-dir
     if not args.compile_dir:
         ap.error("the variants re-use the compiled NLPs: give --compile-dir")
     t_run = time.perf_counter()

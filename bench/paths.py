@@ -173,6 +173,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--nlp", default="{}", help="NlpConfig fields (P_pose, P_seq) as JSON")
     parser.add_argument("--verbose", action="store_true")
     args = parser.parse_args(argv)
+    from planner.cli import blas_threads
+    from planner.nlp.komo import set_blas_threads
+
+    set_blas_threads(blas_threads())  # as montage plan does; the NLP cache is --compile-dir
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
     logging.getLogger("planner.formats").setLevel(logging.WARNING)
     if args.verbose:

@@ -24,7 +24,7 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
-from _common import RESULTS, code_version, machine, write
+from _common import RESULTS, code_version, engine_environment, machine, write
 
 import planner
 from planner import load_design
@@ -85,7 +85,12 @@ def main() -> int:
             state["cpu"] = time.process_time() - mark["c0"]
 
     out = plan_design(
-        design, plan.parameters, on_event=on_event, resume=start, cancel=lambda: "wall" in state
+        design,
+        plan.parameters,
+        on_event=on_event,
+        resume=start,
+        cancel=lambda: "wall" in state,
+        compile_dir=engine_environment(),
     )
     row = {
         "code": code_version(Path(planner.__file__).resolve().parents[1]),

@@ -58,6 +58,10 @@ def main() -> int:
     ap.add_argument("--limit", type=int, default=40)
     ap.add_argument("--compile-dir", default=str(Path.home() / ".cache" / "montage" / "nlp"))
     args = ap.parse_args()
+    from planner.cli import blas_threads
+    from planner.nlp.komo import set_blas_threads
+
+    set_blas_threads(blas_threads())  # as montage plan does; the NLP cache is --compile-dir
     solves: list[dict[str, Any]] = []
     original = komo.KomoNlp.solve
 

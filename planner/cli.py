@@ -1,6 +1,9 @@
 """The ``montage`` command line: validate designs, make samples, print schemas.
 
 Exit codes: 0 success, 1 the input is bad (the message says what and where), 2 usage error.
+
+An edge of the planner: the one module of ``planner/`` that reads environment variables
+(:func:`nlp_cache`, :func:`blas_threads`); the engine is told their values.
 """
 
 from __future__ import annotations
@@ -11,11 +14,42 @@ import os
 import signal
 import sys
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 from planner.errors import DesignError
+
+#: When this environment variable names a directory, the NLPs (P_pose, P_seq, P_full) are
+#: compiled to machine code there on first use (C, by the system's compiler; minutes per
+#: NLP shape, once per machine) and loaded from there afterwards. Compiled solves are not
+#: reliably faster than CasADi's virtual machine (it depends on the machine and compiler;
+#: docs/performance.md, Compiled NLPs), and the first use costs minutes, so it is off unless
+#: set.
+NLP_CACHE_ENV = "MONTAGE_NLP_CACHE"
+
+#: Threads of the BLAS under IPOPT's MUMPS (:data:`planner.nlp.komo.BLAS_THREADS` unless set).
+BLAS_THREADS_ENV = "MONTAGE_BLAS_THREADS"
+
+#: OpenBLAS's own thread count: set by the user, and :data:`BLAS_THREADS_ENV` not, it stands.
+OPENBLAS_THREADS_ENV = "OPENBLAS_NUM_THREADS"
+
+
+def nlp_cache(environ: Mapping[str, str] | None = None) -> str | None:
+    """The directory :data:`NLP_CACHE_ENV` names in ``environ`` (default: this process's
+    environment), or None: where :func:`planner.run.plan_design` compiles the NLPs."""
+    env = os.environ if environ is None else environ
+    return env.get(NLP_CACHE_ENV) or None
+
+
+def blas_threads(environ: Mapping[str, str] | None = None) -> int | None:
+    """The BLAS threads ``environ`` (default: this process's environment) asks for, as
+    :func:`planner.nlp.komo.set_blas_threads` takes them (None: OpenBLAS's own count)."""
+    from planner.nlp.komo import blas_threads_for
+
+    env = os.environ if environ is None else environ
+    requested = env.get(BLAS_THREADS_ENV)
+    return blas_threads_for(int(requested) if requested else None, OPENBLAS_THREADS_ENV in env)
 
 
 def _progress_bar(enabled: bool) -> Callable[[str, int, int], None] | None:
@@ -182,6 +216,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         SetAside,
         SubgoalSolved,
     )
+    from planner.nlp.komo import set_blas_threads
     from planner.run import PlannerParams, plan_design
 
     try:
@@ -247,8 +282,16 @@ def cmd_plan(args: argparse.Namespace) -> int:
         for sig in (signal.SIGINT, signal.SIGTERM)
         if signal.getsignal(sig) is not signal.SIG_IGN  # started to ignore it (a script's &)
     }
+    set_blas_threads(blas_threads())
     try:
-        plan = plan_design(design, params, on_event=on_event, resume=resume, cancel=stop.is_set)
+        plan = plan_design(
+            design,
+            params,
+            on_event=on_event,
+            resume=resume,
+            cancel=stop.is_set,
+            compile_dir=nlp_cache(),
+        )
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)

@@ -3,12 +3,13 @@
 :class:`PlannerParams` is the edge format of a planning request (validated, documented, with a
 JSON Schema); :func:`configs` maps it onto the engine's one frozen configuration
 (:class:`planner.config.PlannerConfig`), and :func:`plan_design` runs the receding-horizon loop of
-:mod:`planner.horizon` with it.
+:mod:`planner.horizon` with it. What the host decides rather than the request (where the NLPs
+are compiled, the BLAS threads) comes in from the edges: the CLI and the service read it from
+their environment.
 """
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable
 from dataclasses import replace
 from typing import Annotated, Any, Literal
@@ -22,13 +23,6 @@ from planner.events import EventDict
 from planner.horizon import run_horizon
 from planner.paths import plan_paths
 from planner.plan import Plan
-
-#: When this environment variable names a directory, the NLPs (P_pose, P_seq, P_full) are
-#: compiled to machine code there on first use (C, by the system's compiler; minutes per
-#: NLP shape, once per machine) and loaded from there afterwards. Compiled solves are not
-#: reliably faster than CasADi's virtual machine (it depends on the machine and compiler;
-#: README, Performance), and the first use costs minutes, so it is off unless set.
-NLP_CACHE_ENV = "MONTAGE_NLP_CACHE"
 
 
 def _number_not_text(value: Any) -> Any:
@@ -75,15 +69,17 @@ class PlannerParams(BaseModel):
     )
 
 
-def configs(params: PlannerParams) -> PlannerConfig:
-    """The engine's configuration for a request: the defaults with the request's choices."""
+def configs(params: PlannerParams, *, compile_dir: str | None = None) -> PlannerConfig:
+    """The engine's configuration for a request: the defaults with the request's choices, and
+    the NLPs compiled in ``compile_dir`` (the host's choice, not the request's: see
+    :attr:`planner.config.NlpConfig.compile_dir`)."""
     base = PlannerConfig()
     search = base.search
     return replace(
         base,
         pose=replace(base.pose, seed=params.seed),
         seq=replace(base.seq, seed=params.seed),
-        nlp=replace(base.nlp, compile_dir=os.environ.get(NLP_CACHE_ENV) or None),
+        nlp=replace(base.nlp, compile_dir=compile_dir or None),
         search=replace(
             search,
             stab=replace(search.stab, psi=params.stability, allow_support=params.allow_support),
@@ -107,12 +103,15 @@ def plan_design(
     on_event: Callable[[EventDict], None] | None = None,
     resume: Plan | None = None,
     cancel: Callable[[], bool] | None = None,
+    compile_dir: str | None = None,
 ) -> Plan:
     """Plan a design; ``cancel`` is polled, and the run stops within about a second of it
     turning true. ``resume`` continues a partial plan exactly where it stood. ``on_event``
-    gets the run's events as JSON objects (:mod:`planner.events`)."""
+    gets the run's events as JSON objects (:mod:`planner.events`). ``compile_dir`` is where
+    the host compiles and caches the NLPs (:attr:`planner.config.NlpConfig.compile_dir`; the
+    CLI and the service take it from ``MONTAGE_NLP_CACHE``)."""
     p = params if isinstance(params, PlannerParams) else PlannerParams.model_validate(params or {})
-    config = configs(p)
+    config = configs(p, compile_dir=compile_dir)
     token = CancelToken() if cancel is None else _PolledToken(cancel)
     return run_horizon(
         design,

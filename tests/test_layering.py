@@ -183,3 +183,37 @@ def test_the_checks_name_the_module_that_breaks_the_layering(tmp_path: Path) -> 
     report = probe(tmp_path, sorted(found), ("http",))
     assert not report["errors"]
     assert report["chains"]["http"][:3] == ["layered.a", "layered.b", "xmlrpc.client"]
+
+
+#: The one module of planner/ that reads the environment: the command line, an edge (the
+#: service reads the same variables in backend/settings.py and passes them in).
+ENVIRONMENT_EDGE = "planner.cli"
+
+
+def environment_reads(tree: ast.AST) -> list[int]:
+    """Lines that read the process environment: ``os.environ``, ``os.getenv``, ``os.environb``,
+    or those names imported from ``os``."""
+    names = {"environ", "environb", "getenv", "getenvb"}
+    lines = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Attribute):
+            if node.attr in names and isinstance(node.value, ast.Name) and node.value.id == "os":
+                lines.append(node.lineno)
+        elif isinstance(node, ast.ImportFrom) and node.module == "os":
+            lines += [node.lineno for alias in node.names if alias.name in names]
+    return lines
+
+
+def test_the_planner_reads_no_environment_variables_outside_its_edge() -> None:
+    found = [
+        f"{path.relative_to(REPO)}:{line}"
+        for name, path in modules(REPO, "planner").items()
+        if name != ENVIRONMENT_EDGE
+        for line in environment_reads(ast.parse(path.read_text(), str(path)))
+    ]
+    assert not found, f"environment read inside planner/ (pass the value in): {found}"
+
+
+def test_the_environment_check_sees_the_ways_of_reading_it() -> None:
+    reads = "import os\nfrom os import getenv\na = os.environ['A']\nb = os.getenv('B')\n"
+    assert sorted(environment_reads(ast.parse(reads))) == [2, 3, 4]

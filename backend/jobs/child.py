@@ -64,6 +64,7 @@ def _engine(spec: str) -> Callable[..., Any]:
 def run(spec: ChildSpec, channel: Channel) -> int:
     """Load the design, call the engine, report; returns the exit code."""
     import planner
+    from planner.nlp.komo import set_blas_threads
     from planner.plan import Plan
 
     try:
@@ -84,6 +85,8 @@ def run(spec: ChildSpec, channel: Channel) -> int:
         return 2
     resume = Plan.from_json(Path(spec.resume).read_bytes()) if spec.resume else None
     cancel_file = Path(spec.cancel_file)
+    set_blas_threads(spec.blas_threads)
+    options = {"compile_dir": spec.compile_dir} if spec.compile_dir else {}
     try:
         plan = engine(
             design,
@@ -91,6 +94,7 @@ def run(spec: ChildSpec, channel: Channel) -> int:
             on_event=channel.send,
             resume=resume,
             cancel=cancel_file.exists,
+            **options,
         )
     except Exception as exc:
         channel.send(

@@ -31,3 +31,9 @@ class ChildSpec(BaseModel):
     resume: str | None
     result: str
     cancel_file: str
+    compile_dir: str | None = None
+    """Where the engine compiles the NLPs (``Settings.nlp_cache``); passed to the engine only
+    when set, so that an engine without the option still runs."""
+    blas_threads: int | None = None
+    """Threads of the BLAS under IPOPT's MUMPS, set before the engine runs (None: OpenBLAS
+    keeps its own count; ``Settings.job_blas_threads``)."""

@@ -158,6 +158,8 @@ class Supervisor:
             resume=None if resume_path is None else str(resume_path),
             result=str(folder / "plan.json"),
             cancel_file=str(folder / "cancel"),
+            compile_dir=self.settings.nlp_cache,
+            blas_threads=self.settings.job_blas_threads,
         )
         path = folder / "spec.json"
         path.write_text(spec.model_dump_json(), encoding="utf-8")

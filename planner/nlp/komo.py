@@ -32,21 +32,33 @@ log = logging.getLogger(__name__)
 
 #: Threads of the BLAS under IPOPT's linear solver (MUMPS). Its fronts are tens of rows: a
 #: second thread only adds the hand-off, and workers waiting for it spin (``sched_yield``),
-#: taking a core from the other jobs. ``MONTAGE_BLAS_THREADS`` overrides it.
+#: taking a core from the other jobs. The entry points let ``MONTAGE_BLAS_THREADS`` override
+#: it (:func:`blas_threads_for`).
 BLAS_THREADS = 1
 
 
-def set_blas_threads(n: int | None = None) -> int | None:
-    """Set the threads of CasADi's bundled OpenBLAS (the BLAS of its MUMPS), in this process.
+def blas_threads_for(requested: int | None, openblas_set: bool) -> int | None:
+    """The BLAS threads an entry point sets (:func:`set_blas_threads`) for what its host asked:
+    ``requested`` (``MONTAGE_BLAS_THREADS``) if given; else None — OpenBLAS keeps the count
+    it read from ``OPENBLAS_NUM_THREADS`` itself — when ``openblas_set`` (the user set that
+    variable); else :data:`BLAS_THREADS`."""
+    if requested is not None:
+        return requested
+    return None if openblas_set else BLAS_THREADS
 
-    ``n`` defaults to ``MONTAGE_BLAS_THREADS``, else :data:`BLAS_THREADS`; left alone when the
-    user set ``OPENBLAS_NUM_THREADS`` and ``n`` is not given. Returns the count set, or None
-    when the library is not there (another CasADi build) or it was left alone.
+
+def set_blas_threads(n: int | None) -> int | None:
+    """Set the threads of CasADi's bundled OpenBLAS (the BLAS of its MUMPS), in this process;
+    None leaves the count the library started with. Either way the first NLP of the process
+    no longer sets :data:`BLAS_THREADS` (it does when nothing called this before it).
+
+    Returns the count set, or None when the library is not there (another CasADi build) or it
+    was left alone.
     """
+    global _blas_set
+    _blas_set = True
     if n is None:
-        if "OPENBLAS_NUM_THREADS" in os.environ and "MONTAGE_BLAS_THREADS" not in os.environ:
-            return None
-        n = int(os.environ.get("MONTAGE_BLAS_THREADS", BLAS_THREADS))
+        return None
     import ctypes
 
     folder = Path(ca.__file__).parent
@@ -369,15 +381,15 @@ class KomoBuilder:
         )
 
 
+#: Whether this process chose its BLAS threads (:func:`set_blas_threads`): a process-wide
+#: setting of a C library, so a flag of the process, not of a builder.
 _blas_set = False
 
 
 def _blas_once() -> None:
-    """:func:`set_blas_threads` before the first NLP of the process."""
-    global _blas_set
+    """:data:`BLAS_THREADS` before the first NLP of a process that chose no count itself."""
     if not _blas_set:
-        _blas_set = True
-        log.debug("BLAS threads: %s", set_blas_threads())
+        log.debug("BLAS threads: %s", set_blas_threads(BLAS_THREADS))
 
 
 def _definition_key(name: str, x: Any, p: Any, f: Any, g: Any, opts: Mapping[str, Any]) -> str:

@@ -1,4 +1,5 @@
-"""The engine's entry point: request parameters validated, mapped onto the one configuration."""
+"""The engine's entry point: request parameters validated, mapped onto the one configuration;
+the host's choices (the NLP cache) read at the CLI's edge."""
 
 from __future__ import annotations
 
@@ -11,8 +12,9 @@ import pytest
 from helpers import REPO
 from pydantic import ValidationError
 
+from planner.cli import NLP_CACHE_ENV, nlp_cache
 from planner.design import Design
-from planner.run import NLP_CACHE_ENV, PlannerParams, configs
+from planner.run import PlannerParams, configs
 
 
 def test_parameters_map_onto_the_bounds_configurations() -> None:
@@ -37,9 +39,11 @@ def test_the_nlp_cache_directory_comes_from_the_environment(
     monkeypatch: pytest.MonkeyPatch, tmp_path: Path
 ) -> None:
     monkeypatch.delenv(NLP_CACHE_ENV, raising=False)
-    assert configs(PlannerParams()).nlp.compile_dir is None  # CasADi's VM by default
+    config = configs(PlannerParams(), compile_dir=nlp_cache())
+    assert config.nlp.compile_dir is None  # CasADi's VM by default
     monkeypatch.setenv(NLP_CACHE_ENV, str(tmp_path))
-    assert configs(PlannerParams()).nlp.compile_dir == str(tmp_path)
+    config = configs(PlannerParams(), compile_dir=nlp_cache())
+    assert config.nlp.compile_dir == str(tmp_path)
 
 
 @pytest.mark.parametrize("paths", [True, False])

@@ -102,6 +102,7 @@ def test_the_blas_under_mumps_runs_the_threads_it_is_given(monkeypatch) -> None:
 
     import casadi as ca
 
+    from planner.cli import blas_threads
     from planner.nlp.komo import BLAS_THREADS, set_blas_threads
 
     lib = ctypes.CDLL(str(Path(ca.__file__).parent / "libcasadi-tp-openblas.so.0"))
@@ -110,10 +111,10 @@ def test_the_blas_under_mumps_runs_the_threads_it_is_given(monkeypatch) -> None:
         assert lib.openblas_get_num_threads() == 2
         monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
         monkeypatch.delenv("MONTAGE_BLAS_THREADS", raising=False)
-        assert set_blas_threads() == BLAS_THREADS == 1
+        assert set_blas_threads(blas_threads()) == BLAS_THREADS == 1
         assert lib.openblas_get_num_threads() == 1
         monkeypatch.setenv("OPENBLAS_NUM_THREADS", "2")
-        assert set_blas_threads() is None  # the user's own setting stands
+        assert set_blas_threads(blas_threads()) is None  # the user's own setting stands
         assert lib.openblas_get_num_threads() == 1
     finally:
         set_blas_threads(BLAS_THREADS)
