@@ -68,7 +68,11 @@ ViolationKind = Literal[
 
 @dataclass(frozen=True)
 class VerifyConfig:
-    """Tolerances of the replay (metres, radians)."""
+    """Tolerances of the replay (metres, radians).
+
+    The replay's own, not a branch of :class:`planner.config.PlannerConfig`: it is a second
+    opinion on a plan, so it shares none of the planner's settings — a tolerance loosened for
+    the bounds must not loosen the check of what they produced."""
 
     max_step: float = 0.01
     """No point of a robot shape or held element moves more than this (m) between two checked

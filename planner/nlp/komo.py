@@ -49,8 +49,9 @@ def blas_threads_for(requested: int | None, openblas_set: bool) -> int | None:
 
 def set_blas_threads(n: int | None) -> int | None:
     """Set the threads of CasADi's bundled OpenBLAS (the BLAS of its MUMPS), in this process;
-    None leaves the count the library started with. Either way the first NLP of the process
-    no longer sets :data:`BLAS_THREADS` (it does when nothing called this before it).
+    None leaves the count the library started with. Either way the process has chosen: its
+    first NLP leaves the count alone (in a process that did not call this, it sets
+    :data:`BLAS_THREADS`).
 
     Returns the count set, or None when the library is not there (another CasADi build) or it
     was left alone.
