@@ -67,8 +67,9 @@ def _measure(src: Path, options: dict[str, Any], repeat: int) -> dict[str, Any]:
     }
 
 
-def dump(out: Path, repeat: int, only: list[str] | None) -> None:
-    """Measure every design (or those in ``only``) and write the results to ``out``."""
+def dump(out: Path, repeat: int, only: list[str] | None, code: str | None = None) -> None:
+    """Measure every design (or those in ``only``) and write the results to ``out``; ``code``
+    names the version measured where it is no git checkout (an exported tree)."""
     shared = _shared()
     sources: dict[str, tuple[Path, dict[str, Any]]] = {
         s: (ROOT / "samples" / f"{s}.zip", {}) for s in SAMPLES
@@ -88,16 +89,36 @@ def dump(out: Path, repeat: int, only: list[str] | None) -> None:
             results[name] = {"error": f"{type(exc).__name__}: {exc}"}
         r = results[name]
         print(name, r.get("error") or f"{len(r['pairs'])} contacts, {r['contacts_cpu_s']:.2f} s")
-    out.write_text(json.dumps(results, indent=1))
+    doc = {"code": code or _code(), "machine": _machine(), "designs": results}
+    out.write_text(json.dumps(doc, indent=1))
 
 
-def compare(before: Path, after: Path) -> None:
-    """Print, per design, the contact time of both dumps and the pairs that differ."""
-    a, b = json.loads(before.read_text()), json.loads(after.read_text())
-    for name in a.keys() & b.keys():
+def _code() -> str | None:
+    """The commit of the ``planner`` that is imported (which may be another checkout's)."""
+    from _common import code_version
+
+    import planner
+
+    return code_version(Path(planner.__file__).resolve().parents[1])
+
+
+def _machine() -> dict[str, Any]:
+    from _common import machine
+
+    return machine()
+
+
+def compare(before: Path, after: Path, write: bool = False) -> None:
+    """Print, per design, the contact time of both dumps and the pairs that differ; with
+    ``write``, also write them side by side to ``bench/results/contacts.json``."""
+    da, db = json.loads(before.read_text()), json.loads(after.read_text())
+    a, b = da["designs"], db["designs"]
+    rows: dict[str, Any] = {}
+    for name in sorted(a.keys() & b.keys()):
         ra, rb = a[name], b[name]
         if "error" in ra or "error" in rb:
             print(f"{name}: before {ra.get('error', 'ok')}; after {rb.get('error', 'ok')}")
+            rows[name] = {"before": ra.get("error", "ok"), "after": rb.get("error", "ok")}
             continue
         pa, pb = set(ra["pairs"]), set(rb["pairs"])
         area = max(
@@ -109,6 +130,33 @@ def compare(before: Path, after: Path) -> None:
             f"{'same' if ra['ground'] == rb['ground'] else 'DIFFERS'}; time "
             f"{ra['contacts_cpu_s']:.2f} -> {rb['contacts_cpu_s']:.2f} s CPU"
         )
+        rows[name] = {
+            "contacts": [len(pa), len(pb)],
+            "lost": sorted(pa - pb),
+            "new": sorted(pb - pa),
+            "area_m2": [
+                round(sum(v["area"] for v in ra["pairs"].values()), 3),
+                round(sum(v["area"] for v in rb["pairs"].values()), 3),
+            ],
+            "pairs_whose_area_changed": sum(
+                abs(ra["pairs"][k]["area"] - rb["pairs"][k]["area"]) > 1e-4 for k in pa & pb
+            ),
+            "ground_same": ra["ground"] == rb["ground"],
+            "contacts_cpu_s": [ra["contacts_cpu_s"], rb["contacts_cpu_s"]],
+        }
+    if write:
+        from _common import write as write_result
+
+        doc = {
+            "what": "contact detection, the same designs loaded by two versions (best of N, CPU)",
+            "command": "PYTHONPATH=OLD python bench/contacts.py --dump B.json --code REV (OLD: "
+            "git archive REV planner | tar -x -C OLD); python bench/contacts.py --dump A.json; "
+            "python bench/contacts.py --compare B.json A.json --write",
+            "before": {"code": da["code"], "machine": da["machine"]},
+            "after": {"code": db["code"], "machine": db["machine"]},
+            "designs": rows,
+        }
+        print(write_result("contacts", doc))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -118,11 +166,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--compare", type=Path, nargs=2)
     p.add_argument("--repeat", type=int, default=2)
     p.add_argument("--only", nargs="*")
+    p.add_argument("--code", help="with --dump: the version measured, for an exported tree")
+    p.add_argument("--write", action="store_true", help="with --compare: write the results file")
     args = p.parse_args(argv)
     if args.dump:
-        dump(args.dump, args.repeat, args.only)
+        dump(args.dump, args.repeat, args.only, args.code)
     if args.compare:
-        compare(*args.compare)
+        compare(*args.compare, write=args.write)
     return 0
 
 
