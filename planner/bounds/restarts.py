@@ -16,7 +16,8 @@ from __future__ import annotations
 import logging
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
+from dataclasses import replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -25,6 +26,7 @@ from planner.bounds.base import BoundFailure, BoundResult, BoundStatus
 from planner.bounds.detour import travel_extent
 from planner.config import PlannerConfig, RestartConfig
 from planner.deadline import Deadline
+from planner.design import Site
 from planner.logic import ELEMENT_ACTIONS
 from planner.nlp.construction import BoundKind
 from planner.nlp.guess import base_centre, base_joints
@@ -95,6 +97,15 @@ def construction_bound(
         report = attempt.run(sample, stop)
         n += 1
         iterations += report.iterations
+        if report.ok and report.q is not None and sampler.leaves_stock_blocked(report.q):
+            # Not a solution for the next subgoal: reject it and restart from a sampled base,
+            # which the sampler draws outside the stock area.
+            report = replace(
+                report,
+                ok=False,
+                reason="the mobile robot would be left standing in the stock area, where the "
+                "next element is delivered",
+            )
         if report.ok:
             return result(
                 BoundStatus.FEASIBLE,
@@ -144,6 +155,13 @@ def chassis_radius(robot: Robot, below: float) -> float:
     return travel_extent(robot, robot.home, floor + below)[1]
 
 
+def _stock_box(site: Site, ground_z: float) -> Array:
+    """(2, 3) the stock area's floor box, lo and hi (its top at the ground: it blocks)."""
+    cx, cy, _ = site.stock_center
+    sx, sy = site.stock_size
+    return np.array([[cx - sx / 2, cy - sy / 2, ground_z], [cx + sx / 2, cy + sy / 2, ground_z]])
+
+
 class BaseSampler:
     """The restart samples of the mobile robot's base translation for one bound call.
 
@@ -177,12 +195,19 @@ class BaseSampler:
 
     @property
     def blocked(self) -> Array:
-        """(k, 2, 2) floor boxes of the placed elements and keep-out zones that stand lower
-        than the chassis top (most bound calls draw no sample: built on the first)."""
+        """(k, 2, 2) floor boxes of the placed elements, the keep-out zones that stand lower
+        than the chassis top, and the stock area (most bound calls draw no sample: built on
+        the first).
+
+        The stock area is where the next element is delivered and where the crane's next
+        pick starts, while the mobile robot waits where this subgoal leaves it: a base left
+        there stands in that element's way, and no restart of the next subgoal can move it.
+        """
         if self._blocked is None:
             scene = self.problem.scene
             boxes = [scene.element_box(e) for e in sorted(self.problem.placed)]
             boxes += list(scene.keep_out_boxes.values())
+            boxes.append(_stock_box(self.problem.design.site, scene.ground_z))
             B = np.stack(boxes) if boxes else np.zeros((0, 2, 3))
             self._blocked = B[B[:, 0, 2] < scene.ground_z + self.CHASSIS_TOP][:, :, :2]
         return self._blocked
@@ -201,6 +226,15 @@ class BaseSampler:
             if not self._covered(xy):
                 break
         return xy
+
+    def leaves_stock_blocked(self, q: Mapping[str, Array]) -> bool:
+        """Does a solution (agent → (T + 1, n_dof)) leave the mobile robot's chassis over the
+        stock area at its last waypoint?"""
+        mobile = self.problem.fleet.mobile
+        xy = base_centre(mobile, np.asarray(q[mobile.name])[-1])
+        lo, hi = _stock_box(self.problem.design.site, self.problem.scene.ground_z)[:, :2]
+        gap = np.maximum(0.0, np.maximum(lo - xy, xy - hi))
+        return bool(np.hypot(gap[0], gap[1]) < self.radius)
 
     def _covered(self, xy: Array) -> bool:
         if not len(self.blocked):

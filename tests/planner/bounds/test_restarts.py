@@ -5,15 +5,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import box, bundle
 
+from planner import load_design
 from planner.bounds.restarts import BaseSampler, tool_ring
 from planner.config import RestartConfig
 from planner.design import Design
 from planner.nlp.workspace import Workspace
 from planner.problem import make_problem
+from planner.run import plan_design
 
 
 def test_the_tool_ring_bounds_the_reach_of_other_configurations(
@@ -75,3 +79,49 @@ def test_square_samples_fill_the_papers_square(stack: Design, stack_workspace: W
     assert np.all(np.abs(xy - target) <= 2.0)
     # the corners are sampled too: the square, not a disc
     assert np.any(np.all(np.abs(xy - target) > 1.5, axis=1))
+
+
+def _frame(tmp_path: Path) -> Design:
+    """An engineers' small test frame: two foundation blocks (declared supports), a post on
+    each and a lintel across; small enough that the mobile robot placing a post can stand on
+    the stock area beside it."""
+    meshes = {
+        "s1": box((0.5, 0.5, 0.3), (-0.6, 0, 0.15)),
+        "s2": box((0.5, 0.5, 0.3), (0.6, 0, 0.15)),
+        "p1": box((0.3, 0.3, 1.0), (-0.6, 0, 0.8)),
+        "p2": box((0.3, 0.3, 1.0), (0.6, 0, 0.8)),
+        "lintel": box((1.6, 0.3, 0.3), (0, 0, 1.45)),
+    }
+    elements = [
+        {"id": eid, "mesh": f"meshes/{eid}.obj", **({"support": True} if eid[0] == "s" else {})}
+        for eid in meshes
+    ]
+    path = tmp_path / "frame.zip"
+    path.write_bytes(bundle(meshes, elements, name="frame", material="stone"))
+    return load_design(path)
+
+
+def test_a_solution_that_leaves_the_mobile_robot_on_the_stock_area_is_refused(
+    tmp_path: Path,
+) -> None:
+    design = _frame(tmp_path)
+    problem = make_problem(design, ["p2"], ["s1", "s2"])
+    sampler = BaseSampler(problem, RestartConfig(), design.element("p2").com_world[:2])
+    mobile = problem.fleet.mobile
+    ix, iy = mobile.base_joints() or (0, 1)
+    q = {r.name: np.tile(r.home, (3, 1)) for r in problem.fleet.robots}
+    cx, cy, _ = design.site.stock_center
+    q[mobile.name][-1, [ix, iy]] = (cx, cy)
+    assert sampler.leaves_stock_blocked(q)
+    q[mobile.name][-1, [ix, iy]] = design.element("p2").com_world[:2] - (0.0, 2.5)
+    assert not sampler.leaves_stock_blocked(q)
+
+
+def test_the_frame_is_placed_whole(tmp_path: Path) -> None:
+    # Without the stock area kept free, the mobile robot placed s2 standing on it, the crane's
+    # next pick met its chassis (P_seq: clear_element at the pick) and p2 and the lintel were
+    # left unplaced after minutes of restarts.
+    design = _frame(tmp_path)
+    plan = plan_design(design, {"paths": False, "t_subgoal": 20})
+    assert [s.element for s in plan.steps][-1] == "lintel"
+    assert len(plan.steps) == 5
