@@ -1,6 +1,8 @@
 """The ``montage`` command line: validate designs, make samples, print schemas.
 
-Exit codes: 0 success, 1 the input is bad (the message says what and where), 2 usage error.
+Exit codes: 0 success, 1 the input is bad (the message says what and where), 2 usage error;
+``montage plan`` also: 3 the plan is partial (some parts not placed), 4 it failed (none
+placed), 5 it was cancelled (Ctrl-C) — see :data:`PLAN_EXIT_CODES`.
 
 An edge of the planner: the one module of ``planner/`` that reads environment variables
 (:func:`nlp_cache`, :func:`blas_threads`); the engine is told their values.
@@ -33,6 +35,22 @@ BLAS_THREADS_ENV = "MONTAGE_BLAS_THREADS"
 
 #: OpenBLAS's own thread count: set by the user, and :data:`BLAS_THREADS_ENV` not, it stands.
 OPENBLAS_THREADS_ENV = "OPENBLAS_NUM_THREADS"
+
+
+#: ``montage plan``'s exit code by outcome (:mod:`planner.outcome`): 0 only when every part
+#: is placed, so a script can tell a partial plan from a failed one.
+PLAN_EXIT_CODES = {
+    "complete": 0,
+    "complete_with_supports": 0,
+    "partial": 3,
+    "failed": 4,
+    "cancelled": 5,
+}
+
+PLAN_EPILOG = (
+    "exit codes: 0 complete (with or without temporary supports), 1 bad input, 2 usage "
+    "error, 3 partial (some parts not placed), 4 failed (no part placed), 5 cancelled"
+)
 
 
 def nlp_cache(environ: Mapping[str, str] | None = None) -> str | None:
@@ -297,17 +315,20 @@ def cmd_plan(args: argparse.Namespace) -> int:
             signal.signal(sig, handler)
     Path(args.output).write_text(plan.to_json())
     s = plan.summary
+    outcome = plan.outcome
     print(
-        f"{plan.status}: {s.parts_placed} of {s.parts_total} placed in {s.planning_seconds:.1f} s "
+        f"{outcome.words} in {s.planning_seconds:.1f} s "
         f"({s.subgoals} subgoals); construction {s.construction_seconds / 3600:.2f} h; "
         f"restarts {s.restarts_percent:.1f} %, RRT {s.rrt_percent:.1f} %"
     )
-    for f in s.failures:
-        print(f"not placed: {f.element} ({f.bound}): {f.reason}")
+    for told in s.diagnoses:
+        print(
+            f"not placed: {told['words']}\n  change: {told['remedy']}\n  detail: {told['detail']}"
+        )
     if s.needs_support:
         print(f"needs temporary support: {', '.join(s.needs_support)}")
     print(f"wrote {args.output}")
-    return 0 if plan.status == "complete" else 1
+    return PLAN_EXIT_CODES[outcome.kind]
 
 
 def cmd_verify(args: argparse.Namespace) -> int:
@@ -359,7 +380,9 @@ def add_commands(sub: Any) -> None:
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=cmd_validate)
 
-    p = sub.add_parser("plan", help="plan a design: order and motions of every element")
+    p = sub.add_parser(
+        "plan", help="plan a design: order and motions of every element", epilog=PLAN_EPILOG
+    )
     p.add_argument("design", help="a bundle, .glb/.gltf or .3dm file")
     p.add_argument("-o", "--output", required=True, help="the plan JSON to write")
     p.add_argument(

@@ -17,9 +17,10 @@ from __future__ import annotations
 from collections.abc import Collection, Iterable
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, computed_field, model_validator
 
 from planner.logic import ActionName
+from planner.outcome import Outcome as RunOutcome
 
 PLAN_FORMAT = "montage.plan/1"
 
@@ -29,6 +30,15 @@ Outcome = Literal["feasible", "infeasible", "timeout", "skipped"]
 
 class _Model(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _derived_out(cls, data: Any) -> Any:
+        # The computed fields (an outcome, a diagnosis) are written out but never read in:
+        # they are derived afresh, so a file's copy can never disagree with its plan.
+        if isinstance(data, dict) and cls.__pydantic_computed_fields__:
+            data = {k: v for k, v in data.items() if k not in cls.__pydantic_computed_fields__}
+        return data
 
 
 class ActionRecord(_Model):
@@ -108,6 +118,17 @@ class Failure(_Model):
     bound: Bound
     reason: str = Field(description="Out of reach, no stable order, no path within budget, …")
 
+    @computed_field(  # type: ignore[prop-decorator]
+        description="For people: words (what, which part, the physical cause), detail (the "
+        "solver's account) and remedy (what the user can change); planner.diagnosis."
+    )
+    @property
+    def diagnosis(self) -> dict[str, str]:
+        """The diagnosis of this failure (:func:`planner.diagnosis.diagnose`)."""
+        from planner.diagnosis import diagnose
+
+        return diagnose(self).as_dict()
+
 
 class Backtrack(_Model):
     """The run went back: the steps from ``keep`` on were undone, so that ``elements`` (each
@@ -142,6 +163,17 @@ class PlanSummary(_Model):
         default_factory=list, description="Where the run went back, and for which elements."
     )
 
+    @computed_field(  # type: ignore[prop-decorator]
+        description="The failures' diagnoses, parts failing for the same cause grouped "
+        "('28 parts: …'): elements, cause, words, detail, remedy."
+    )
+    @property
+    def diagnoses(self) -> list[dict[str, object]]:
+        """The failures' diagnoses, grouped (:func:`planner.diagnosis.group`)."""
+        from planner.diagnosis import diagnose, group
+
+        return [g.as_dict() for g in group(diagnose(f) for f in self.failures)]
+
 
 class Plan(_Model):
     """A construction plan (``montage.plan/1``)."""
@@ -155,7 +187,21 @@ class Plan(_Model):
     )
     steps: list[PlanStep] = Field(default_factory=list)
     summary: PlanSummary
-    status: Literal["complete", "partial", "failed", "cancelled"] = "complete"
+    status: Literal["complete", "partial", "failed", "cancelled"] = Field(
+        default="complete",
+        description="How the run ended (the engine's word); people read outcome instead.",
+    )
+
+    @computed_field(  # type: ignore[prop-decorator]
+        description="What happened, in the one vocabulary of planner.outcome: complete, "
+        "complete with temporary supports, partial (n of N placed), failed, cancelled."
+    )
+    @property
+    def outcome(self) -> RunOutcome:
+        """The plan's outcome (:func:`planner.outcome.plan_outcome`)."""
+        from planner.outcome import plan_outcome
+
+        return plan_outcome(self)
 
     def to_json(self) -> str:
         """The plan as JSON text."""

@@ -2,6 +2,9 @@
 
 The columns are those of the service's ``/api/jobs/{id}/plan/sequence.csv``, so a file
 exported by ``montage export --format csv`` and one downloaded from the API read the same.
+
+Steps and subgoals are numbered from 1, as people read them on every page and in the report;
+the plan file's ``order`` and ``subgoal`` are the same numbers from 0.
 """
 
 from __future__ import annotations
@@ -17,7 +20,7 @@ from planner.plan import PlanStep
 BOUNDS = ("stab", "wayin", "pose", "seq", "full", "rrt")
 
 CSV_COLUMNS = [
-    "order",
+    "step",
     "element",
     "subgoal",
     "agents",
@@ -39,9 +42,9 @@ def sequence_row(step: PlanStep) -> list[object]:
         seconds[t.bound] += t.seconds
     agents = sorted({a.agent for a in step.actions})
     return [
-        step.order,
+        step.order + 1,
         step.element,
-        step.subgoal,
+        step.subgoal + 1,
         " ".join(agents),
         round(step.duration, 6),
         "" if step.psi is None else step.psi,

@@ -3,33 +3,14 @@ parameters, the agents, Table III's row, the sequence table and the diagnoses in
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass, field
 from typing import Any
 
 from planner.design import Design
-from planner.plan import Failure, Plan, PlanStep
+from planner.diagnosis import diagnose, group
+from planner.outcome import plan_outcome
+from planner.plan import Plan, PlanStep
 from planner.robots.fleet import Fleet
-
-#: What each bound decides (paper §IV), for diagnoses in words.
-BOUND_WORDS = {
-    "stab": "no order was found in which it stands (P_stab)",
-    "pose": "no reachable final pose was found (P_pose)",
-    "seq": "no feasible pick, handover and place configurations were found (P_seq)",
-    "full": "no collision-free motion was found by the path optimiser (P_full)",
-    "rrt": "no collision-free motion was found by the sampling planner (P_RRT)",
-}
-
-#: The prefix of a bound's reason that names the bound and the part ("P_seq: placing element
-#: 'seg-001': …").
-_SAID = re.compile(r"^P_\w+: placing element '[^']*':\s*")
-
-#: A plan's status in a sentence ("The plan is …").
-STATUS_WORDS = {
-    "partial": "partial (the run is still going or stopped early)",
-    "failed": "incomplete: the run could not place every part",
-    "cancelled": "incomplete: the run was cancelled",
-}
 
 #: Documented meaning of each planner parameter (``planner.run.PlannerParams``).
 PARAMETER_WORDS = {
@@ -56,9 +37,9 @@ def duration_words(seconds: float) -> str:
 
 @dataclass(frozen=True)
 class SequenceRow:
-    """One line of the sequence table."""
+    """One line of the sequence table (step and subgoal numbered from 1)."""
 
-    order: int
+    step: int
     element: str
     subgoal: int
     actions: str
@@ -69,12 +50,15 @@ class SequenceRow:
 
 @dataclass(frozen=True)
 class Diagnosis:
-    """Parts that needed support or were not placed for the same reason, in words."""
+    """Parts that needed support or were not placed for the same reason, in words: the
+    sentence, the solver's detail beneath it, and what the user can change."""
 
     elements: tuple[str, ...]
     kind: str
     step: int | None
     words: str
+    detail: str = ""
+    remedy: str = ""
 
     @property
     def parts(self) -> str:
@@ -90,6 +74,7 @@ class Facts:
 
     title: str
     status: str
+    outcome: str
     summary: list[tuple[str, str]]
     parameters: list[tuple[str, str, str]]
     agents: list[tuple[str, str, str]]
@@ -150,9 +135,9 @@ def sequence_rows(plan: Plan) -> list[SequenceRow]:
     """The sequence table: step, part, agent actions, duration, ψ, flags."""
     return [
         SequenceRow(
-            order=s.order,
+            step=s.order + 1,
             element=s.element,
-            subgoal=s.subgoal,
+            subgoal=s.subgoal + 1,
             actions=_actions(s),
             duration=f"{s.duration:.1f} s",
             psi="–" if s.psi is None else f"{s.psi:.3g}",
@@ -165,17 +150,10 @@ def sequence_rows(plan: Plan) -> list[SequenceRow]:
 def _support_words(step: PlanStep) -> str:
     parts = ", ".join(step.support_parts) or step.element
     note = (step.support_note or "").strip().rstrip(".")
-    words = f"placed at step {step.order}, but does not stand on its own yet"
+    words = f"placed at step {step.order + 1}, but does not stand on its own yet"
     if note:
         words += f": {note}"
     return f"{words}. Hold or shore {parts} until the parts that lock it in are placed."
-
-
-def _failure_words(f: Failure) -> str:
-    what = BOUND_WORDS.get(f.bound, f"the bound {f.bound} failed")
-    # The part and the bound are said already; parts failing alike then share a diagnosis.
-    reason = _SAID.sub("", f.reason.strip()).rstrip(".")
-    return f"not placed: {what}. {reason[:1].upper() + reason[1:]}."
 
 
 def _times(n: int) -> str:
@@ -184,16 +162,20 @@ def _times(n: int) -> str:
 
 def diagnoses(plan: Plan) -> list[Diagnosis]:
     """The parts that needed temporary support, then the parts not placed, in words; parts
-    not placed for the very same reason share one diagnosis."""
+    not placed for the same cause share one diagnosis (:mod:`planner.diagnosis`)."""
     out = [
-        Diagnosis((s.element,), "needs support", s.order, _support_words(s))
+        Diagnosis(
+            (s.element,),
+            "needs support",
+            s.order + 1,
+            _support_words(s),
+            remedy="A temporary support (a prop or a robot holding it) until it is locked in.",
+        )
         for s in plan.steps
         if s.needs_support
     ]
-    groups: dict[str, list[str]] = {}
-    for f in plan.summary.failures:
-        groups.setdefault(_failure_words(f), []).append(f.element)
-    out += [Diagnosis(tuple(ids), "not placed", None, words) for words, ids in groups.items()]
+    groups = group(diagnose(f) for f in plan.summary.failures)
+    out += [Diagnosis(g.elements, "not placed", None, g.words, g.detail, g.remedy) for g in groups]
     return out
 
 
@@ -208,6 +190,7 @@ def facts(plan: Plan, design: Design, fleet: Fleet) -> Facts:
         ("Elements", f"{len(design.elements)}, {ds.get('supports', 0)} supports"),
         ("Mass", f"{design.total_mass / 1000:.2f} t"),
         ("Content hash", design.content_hash[:16]),
+        ("Outcome", plan_outcome(plan).words),
         ("Parts placed", f"{s.parts_placed} of {s.parts_total}"),
         ("Planning time", duration_words(s.planning_seconds)),
         (
@@ -243,14 +226,16 @@ def facts(plan: Plan, design: Design, fleet: Fleet) -> Facts:
     notes = []
     if plan.design_hash and design.content_hash and plan.design_hash != design.content_hash:
         notes.append("The design's content hash differs from the plan's: check the design file.")
-    if plan.status != "complete":
+    outcome = plan_outcome(plan)
+    if not outcome.success:
         notes.append(
-            f"The plan is {STATUS_WORDS.get(plan.status, plan.status)}: {s.parts_placed} of "
-            f"{s.parts_total} parts placed. See the diagnoses at the end."
+            f"The plan is {outcome.words}: {s.parts_total - outcome.placed} parts are not "
+            "placed. See the diagnoses at the end."
         )
     return Facts(
         title=design.name or plan.design_name,
-        status=plan.status,
+        status=outcome.kind,
+        outcome=outcome.words,
         summary=summary,
         parameters=parameters,
         agents=agents,

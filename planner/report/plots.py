@@ -149,13 +149,15 @@ def bound_plot(plan: Plan) -> str:
 def psi_plot(plan: Plan) -> str:
     """SVG: ψ of the partial structure after each step; steps needing support in red."""
     fig, (ax,) = _figure(1.9)
-    pts = [(s.order, s.psi) for s in plan.steps if s.psi is not None]
+    pts = [(s.order + 1, s.psi) for s in plan.steps if s.psi is not None]
     if not pts:
         _empty(ax, "no ψ recorded")
     else:
         x, y = np.array(pts, dtype=float).T
         ax.plot(x, y, color=INK, lw=1.0, marker="o", ms=2.0)
-        flagged = [(s.order, s.psi) for s in plan.steps if s.needs_support and s.psi is not None]
+        flagged = [
+            (s.order + 1, s.psi) for s in plan.steps if s.needs_support and s.psi is not None
+        ]
         if flagged:
             fx, fy = np.array(flagged, dtype=float).T
             ax.scatter(fx, fy, color=FLAG, s=12, zorder=3, label="needs support")

@@ -123,3 +123,33 @@ def test_ctrl_c_stops_a_plan_and_writes_what_was_placed(tmp_path: Path) -> None:
     assert plan.status == "cancelled"
     assert 1 <= len(plan.steps) < 40
     assert ckpt.exists() and f"wrote {out}" in stdout
+
+
+@pytest.mark.slow
+def test_plan_exit_codes_say_complete_partial_and_failed(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """0 only when every part is placed, 3 for a partial plan, 4 for one that placed none;
+    the words are the outcome's, with the diagnosis and what to change."""
+    from tests.planner.test_diagnosis import _frame
+
+    from planner.cli import PLAN_EXIT_CODES
+
+    runs = {}
+    for name, fenced in (("open", False), ("fenced", True)):
+        root = _frame(tmp_path / name, fenced)
+        out = tmp_path / f"{name}.json"
+        runs[name] = main(["plan", str(root), "--no-paths", "--t-subgoal", "15", "-o", str(out)])
+    printed = capsys.readouterr().out
+    assert runs == {"open": 0, "fenced": 3}
+    assert "complete — 3 of 3 placed" in printed and "partial — 2 of 3 placed" in printed
+    assert "not placed: lintel was not placed: the place of lintel lies in the keep-out" in printed
+    assert "change: Free its place" in printed and "succeeded" not in printed
+    assert PLAN_EXIT_CODES["failed"] == 4 and len(set(PLAN_EXIT_CODES.values())) == 4
+
+
+def test_plan_help_lists_the_exit_codes(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit):
+        main(["plan", "--help"])
+    help_text = " ".join(capsys.readouterr().out.split())
+    assert "3 partial" in help_text and "4 failed" in help_text and "0 complete" in help_text

@@ -80,7 +80,7 @@ def _check_plan(
     assert summary["planning_seconds"] > 0 and summary["construction_seconds"] > 0
     assert set(summary["bound_seconds"]) >= {"stab", "pose", "seq"}
     rows = list(csv.reader(io.StringIO(client.get(f"/api/jobs/{job_id}/plan/sequence.csv").text)))
-    assert rows[0][:2] == ["order", "element"] and len(rows) == len(elements) + 1
+    assert rows[0][:2] == ["step", "element"] and len(rows) == len(elements) + 1
     assert [r[1] for r in rows[1:]] == [st["element"] for st in plan["steps"]]
     assert all(r[3] == "crane mobile" and float(r[4]) > 0 for r in rows[1:])
     return plan

@@ -106,7 +106,8 @@ def test_diagnoses_in_words(troubled_plan: Plan) -> None:
         (("d",), "not placed"),
     ]
     assert "tips over its edge" in found[0].words and "Hold or shore c" in found[0].words
-    assert "P_seq" in found[1].words and "handover pose" in found[1].words
+    assert "handover pose" in found[1].detail and "d was not placed" in found[1].words
+    assert "pick, handover and place of d" in found[1].words and found[1].remedy
 
 
 @needs_poppler
@@ -115,7 +116,7 @@ def test_troubles_read_in_the_pdf(troubled_html: str, tmp_path: Path) -> None:
     path = tmp_path / "troubled.pdf"
     path.write_bytes(pdf_from_html(troubled_html))
     text = _run("pdftotext", str(path), "-")
-    assert "needs support" in text and "not placed" in text and "incomplete" in text
+    assert "needs support" in text and "not placed" in text and "partial — 3 of 4 placed" in text
 
 
 def test_an_empty_plan_still_reports(tower_plan: Plan, tower: Design) -> None:
