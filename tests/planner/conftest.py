@@ -84,3 +84,31 @@ def tube(tmp_path_factory: pytest.TempPathFactory) -> Design:
 
     root: Path = tmp_path_factory.mktemp("tube")
     return write_bundle(root, meshes, set(meshes) - {"roof"})
+
+
+def write_frame(root: Path, fenced: bool) -> Path:
+    """A bundle folder: two posts and a lintel; ``fenced``: a keep-out zone (a scaffold)
+    where the lintel goes."""
+    import json
+
+    from helpers import obj_bytes
+
+    (root / "meshes").mkdir(parents=True)
+    meshes = {
+        "post-a": box((0.3, 0.3, 2.0), (-1.0, 0, 1.0)),
+        "post-b": box((0.3, 0.3, 2.0), (1.0, 0, 1.0)),
+        "lintel": box((2.6, 0.3, 0.3), (0, 0, 2.15)),
+    }
+    for k, m in meshes.items():
+        (root / "meshes" / f"{k}.obj").write_bytes(obj_bytes(m))
+    site: dict = {"ground_z": 0}
+    if fenced:
+        site["keep_out"] = [{"name": "scaffold", "min": [-0.5, -0.5, 1.9], "max": [0.5, 0.5, 3]}]
+    doc = {
+        "name": "frame",
+        "material": "stone",
+        "site": site,
+        "elements": [{"id": k, "mesh": f"meshes/{k}.obj"} for k in meshes],
+    }
+    (root / "design.json").write_text(json.dumps(doc))
+    return root

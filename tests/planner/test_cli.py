@@ -131,13 +131,12 @@ def test_plan_exit_codes_say_complete_partial_and_failed(
 ) -> None:
     """0 only when every part is placed, 3 for a partial plan, 4 for one that placed none;
     the words are the outcome's, with the diagnosis and what to change."""
-    from tests.planner.test_diagnosis import _frame
-
     from planner.cli import PLAN_EXIT_CODES
+    from tests.planner.conftest import write_frame
 
     runs = {}
     for name, fenced in (("open", False), ("fenced", True)):
-        root = _frame(tmp_path / name, fenced)
+        root = write_frame(tmp_path / name, fenced)
         out = tmp_path / f"{name}.json"
         runs[name] = main(["plan", str(root), "--no-paths", "--t-subgoal", "15", "-o", str(out)])
     printed = capsys.readouterr().out

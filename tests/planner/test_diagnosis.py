@@ -13,6 +13,7 @@ from planner.config import HorizonConfig, PlannerConfig
 from planner.diagnosis import diagnose, diagnose_bound, group
 from planner.horizon import run_horizon
 from planner.plan import Failure
+from tests.planner.conftest import write_frame
 
 CONFIG = PlannerConfig(horizon=HorizonConfig(paths=False, t_subgoal=15.0))
 
@@ -31,31 +32,8 @@ VAULT = {
 }
 
 
-def _frame(root: Path, fenced: bool) -> Path:
-    """Two posts and a lintel; ``fenced``: a keep-out zone (a scaffold) where the lintel goes."""
-    (root / "meshes").mkdir(parents=True)
-    meshes = {
-        "post-a": box((0.3, 0.3, 2.0), (-1.0, 0, 1.0)),
-        "post-b": box((0.3, 0.3, 2.0), (1.0, 0, 1.0)),
-        "lintel": box((2.6, 0.3, 0.3), (0, 0, 2.15)),
-    }
-    for k, m in meshes.items():
-        (root / "meshes" / f"{k}.obj").write_bytes(obj_bytes(m))
-    site: dict = {"ground_z": 0}
-    if fenced:
-        site["keep_out"] = [{"name": "scaffold", "min": [-0.5, -0.5, 1.9], "max": [0.5, 0.5, 3]}]
-    doc = {
-        "name": "frame",
-        "material": "stone",
-        "site": site,
-        "elements": [{"id": k, "mesh": f"meshes/{k}.obj"} for k in meshes],
-    }
-    (root / "design.json").write_text(json.dumps(doc))
-    return root
-
-
 def test_a_part_whose_place_is_fenced_off_says_so_and_what_to_change(tmp_path: Path) -> None:
-    plan = run_horizon(load_design(_frame(tmp_path, fenced=True)), CONFIG)
+    plan = run_horizon(load_design(write_frame(tmp_path, fenced=True)), CONFIG)
     assert plan.outcome.words == "partial — 2 of 3 placed"
     (d,) = [diagnose(f) for f in plan.summary.failures]
     assert d.element == "lintel" and d.cause == "occupied"
