@@ -235,6 +235,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         SubgoalSolved,
     )
     from planner.nlp.komo import set_blas_threads
+    from planner.outcome import plan_outcome
     from planner.run import PlannerParams, plan_design
 
     try:
@@ -315,7 +316,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
             signal.signal(sig, handler)
     Path(args.output).write_text(plan.to_json())
     s = plan.summary
-    outcome = plan.outcome
+    outcome = plan_outcome(plan)
     print(
         f"{outcome.words} in {s.planning_seconds:.1f} s "
         f"({s.subgoals} subgoals); construction {s.construction_seconds / 3600:.2f} h; "

@@ -194,10 +194,11 @@ class Plan(_Model):
 
     @computed_field(  # type: ignore[prop-decorator]
         description="What happened, in the one vocabulary of planner.outcome: complete, "
-        "complete with temporary supports, partial (n of N placed), failed, cancelled."
+        "complete with temporary supports, partial (n of N placed), failed, cancelled "
+        "(the service gives null while the job that makes it is queued or running)."
     )
     @property
-    def outcome(self) -> RunOutcome:
+    def outcome(self) -> RunOutcome | None:
         """The plan's outcome (:func:`planner.outcome.plan_outcome`)."""
         from planner.outcome import plan_outcome
 

@@ -8,6 +8,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from backend.schemas.common import MAX_ID
+from planner.outcome import Outcome
 from planner.run import JsonInt, PlannerParams
 
 __all__ = ["JobCreate", "JobProgress", "JobPublic", "JobsPublic", "PlannerParams"]
@@ -41,7 +42,15 @@ class JobPublic(BaseModel):
 
     id: int
     design_id: int
-    status: JobStatus
+    status: JobStatus = Field(
+        description="The job's own state; a succeeded job may hold a partial plan: read outcome."
+    )
+    outcome: Outcome | None = Field(
+        default=None,
+        description="What the finished run achieved (planner.outcome): complete, complete "
+        "with temporary supports, partial (n of N placed), failed or cancelled; null while "
+        "the job is queued or running.",
+    )
     params: PlannerParams
     progress: JobProgress
     attempts: int = Field(description="Times a worker started it (crashes and requeues add one).")

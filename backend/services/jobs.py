@@ -12,6 +12,7 @@ from typing import Any
 
 from pydantic import ValidationError
 from sqlalchemy import func, select
+from sqlalchemy.orm import object_session
 
 from backend.errors import ConflictError, InvalidInputError, TooManyJobsError
 from backend.schemas.jobs import JobCreate, JobProgress, JobPublic, JobsPublic, PlannerParams
@@ -22,6 +23,7 @@ from backend.services.queue import close_job, plan_outcome, store_plan
 from backend.settings import Settings
 from backend.store import Store
 from backend.store import models as m
+from planner.outcome import Outcome, job_outcome
 from planner.plan import PLAN_FORMAT, Plan
 
 log = logging.getLogger(__name__)
@@ -36,12 +38,34 @@ class StoredEvent:
     data: str
 
 
+def outcome(row: m.Job) -> Outcome | None:
+    """The outcome of a finished job (:mod:`planner.outcome`): from its stored plan, else
+    from its state and the steps it stored; None while it is queued or running."""
+    if row.status not in m.FINAL:
+        return None
+    progress = row.progress or {}
+    placed, total = int(progress.get("placed", 0)), int(progress.get("total", 0))
+    session = object_session(row)
+    stored = session.get(m.Plan, row.id) if session is not None else None
+    if stored is None:
+        return job_outcome(row.status, None, placed, total)
+    summary = stored.header.get("summary", {})
+    return job_outcome(
+        row.status,
+        stored.status,
+        int(summary.get("parts_placed", placed)),
+        int(summary.get("parts_total", total)),
+        len(summary.get("needs_support", ())),
+    )
+
+
 def public(row: m.Job) -> JobPublic:
     """The API's view of a job row."""
     return JobPublic(
         id=row.id,
         design_id=row.design_id,
         status=row.status,  # type: ignore[arg-type]
+        outcome=outcome(row),
         params=PlannerParams.model_validate(row.params),
         progress=JobProgress.model_validate(row.progress or {}),
         attempts=row.attempts,

@@ -13,15 +13,17 @@ import json
 from collections.abc import Iterator
 from typing import Any
 
+from pydantic import ValidationError
 from sqlalchemy import func, select
 
 from backend.schemas.plans import StepsPublic
 from backend.services import owned
+from backend.services.jobs import outcome
 from backend.services.runstate import run_state
 from backend.store import Store
 from backend.store import models as m
 from planner.export.sequence import CSV_COLUMNS, sequence_row
-from planner.plan import PLAN_FORMAT, PlanStep
+from planner.plan import PLAN_FORMAT, Plan, PlanStep
 
 #: Plan status of a job that has no stored plan yet, by job status.
 PARTIAL_STATUS = {
@@ -56,6 +58,20 @@ def _partial_header(
     }
 
 
+def _derived(header: dict[str, Any], job: m.Job) -> dict[str, Any]:
+    """The header with the fields derived from it (the outcome, each failure's diagnosis, the
+    grouped diagnoses) made afresh, whenever and by whichever version it was stored; the
+    outcome is the job's (null while it is queued or running), so the two read the same."""
+    try:
+        plan = Plan.model_validate({**header, "steps": []})
+    except ValidationError:
+        return header  # not this version's plan: served as it was stored
+    out = plan.model_dump(mode="json", exclude={"steps"})
+    done = outcome(job)
+    out["outcome"] = None if done is None else done.model_dump(mode="json")
+    return out
+
+
 class PlanService:
     """Read a job's plan."""
 
@@ -80,6 +96,7 @@ class PlanService:
                 design = s.get(m.Design, job.design_id)
                 assert design is not None, "a job's design exists"
                 header = _partial_header(job, design, steps, run_state(s, job_id, steps))
+            header = _derived(header, job)
         header.pop("steps", None)
         head = json.dumps(header, separators=(",", ":"), allow_nan=False)
         return head[:-1] + ',"steps":[' + ",".join(steps) + "]}"

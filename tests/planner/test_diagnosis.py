@@ -12,6 +12,7 @@ from planner.bounds.base import BoundFailure
 from planner.config import HorizonConfig, PlannerConfig
 from planner.diagnosis import diagnose, diagnose_bound, group
 from planner.horizon import run_horizon
+from planner.outcome import plan_outcome
 from planner.plan import Failure
 from tests.planner.conftest import write_frame
 
@@ -34,7 +35,7 @@ VAULT = {
 
 def test_a_part_whose_place_is_fenced_off_says_so_and_what_to_change(tmp_path: Path) -> None:
     plan = run_horizon(load_design(write_frame(tmp_path, fenced=True)), CONFIG)
-    assert plan.outcome.words == "partial — 2 of 3 placed"
+    assert plan_outcome(plan).words == "partial — 2 of 3 placed"
     (d,) = [diagnose(f) for f in plan.summary.failures]
     assert d.element == "lintel" and d.cause == "occupied"
     assert (
@@ -63,7 +64,7 @@ def test_parts_resting_on_a_part_not_placed_name_it(tmp_path: Path) -> None:
     }
     (tmp_path / "design.json").write_text(json.dumps(doc))
     plan = run_horizon(load_design(tmp_path), CONFIG)
-    assert plan.outcome.kind == "failed"
+    assert plan_outcome(plan).kind == "failed"
     found = {f.element: diagnose(f) for f in plan.summary.failures}
     assert found["a"].cause in ("occupied", "reach", "collide", "grasp", "hold")
     assert "fence" in found["a"].words or "reach" in found["a"].words
