@@ -49,6 +49,9 @@ class LiveStatus:
     n_h: int | None = None
     attempting: tuple[str, ...] = ()
     set_aside: dict[str, str] = field(default_factory=dict)
+    """Each part not placed (so far) → why, in the panel's words (:func:`failure_text`)."""
+    outcome: str | None = None
+    """The finished job's outcome in words (the API's, planner/outcome.py), None before."""
     last_failure: str | None = None
     estimate_left: float | None = None
     subgoals: list[SubgoalTime] = field(default_factory=list)
@@ -105,8 +108,11 @@ class LiveStatus:
         elif kind == HORIZON:
             self.n_h = _int(data.get("n_h"), self.n_h)
         elif kind == SET_ASIDE:
+            from frontend._text import failure_text  # the words' module reads this one
+
             for f in data.get("failures") or []:
-                self.set_aside[str(f.get("element"))] = str(f.get("reason", ""))
+                if isinstance(f, Mapping):
+                    self.set_aside[str(f.get("element"))] = failure_text(f)
         elif kind == "progress":
             self.placed = _int(data.get("parts_placed", data.get("placed")), self.placed) or 0
         elif kind == "job_requeued":

@@ -18,7 +18,7 @@ import itertools
 import logging
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -194,9 +194,7 @@ class ReviewSession:
                 live.subgoal = progress.get("subgoal")
                 live.n_h = progress.get("n_h")
                 if live.final:
-                    header = api.plan_header(int(job["id"]))
-                    for f in (header.get("summary") or {}).get("failures") or []:
-                        live.set_aside[str(f.get("element"))] = str(f.get("reason", ""))
+                    _ended(live, job, api.plan_header(int(job["id"])))
             label = _label(job, doc, i, len(design_ids))
             timeline = Timeline(fleet.home(), steps)
             self.plans.append(
@@ -615,6 +613,9 @@ class ReviewSession:
                 if not plan.live.final:
                     self._closed.wait(RECONNECT_SECONDS)
             self._grow(index, api)
+            if not self.closed:
+                _ended(plan.live, api.job(plan.job_id), api.plan_header(plan.job_id))
+                self._render()
         finally:
             api.close()
 
@@ -652,3 +653,13 @@ def _label(job: dict[str, Any] | None, design: dict[str, Any], i: int, count: in
     psi = f"ψ {params.get('stability', 'neighbors')}, n_max {params.get('n_max', 1)}"
     prefix = "AB"[i] + ": " if count > 1 else ""
     return f"{prefix}{name} · job {job['id']} ({psi})"
+
+
+def _ended(live: LiveStatus, job: Mapping[str, Any], header: Mapping[str, Any]) -> None:
+    """A finished job's outcome in words and each part not placed with its diagnosis."""
+    outcome = job.get("outcome") or header.get("outcome")
+    if isinstance(outcome, Mapping):
+        live.outcome = str(outcome.get("words") or "") or None
+    for f in (header.get("summary") or {}).get("failures") or []:
+        if isinstance(f, Mapping):
+            live.set_aside[str(f.get("element"))] = T.failure_text(f)

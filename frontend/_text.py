@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any
+
 from frontend._live import LiveStatus
-from planner.plan import PlanStep
+from planner.diagnosis import diagnose
+from planner.plan import Failure, PlanStep
 
 #: Table III groups P_RRT with P_full; the panel follows it.
 BOUND_NAMES = {
@@ -40,10 +44,27 @@ def position_text(k: int, u: float, n: int, total: int | None = None) -> str:
     return head + f" · step {k + 1} {'in progress' if u > 0 else 'next'} ({u * 100:.0f} %)"
 
 
+def failure_text(failure: Mapping[str, Any]) -> str:
+    """Why a part was not placed (a plan's failure object, :mod:`planner.diagnosis`): the
+    sentence, what the user can change, and the solver's detail last, in small type."""
+    d = failure.get("diagnosis")
+    if not isinstance(d, Mapping):
+        try:
+            d = diagnose(Failure.model_validate(failure)).as_dict()
+        except ValueError:
+            d = {"words": str(failure.get("reason", "")), "remedy": "", "detail": ""}
+    lines = [str(d.get("words", ""))]
+    if d.get("remedy"):
+        lines.append(f"**What you can change:** {d['remedy']}")
+    if d.get("detail"):
+        lines.append(f"<sub>technical detail: {d['detail']}</sub>")
+    return "  \n".join(lines)
+
+
 def step_text(step: PlanStep, label: str | None = None) -> str:
     """A step's details: element, subgoal, actions with agents, ψ, support, bound timings."""
     head = f"**{label + ': ' if label else ''}step {step.order + 1}** · element `{step.element}`"
-    lines = [head, f"subgoal {step.subgoal} · motion {seconds_text(step.duration)}"]
+    lines = [head, f"subgoal {step.subgoal + 1} · motion {seconds_text(step.duration)}"]
     if step.actions:
         lines.append(
             " → ".join(
@@ -82,18 +103,20 @@ def element_text(
 ) -> str:
     """What a click on an element tells: its step (and whether it is placed at ``k``)."""
     if step is None:
-        where = f"set aside by the planner: {set_aside}" if set_aside else "not in the plan yet"
-        return f"**{label + ': ' if label else ''}`{element}`** · {where}"
+        if set_aside:
+            return f"**{label + ': ' if label else ''}`{element}`** · not placed  \n{set_aside}"
+        return f"**{label + ': ' if label else ''}`{element}`** · not in the plan yet"
     state = "placed" if step.order < k else "not placed yet at this point"
     return step_text(step, label) + f"  \n({state})"
 
 
 def live_text(live: LiveStatus, label: str | None = None, candidates: int = 0) -> str:
     """A running job's state: status, parts placed, subgoal, n_h, what is attempted."""
-    head = f"**{label + ': ' if label else ''}{live.status}**"
+    said = live.outcome if live.final and live.outcome else live.status
+    head = f"**{label + ': ' if label else ''}{said}**"
     parts = [f"{live.placed} / {live.total} parts placed" if live.total else None]
     if live.subgoal is not None:
-        parts.append(f"subgoal {live.subgoal}")
+        parts.append(f"subgoal {live.subgoal + 1}")
     if live.n_h is not None:
         parts.append(f"current n_h = {live.n_h}")
     if live.estimate_left is not None and not live.final:

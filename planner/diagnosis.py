@@ -96,11 +96,12 @@ ROW_WORDS = {
     "preHandover_xy": "bringing it above its place for the handover",
     "fitPose_turn": "turning it to its target orientation",
     "touch": "with a tool on one of its faces",
+    "hang": "with the crane's hook above its centre of mass",
     "eslots": "with the parts in the way clear of its path",
 }
 
 #: Row families whose cause is the grasp (the tool on the part), not the room around it.
-_GRASP_ROWS = {"touch", "clear_element"}
+_GRASP_ROWS = {"touch", "hang", "clear_element"}
 _LIFT_ROWS = {"postLift", "postLift_xy", "preHandover", "preHandover_xy"}
 
 #: The actions of a P_seq skeleton in waypoint order (planner.logic.ELEMENT_ACTIONS).
@@ -183,8 +184,17 @@ def _rows_words(rows: str, action: str | None, part: str) -> tuple[str, str]:
     family = rows.split("/", 1)[0]
     at = f"at its {action}" if action else "at one of its switches"
     how = ROW_WORDS.get(family, "within the robots' limits")
-    if family == "touch" and rows.endswith("/approach"):
-        return "grasp", f"no robot's tool can meet a face of {part} within its tilt {at}"
+    # The crane picks at the stock area; the mobile robot takes the part at the handover and
+    # places it (planner.nlp.construction: touch/<action>/<j>, hang/<j>).
+    tool = "the crane's hook" if action == "pick" else "the mobile robot's tool"
+    if family == "hang":
+        return "grasp", (
+            f"the crane's hook cannot take {part} by a face above its centre of mass, so that "
+            "it hangs level, at its pick"
+        )
+    if family == "touch":
+        within = " within its tilt" if rows.endswith("/approach") else ""
+        return "grasp", f"{tool} cannot take {part} by one of its faces{within} {at}"
     if family in _GRASP_ROWS:
         return "grasp", f"the robots cannot hold {part} {at} {how}"
     if family in _LIFT_ROWS:

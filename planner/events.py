@@ -386,7 +386,9 @@ def _wire(value: Any) -> Any:
     if isinstance(value, tuple | list):
         return [_wire(v) for v in value]
     if isinstance(value, BaseModel):
-        return value.model_dump()
+        # An event is the engine's record; what is derived from it (a failure's diagnosis)
+        # is derived again where it is read, by the version reading it.
+        return value.model_dump(exclude=set(type(value).model_computed_fields))
     if isinstance(value, Mapping):
         return dict(value)
     return value

@@ -180,6 +180,23 @@ export function badge(status) {
   return h("span", { class: `badge ${status}`, "data-status": status }, status);
 }
 
+/** A job in the outcome's words once it has ended ("partial — 156 of 184 placed",
+ * planner/outcome.py owns them), its state (queued, running) before. */
+export function jobBadge(job) {
+  const o = job.outcome;
+  if (!o) return badge(job.status);
+  return h("span", { class: `badge ${o.kind}`, "data-status": job.status, "data-outcome": o.kind, title: `job ${job.status}` }, o.words);
+}
+
+/** A diagnosis (planner/diagnosis.py): the sentence, what the user can change, and the
+ * solver's detail collapsed beneath. */
+export function diagnosisBox(d) {
+  return h("div", { class: "diagnosis", "data-cause": d.cause || "" },
+    h("div", { class: "words" }, d.words),
+    d.remedy ? h("div", { class: "remedy" }, h("b", {}, "What you can change: "), d.remedy) : null,
+    d.detail ? h("details", {}, h("summary", {}, "technical detail"), h("div", { class: "small detail" }, d.detail)) : null);
+}
+
 export function bar(fraction, big = false) {
   const pct = Math.round(Math.max(0, Math.min(1, fraction || 0)) * 100);
   return h("div", { class: big ? "bar big" : "bar", title: `${pct} %` }, h("span", { style: `width:${pct}%` }));

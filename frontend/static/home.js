@@ -1,6 +1,6 @@
 // Designs and jobs: the list, starting a plan, live progress of the running jobs, cancel.
 import {
-  api, badge, bar, elapsed, fmtDate, fmtSeconds, h, header, paramsText, problemText, remaining,
+  api, bar, elapsed, fmtDate, fmtSeconds, h, header, jobBadge, paramsText, problemText, remaining,
   streamEvents,
 } from "/assets/app.js";
 
@@ -95,7 +95,7 @@ function jobRow(job) {
     h("td", {}, h("a", { href: `/jobs/${job.id}` }, `#${job.id}`)),
     h("td", {}, designNames.get(job.design_id) || `design ${job.design_id}`),
     h("td", { class: "small" }, paramsText(job.params)),
-    h("td", {}, badge(job.status)),
+    h("td", {}, jobBadge(job)),
     h("td", {}, bar(p.fraction), h("div", { class: "small", "data-role": "placed" }, `${p.placed ?? 0} / ${p.total ?? "?"} parts`)),
     h("td", { class: "num", "data-role": "nh" }, p.n_h ?? "–"),
     h("td", { class: "num", "data-role": "elapsed" }, fmtSeconds(elapsed(job))),

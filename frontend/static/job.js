@@ -1,6 +1,6 @@
 // One job: live progress from its event stream, time per subgoal, cancel, links.
 import {
-  api, badge, bar, elapsed, fmtSeconds, h, header, paramsText, pathId, problemText, remaining,
+  api, bar, diagnosisBox, elapsed, fmtSeconds, h, header, jobBadge, paramsText, pathId, problemText, remaining,
   streamEvents,
 } from "/assets/app.js";
 import { drawSubgoalChart } from "/assets/chart.js";
@@ -41,6 +41,7 @@ main.append(
       stat("Parts placed", "placed"), stat("Current n_h", "nh"), stat("Subgoal", "subgoal"),
       stat("Elapsed", "elapsed"), stat("Remaining", "remaining"))),
   h("div", { "data-role": "error" }),
+  h("div", { "data-role": "diagnoses" }),
   h("h2", {}, "Time per subgoal"),
   h("canvas", { class: "chart", id: "chart" }),
   h("h2", {}, "Events"),
@@ -53,7 +54,7 @@ function set(role, value) {
 }
 
 function render() {
-  set("status", badge(job.status));
+  set("status", jobBadge(job));
   set("bar", bar(state.total ? state.placed / state.total : 0, true));
   set("placed", `${state.placed} / ${state.total}`);
   set("nh", state.n_h ?? "–");
@@ -62,7 +63,8 @@ function render() {
   set("remaining", fmtSeconds(remaining({ ...job, progress: { placed: state.placed, total: state.total } }, state.estimate)));
   cancelButton.disabled = !(job.status === "queued" || job.status === "running") || job.cancel_requested;
   const err = main.querySelector("[data-role=error]");
-  err.replaceChildren(job.error ? problemBox(job.error) : "");
+  // A run that placed no part says why at each part below (showDiagnoses); other errors here.
+  err.replaceChildren(job.error && job.error.code !== "planning-failed" ? problemBox(job.error) : "");
   drawSubgoalChart(document.getElementById("chart"), state.bars);
 }
 
@@ -104,7 +106,7 @@ function onEvent(seq, type, data) {
       state.bars.push({ subgoal: data.subgoal, seconds: data.seconds || 0, solved: false, n_h: data.n_h });
       break;
     case "job_finished":
-      api(`/api/jobs/${id}`).then((j) => { job = j; render(); });
+      api(`/api/jobs/${id}`).then((j) => { job = j; render(); showDiagnoses(); });
       break;
     default: break;
   }
@@ -120,7 +122,20 @@ async function cancel() {
   }
 }
 
+// A run that ended without every part: why, at each part, grouped by cause (the plan's own
+// diagnoses, planner/diagnosis.py).
+async function showDiagnoses() {
+  const o = job.outcome;
+  if (!o || o.kind === "complete" || o.kind === "complete_with_supports") return;
+  const plan = await api(`/api/jobs/${id}/plan`).catch(() => null);
+  const groups = (plan && plan.summary && plan.summary.diagnoses) || [];
+  if (!groups.length) return;
+  main.querySelector("[data-role=diagnoses]").replaceChildren(
+    h("h2", {}, `Not placed (${o.total - o.placed})`), ...groups.slice(0, 50).map(diagnosisBox));
+}
+
 render();
+showDiagnoses();
 streamEvents(id, onEvent);
 setInterval(() => { if (job.status === "running") render(); }, 1000);
 window.addEventListener("resize", () => drawSubgoalChart(document.getElementById("chart"), state.bars));

@@ -1,5 +1,5 @@
 // One plan: the summary as in Table III of the paper, the steps, downloads, comparison.
-import { api, badge, fmtSeconds, h, header, paramsText, pathId, problemText, token } from "/assets/app.js";
+import { api, diagnosisBox, fmtSeconds, h, header, jobBadge, paramsText, pathId, problemText, token } from "/assets/app.js";
 
 header("");
 const id = pathId();
@@ -59,8 +59,7 @@ const paths = boundSeconds("full") + boundSeconds("rrt");
 const total = summary.planning_seconds ?? 0;
 
 main.append(
-  h("h1", {}, `Plan of job ${id} `, badge(job.status), " ",
-    h("span", { class: "badge", "data-role": "plan-status", title: "the plan document's status" }, `plan ${plan.status || ""}`)),
+  h("h1", {}, `Plan of job ${id} `, h("span", { "data-role": "outcome" }, jobBadge(job))),
   h("p", { class: "muted" }, h("a", { href: "/" }, "Designs & jobs"), " · ", h("a", { href: `/jobs/${id}` }, `job ${id}`), " · ", design.name, " · ", paramsText(job.params)),
   h("div", { class: "row" },
     h("a", { class: "button", href: `/viser/jobs/${id}/` }, "Open the 3D review"),
@@ -86,14 +85,11 @@ main.append(
 
 if ((summary.failures || []).length) {
   const failures = summary.failures;
-  const byBound = {};
-  for (const f of failures) byBound[f.bound] = (byBound[f.bound] || 0) + 1;
-  const table = h("table", {},
-    h("thead", {}, h("tr", {}, ["Element", "Bound", "Why"].map((t) => h("th", {}, t)))),
-    h("tbody", {}, failures.slice(0, 400).map((f) => h("tr", {}, h("td", {}, h("code", {}, f.element)), h("td", {}, f.bound), h("td", { class: "small" }, f.reason)))));
+  // Parts failing for the same cause are said once ("28 parts: …"); an older header without
+  // the grouped diagnoses falls back to one per failure.
+  const groups = summary.diagnoses || failures.map((f) => ({ elements: [f.element], ...(f.diagnosis || { words: `${f.element}: ${f.reason}` }) }));
   main.append(h("h2", {}, `Not placed (${failures.length})`),
-    h("p", { class: "muted" }, "by the bound that gave up: ", Object.entries(byBound).map(([b, n]) => `${b} ${n}`).join(" · ")),
-    failures.length > 10 ? h("details", {}, h("summary", {}, "the parts and why"), table) : table);
+    h("div", { id: "diagnoses" }, groups.slice(0, 200).map((g) => diagnosisBox(g))));
 }
 if ((summary.needs_support || []).length) {
   main.append(h("h2", {}, "Needs temporary support"), h("p", {}, summary.needs_support.map((e) => h("code", {}, e)).flatMap((c) => [c, " "])));
@@ -102,7 +98,7 @@ if ((summary.needs_support || []).length) {
 // Compare with another plan of the same design, side by side in 3D.
 const others = (await api(`/api/jobs?design_id=${job.design_id}&limit=50`)).data.filter((j) => j.id !== id);
 if (others.length) {
-  const select = h("select", { id: "compare" }, others.map((j) => h("option", { value: j.id }, `job ${j.id} · ${paramsText(j.params)} · ${j.status}`)));
+  const select = h("select", { id: "compare" }, others.map((j) => h("option", { value: j.id }, `job ${j.id} · ${paramsText(j.params)} · ${j.outcome ? j.outcome.words : j.status}`)));
   main.append(h("h2", {}, "Compare"), h("div", { class: "row" }, "Show this plan beside", select,
     h("button", { onclick: () => { location.href = `/viser/jobs/${id},${select.value}/`; } }, "Side by side in 3D")));
 }
@@ -118,7 +114,7 @@ async function showSteps() {
     for (const t of s.timings || []) secs[t.bound] = (secs[t.bound] || 0) + t.seconds;
     const agents = [...new Set((s.actions || []).map((a) => a.agent))].join(", ");
     return h("tr", { "data-order": s.order, class: s.needs_support ? "bad" : "" },
-      h("td", { class: "num" }, s.order + 1), h("td", {}, h("code", {}, s.element)), h("td", { class: "num" }, s.subgoal),
+      h("td", { class: "num" }, s.order + 1), h("td", {}, h("code", {}, s.element)), h("td", { class: "num" }, s.subgoal + 1),
       h("td", {}, agents), h("td", { class: "small", title: (s.actions || []).map((a) => `${a.action} (${a.agent}) ${a.t_start.toFixed(1)}–${a.t_end.toFixed(1)} s`).join("\n") }, (s.actions || []).length),
       h("td", { class: "num" }, fmtSeconds(s.duration)), h("td", { class: "num" }, s.psi === null ? "–" : s.psi.toPrecision(3)),
       h("td", { title: s.support_note || "" }, s.needs_support ? `needs support (${(s.support_parts || []).length || 1})` : (s.stable === false ? "does not stand" : "")),

@@ -39,7 +39,10 @@ def test_events_fold_into_the_job_state() -> None:
     assert live.estimate_left == 2.5
     times = [(s.seconds, s.solved, s.n_h) for s in live.subgoals]
     assert times == [(4.5, False, 2), (1.25, True, 1)]
-    assert live.set_aside == {"top": "no grasp"}
+    # Each part set aside reads in words, with what to change and the solver's detail last.
+    assert list(live.set_aside) == ["top"]
+    assert live.set_aside["top"].startswith("top was not placed: no pick, handover and place")
+    assert live.set_aside["top"].endswith("technical detail: no grasp</sub>")
     assert live.last_failure == "no order"
     assert live.last_seq == 9
     live.apply(10, "job_finished", {"status": "failed"})

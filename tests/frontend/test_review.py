@@ -194,7 +194,9 @@ def test_a_running_job_grows_in_the_review(app: LiveApp) -> None:
         assert session.k == 1
         writer.finish(4)
         wait_for(lambda: plan.live.final, 20)
-        wait_for(lambda: "succeeded" in _text(session, "live"), 10)
+        # Ended, it reads the outcome in the API's words, not the job's state.
+        wait_for(lambda: "complete — 4 of 4 placed" in _text(session, "live"), 10)
+        assert "succeeded" not in _text(session, "live")
     finally:
         ws.close()
 

@@ -27,7 +27,7 @@ def test_a_step_tells_actions_timings_and_support() -> None:
 
 
 def test_a_click_on_an_unplanned_part_says_why() -> None:
-    assert "set aside by the planner: no grasp" in T.element_text("top", None, 0, "no grasp")
+    assert "`top`** · not placed  \nno grasp" in T.element_text("top", None, 0, "no grasp")
     assert "not in the plan yet" in T.element_text("top", None, 0)
     assert "(placed)" in T.element_text("a", make_step(0, "a"), 1)
     assert "not placed yet" in T.element_text("a", make_step(2, "a"), 1)
@@ -40,3 +40,21 @@ def test_live_text_shows_n_h_and_candidates() -> None:
     assert "about 1 min 30 s left" in text
     assert "one of 3 candidate parts" in text
     assert T.seconds_text(0.25) == "250 ms" and T.seconds_text(7300) == "2 h 01 min"
+
+
+def test_a_failure_reads_in_words_with_what_to_change_and_the_detail_last() -> None:
+    reason = (
+        "P_seq: placing element 'v-09': no solution within t_max = 5 s (40 attempts); last "
+        "attempt: the NLP found no feasible point (IPOPT Infeasible_Problem_Detected; rows "
+        "clear_element/1/0 violated by 0.176)"
+    )
+    text = T.failure_text({"element": "v-09", "bound": "seq", "reason": reason})
+    words, change, detail = text.split("  \n")
+    assert words.startswith("v-09 was not placed: the robots cannot hold v-09 at its pick")
+    assert change.startswith("**What you can change:**") and "IPOPT" not in words + change
+    assert "clear_element/1/0 violated by 0.176" in detail
+    # A finished job's panel says its outcome, never its state.
+    live = LiveStatus(
+        status="succeeded", placed=156, total=184, outcome="partial — 156 of 184 placed"
+    )
+    assert T.live_text(live).startswith("**partial — 156 of 184 placed**")

@@ -27,6 +27,8 @@ VAULT = {
     "53": "P_seq: placing element '53': no solution within t_max = 5 s (117 attempts); last "
     "attempt: the NLP found no feasible point (IPOPT Infeasible_Problem_Detected; rows "
     "touch/pick/0 violated by 0.0131)",
+    "3": "P_seq: placing element '3': the deadline passed (103 attempts); last attempt: the NLP "
+    "found no feasible point (IPOPT Infeasible_Problem_Detected; rows hang/0 violated by 0.408)",
     "v-09": "P_seq: placing element 'v-09': no solution within t_max = 5 s (40 attempts); last "
     "attempt: the NLP found no feasible point (IPOPT Infeasible_Problem_Detected; rows "
     "clear_element/1/0 violated by 0.176)",
@@ -78,19 +80,20 @@ def test_parts_resting_on_a_part_not_placed_name_it(tmp_path: Path) -> None:
 def test_the_vaults_parts_failing_alike_are_said_once() -> None:
     found = [diagnose(Failure(element=e, bound="seq", reason=r)) for e, r in VAULT.items()]
     assert found[0].words == (
-        "31 was not placed: the robots cannot hold 31 at its pick with a tool on one of its faces."
+        "31 was not placed: the crane's hook cannot take 31 by one of its faces at its pick."
     )
-    assert found[2].words == (
+    assert found[3].words == (
         "v-09 was not placed: the robots cannot hold v-09 at its pick without a link of a robot "
         "passing through it."
     )
     assert all(d.cause == "grasp" and "IPOPT" in d.detail for d in found)
     assert all("IPOPT" not in d.words and "rows" not in d.words for d in found)
     groups = group(found)
-    assert [g.elements for g in groups] == [("31", "53"), ("v-09",)]
+    assert [g.elements for g in groups] == [("31", "53"), ("3",), ("v-09",)]
+    assert "hangs level" in found[2].words and found[2].cause == "grasp"
     assert groups[0].words == (
-        "2 parts (31, 53) were not placed: the robots cannot hold the part at its pick with a "
-        "tool on one of its faces."
+        "2 parts (31, 53) were not placed: the crane's hook cannot take the part by one of its "
+        "faces at its pick."
     )
 
 
