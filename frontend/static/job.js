@@ -80,7 +80,12 @@ function problemBox(error) {
 
 function logLine(seq, type, data) {
   const bits = [];
-  for (const k of ["subgoal", "n_h", "parts_placed", "status"]) if (data[k] !== undefined && data[k] !== null) bits.push(`${k}=${data[k]}`);
+  // Subgoals from 1, as everywhere people read them; the job's own state at its end is not
+  // its outcome (the badge says that), so job_finished does not print it.
+  for (const k of ["subgoal", "n_h", "parts_placed", "status"]) {
+    if (data[k] === undefined || data[k] === null || (type === "job_finished" && k === "status")) continue;
+    bits.push(`${k}=${k === "subgoal" ? data[k] + 1 : data[k]}`);
+  }
   if (data.seconds !== undefined) bits.push(fmtSeconds(data.seconds));
   if (data.steps) bits.push(data.steps.map((s) => s.element).join(", "));
   if (data.reason) bits.push(String(data.reason).slice(0, 160));

@@ -212,7 +212,7 @@ def test_live_review_grows_and_two_reviewers_compare_side_by_side(
             with server.client() as c:
                 assert c.post(f"/api/jobs/{job}/cancel").status_code in (200, 202, 409)
             done["cancelled"] = True
-        return bool(page.get_by_text(re.compile(r"^(succeeded|failed|cancelled)")).count())
+        return bool(page.get_by_text(re.compile(r"^(complete|partial|failed|cancelled)")).count())
 
     wait_for(finished, 300, interval=0.3)
     with server.client() as c:
