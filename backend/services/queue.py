@@ -107,7 +107,8 @@ def plan_outcome(plan: Plan, *, cancelled: bool = False) -> tuple[str, dict[str,
         return m.CANCELLED, None
     if plan.status != "failed":
         return m.SUCCEEDED, None
-    reasons = "; ".join(f"{f.element}: {f.reason}" for f in plan.summary.failures)
+    # In words, parts failing alike said once; each failure's detail and remedy are the plan's.
+    reasons = " ".join(str(g["words"]) for g in plan.summary.diagnoses)
     return m.FAILED, {"code": "planning-failed", "detail": reasons or "the run failed"}
 
 
