@@ -228,9 +228,10 @@ def facts(plan: Plan, design: Design, fleet: Fleet) -> Facts:
         notes.append("The design's content hash differs from the plan's: check the design file.")
     outcome = plan_outcome(plan)
     if not outcome.success:
+        left = s.parts_total - outcome.placed
         notes.append(
-            f"The plan is {outcome.words}: {s.parts_total - outcome.placed} parts are not "
-            "placed. See the diagnoses at the end."
+            f"The plan is {outcome.words}: {left} {'part is' if left == 1 else 'parts are'} "
+            "not placed. See the diagnoses at the end."
         )
     return Facts(
         title=design.name or plan.design_name,

@@ -140,3 +140,47 @@ def test_where_the_run_went_back_is_in_the_summary(tower_plan: Plan, tower: Desi
     html = render_html(tower_plan.model_copy(update={"summary": summary}), tower)
     assert "Went back" in html and "once, 2 steps undone, to place first c" in html
     assert "Went back" not in render_html(tower_plan, tower)
+
+
+@pytest.fixture(scope="module")
+def fenced(tmp_path_factory: pytest.TempPathFactory) -> tuple[Plan, Design]:
+    """The real engine's plan of the frame whose lintel's place is fenced off: 2 of 3 placed."""
+    from planner import load_design
+    from planner.run import plan_design
+    from tests.planner.conftest import write_frame
+
+    design = load_design(write_frame(tmp_path_factory.mktemp("frame") / "frame", fenced=True))
+    return plan_design(design, {"paths": False, "t_subgoal": 15}), design
+
+
+def _title_block(html: str) -> str:
+    import re
+
+    cover = html.split('<section class="cover">', 1)[1].split('<div class="columns">', 1)[0]
+    return " ".join(re.sub(r"<[^>]+>", " ", cover).split())
+
+
+def test_the_title_block_says_partial_and_the_part_says_why(fenced: tuple[Plan, Design]) -> None:
+    html = render_html(*fenced)
+    title = _title_block(html)
+    assert title.startswith("Construction plan: frame partial — 2 of 3 placed"), title
+    assert "The plan is partial — 2 of 3 placed: 1 part is not placed" in title
+    assert "still going" not in html and "succeeded" not in html and "incomplete" not in html
+    assert "lintel was not placed: the place of lintel lies in the keep-out zone scaffold." in html
+    assert "What you can change: Free its place" in html and "<details>" in html
+
+
+def test_a_complete_plans_title_block_says_complete(tower_plan: Plan, tower: Design) -> None:
+    title = _title_block(render_html(tower_plan, tower))
+    assert title.startswith("Construction plan: tower complete — 4 of 4 placed"), title
+
+
+@needs_poppler
+@pytest.mark.slow
+def test_the_pdf_title_block_reads_partial(fenced: tuple[Plan, Design], tmp_path: Path) -> None:
+    path = tmp_path / "frame.pdf"
+    path.write_bytes(pdf_from_html(render_html(*fenced)))
+    first = " ".join(_run("pdftotext", "-f", "1", "-l", "1", str(path), "-").split())
+    assert "partial — 2 of 3 placed" in first and "still going" not in first
+    text = " ".join(_run("pdftotext", str(path), "-").split())
+    assert "lintel was not placed" in text and "What you can change" in text
