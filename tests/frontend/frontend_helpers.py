@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -10,7 +11,7 @@ import numpy as np
 from helpers import LiveUvicorn, bundle, wait_for
 
 from planner.logic import ActionName
-from planner.plan import ActionRecord, BoundTiming, Holding, PlanStep, Trajectory
+from planner.plan import ActionRecord, BoundTiming, Failure, Holding, PlanStep, Trajectory
 
 
 def make_step(
@@ -219,8 +220,9 @@ class PlanWriter:
         assert self.queue.record(self.claim, [started, solved], list(steps)).held
         self.subgoal += 1
 
-    def finish(self, total: int) -> None:
-        """Close the job as succeeded with the plan of the steps stored."""
+    def finish(self, total: int, failures: Sequence[Failure] = ()) -> None:
+        """Close the job as succeeded with the plan of the steps stored (and ``failures``,
+        the parts it did not place)."""
         from planner.plan import Plan, PlanSummary
 
         summary = PlanSummary(
@@ -229,6 +231,7 @@ class PlanWriter:
             planning_seconds=1.0,
             construction_seconds=sum(s.duration for s in self.steps),
             subgoals=self.subgoal,
+            failures=list(failures),
         )
         plan = Plan(
             design_name="test",

@@ -218,3 +218,29 @@ def test_a_design_alone_in_3d(app: LiveApp) -> None:
         assert session.frames()[0].placed == {"d0", "d1"}
     finally:
         ws.close()
+
+
+def test_a_partial_plan_says_so_and_a_part_not_placed_says_why(app: LiveApp) -> None:
+    from planner.plan import Failure
+
+    stored = Stored(app, ["x", "y", "z"], "partial-row")
+    job, writer = stored.job()
+    writer.solve(stored.step(0, "x"))  # type: ignore[arg-type]
+    writer.solve(stored.step(1, "y"))  # type: ignore[arg-type]
+    reason = (
+        "P_seq: placing element 'z': no solution within t_max = 5 s (117 attempts); last "
+        "attempt: the NLP found no feasible point (IPOPT Infeasible_Problem_Detected; rows "
+        "touch/pick/0 violated by 0.0129)"
+    )
+    writer.finish(3, [Failure(element="z", bound="seq", reason=reason)])
+    ws, session = _open(app, f"/viser/jobs/{job}/")
+    try:
+        live = _text(session, "live")
+        assert live.startswith("**partial — 2 of 3 placed**") and "succeeded" not in live
+        session._select(0, "z")
+        selected = _text(session, "selected")
+        assert "z was not placed: the crane's hook cannot take z by one of its faces" in selected
+        assert "**What you can change:**" in selected
+        assert "technical detail: P_seq" in selected.split("What you can change")[1]
+    finally:
+        ws.close()
