@@ -24,10 +24,11 @@ class StabilityConfig:
     friction: float | None = None
     """Friction coefficient μ of dry interfaces; ``None`` takes ``design.structure.friction``."""
 
-    friction_facets: int = 4
+    friction_facets: int = 8
     """Sides of the pyramid that linearises the friction cone at each contact vertex. The
     pyramid is inscribed in the cone (its edges lie on the cone), so it never allows more
-    friction than μ: 4 keeps the LP small, 8 is within 8 % of the true cone."""
+    friction than μ: in a direction across a facet it allows μ·cos(π/N), μ/√2 with 4 facets,
+    0.924 μ with the default 8 (each facet is one LP column per contact vertex)."""
 
     fix_supports: bool = True
     """True: every element with ``support`` (marked, or resting on the ground) is fixed, as in
