@@ -110,16 +110,19 @@ def cmd_token(args: argparse.Namespace) -> int:
 def cmd_submit(args: argparse.Namespace) -> int:
     """``montage submit DESIGN --server URL``: upload, plan, follow, download."""
     from backend.client import ApiError, MontageClient
+    from planner.formats.params import from_arguments
 
     params: dict[str, Any] = {"stability": args.stability, "n_max": args.n_max, "seed": args.seed}
     if args.time_limit is not None:
         params["time_limit_s"] = args.time_limit
-    supports = [s for group in args.support or [] for s in group.split(",") if s]
+    try:
+        design_params = from_arguments(args)
+    except ValueError as exc:
+        print(f"invalid: {exc}", file=sys.stderr)
+        return 2
     client = MontageClient(args.server, token=args.token or os.environ.get("MONTAGE_TOKEN"))
     try:
-        design = client.upload(
-            Path(args.design), supports=supports, overlaps=args.overlaps, up_axis=args.up_axis
-        )
+        design = client.upload(Path(args.design), params=design_params)
         print(f"design {design['id']}: {design['name']}, {design['elements']} elements")
         job = client.create_job(design["id"], params)
         print(f"job {job['id']} queued: {args.server.rstrip('/')}/api/jobs/{job['id']}")
@@ -174,6 +177,8 @@ def _store_options(p: argparse.ArgumentParser) -> None:
 
 def add_commands(sub: Any) -> None:
     """Register the service's subcommands on an argparse subparsers object."""
+    from planner.formats.params import add_arguments as add_design_arguments
+
     p = sub.add_parser("serve", help="serve the API, the workers and the pages on one port")
     p.add_argument("--host", help="address to bind (127.0.0.1)")
     p.add_argument("--port", type=int, help="port (8000)")
@@ -206,9 +211,7 @@ def add_commands(sub: Any) -> None:
     p.add_argument("--n-max", type=int, default=1)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--time-limit", type=float, help="seconds for the whole run")
-    p.add_argument("--support", action="append", help="mark element ids as supports")
-    p.add_argument("--overlaps", choices=["file", "error", "joints"], default="file")
-    p.add_argument("--up-axis", choices=["auto", "y", "z"], default="auto")
+    add_design_arguments(p)
     p.add_argument("--wait", action="store_true", help="follow the job to its end")
     p.add_argument("-o", "--output", help="write the plan here (with --wait)")
     p.set_defaults(func=cmd_submit)

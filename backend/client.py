@@ -22,6 +22,7 @@ from typing import Any
 import httpx
 
 from frontend._sse import iter_sse
+from planner.formats.params import DesignParams
 
 log = logging.getLogger(__name__)
 
@@ -78,15 +79,33 @@ class MontageClient:
         overlaps: str = "file",
         up_axis: str = "auto",
         name: str | None = None,
+        params: DesignParams | None = None,
     ) -> dict[str, Any]:
-        """Upload a design file or folder; returns the stored design."""
+        """Upload a design file or folder; returns the stored design. ``params`` are the design
+        parameters (friction, material, ...); ``supports``, ``overlaps`` and ``up_axis`` add to
+        them."""
         filename, data = bundle_bytes(path)
-        form = {"overlaps": overlaps, "up_axis": up_axis}
-        if supports:
-            form["supports"] = ",".join(supports)
+        base = params or DesignParams()
+        given = base.model_copy(
+            update={
+                "supports": [*base.supports, *(supports or [])],
+                "overlaps": overlaps if overlaps != "file" else base.overlaps,
+                "up_axis": up_axis if up_axis != "auto" else base.up_axis,
+            }
+        )
+        form = {k: str(v) for k, v in given.load_options().items() if k != "supports"}
+        if given.supports:
+            form["supports"] = ",".join(given.supports)
         if name:
             form["name"] = name
         r = self.http.post("/api/designs", files={"file": (filename, data)}, data=form)
+        result: dict[str, Any] = self._json(r)
+        return result
+
+    def set_options(self, design_id: int, params: DesignParams) -> dict[str, Any]:
+        """Re-check a stored design with other design parameters."""
+        body = params.model_dump(mode="json", exclude_none=True)
+        r = self.http.put(f"/api/designs/{design_id}/options", json=body)
         result: dict[str, Any] = self._json(r)
         return result
 

@@ -99,6 +99,8 @@ def _print_summary(s: dict[str, Any]) -> None:
         f"area {t['min_area_cm2']:g} cm², width {t['min_width_mm']:g} mm, cover "
         f"{t['min_cover']:.0%}, overlap {t['overlap_tolerance_mm']:g} mm"
     )
+    for a in s.get("assumed", []):
+        print(f"assumed    {a['parameter']} = {a['value']}: {a['why']}")
     if s["overlaps"]:
         overlaps = s["overlaps"]
         print(
@@ -139,15 +141,22 @@ def _print_contact_list(c: dict[str, Any] | None) -> None:
             print(f"           {words} ({len(c[key])}): {_pairs([tuple(p) for p in c[key]])}")
 
 
+def _design_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The loader's keywords of the design-parameter flags (a ValueError names the flag)."""
+    from planner.formats.params import from_arguments
+
+    return from_arguments(args).load_options()
+
+
 def cmd_validate(args: argparse.Namespace) -> int:
     """``montage validate FILE``: load, check and summarise a design."""
     from planner.design import load_design
 
-    options: dict[str, Any] = {"up_axis": args.up_axis, "overlaps": args.overlaps}
-    if args.support:
-        options["supports"] = tuple(s for group in args.support for s in group.split(","))
-    if args.ground_z is not None:
-        options["ground_z"] = args.ground_z
+    try:
+        options = _design_options(args)
+    except ValueError as exc:
+        print(f"invalid: {exc}", file=sys.stderr)
+        return 2
     options["progress"] = _progress_bar(sys.stderr.isatty() and not args.json)
     try:
         design = load_design(args.file, **options)
@@ -220,10 +229,17 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from planner.run import PlannerParams, plan_design
 
     try:
-        design = load_design(args.design)
+        options = _design_options(args)
+    except ValueError as exc:
+        print(f"invalid: {exc}", file=sys.stderr)
+        return 2
+    try:
+        design = load_design(args.design, **options)
     except DesignError as exc:
         print(f"invalid: {exc}", file=sys.stderr)
         return 1
+    for a in design.assumed:
+        print(f"assumed: {a.parameter} = {a.value}: {a.why}", file=sys.stderr)
     resume = None
     if args.resume:
         resume = partial_plan(read_events(Path(args.resume)))
@@ -344,18 +360,11 @@ def cmd_verify(args: argparse.Namespace) -> int:
 
 def add_commands(sub: Any) -> None:
     """Register the engine's subcommands on an argparse subparsers object."""
+    from planner.formats.params import add_arguments as add_design_arguments
+
     p = sub.add_parser("validate", help="check a design and print its figures or its errors")
     p.add_argument("file", help="a bundle (.zip or folder), a .glb/.gltf or a .3dm file")
-    p.add_argument("--up-axis", choices=["auto", "y", "z"], default="auto")
-    p.add_argument(
-        "--overlaps",
-        choices=["file", "error", "joints"],
-        default="file",
-        help="what interpenetrating elements mean: an error, or joints whose joinery is not "
-        "modelled (default: what the file says, else error)",
-    )
-    p.add_argument("--support", action="append", help="mark element ids as supports (repeatable)")
-    p.add_argument("--ground-z", type=float, help="ground height in metres")
+    add_design_arguments(p)
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=cmd_validate)
 
@@ -377,6 +386,7 @@ def add_commands(sub: Any) -> None:
         help="do not defer orders that shut a nearby part in (planner.bounds.wayin)",
     )
     p.add_argument("--seed", type=int, default=0)
+    add_design_arguments(p)
     p.set_defaults(func=cmd_plan)
 
     from planner.report.cli import add_commands as add_report_commands

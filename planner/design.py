@@ -211,6 +211,22 @@ class Structure:
     friction: float = 0.6
 
 
+@dataclass(frozen=True)
+class Assumed:
+    """A parameter the file left out and the loader chose.
+
+    Attributes:
+        parameter: ``material``, ``density``, ``friction``, ``ground_z`` or ``up_axis``, as the
+            loader's keyword (and the command line's flag) that sets it.
+        value: what the loader took, in the loader's units (kg/m³, m).
+        why: in words, what the file lacks and what the value stands for.
+    """
+
+    parameter: str
+    value: str | float
+    why: str
+
+
 @dataclass(frozen=True, eq=False)
 class Design:
     """A loaded, checked design.
@@ -229,6 +245,8 @@ class Design:
         metadata: free-form information from the file.
         contact_config: the tolerances the contacts were found with.
         contact_list: the file's own contact list against the geometry's, when the file has one.
+        assumed: the parameters the loader chose because neither the file nor the caller gave
+            them.
     """
 
     name: str
@@ -244,6 +262,7 @@ class Design:
     metadata: dict[str, Any] = field(default_factory=dict)
     contact_config: ContactConfig = field(default_factory=ContactConfig)
     contact_list: ContactListCheck | None = None
+    assumed: tuple[Assumed, ...] = ()
 
     @cached_property
     def _memo(self) -> dict[object, Any]:
@@ -348,6 +367,9 @@ class Design:
                 if round(c.depth * 1e3, 1) > 0  # what a tenth of a millimetre shows
             ],
             "contact_list": self.contact_list.summary() if self.contact_list else None,
+            "assumed": [
+                {"parameter": a.parameter, "value": a.value, "why": a.why} for a in self.assumed
+            ],
             "warnings": list(self.warnings),
         }
 

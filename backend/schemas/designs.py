@@ -3,24 +3,53 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Literal
+from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from fastapi import UploadFile
+from pydantic import BaseModel, ConfigDict, Field, create_model
+from pydantic.fields import FieldInfo
+
+from planner.formats.params import DesignParams
 
 Overlaps = Literal["file", "error", "joints"]
 UpAxis = Literal["auto", "y", "z"]
 
 
-class DesignOptions(BaseModel):
-    """How the upload is read (the options of ``planner.load_design``)."""
+class DesignOptions(DesignParams):
+    """How the upload is read: the design parameters of ``planner.load_design``, one set for the
+    command line, the API and the upload form (:class:`planner.formats.params.DesignParams`)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
-    supports: list[str] = Field(default_factory=list, description="Element ids marked supports.")
-    overlaps: Overlaps = Field(
-        default="file", description="Interpenetrating elements: the file's choice, error, joints."
-    )
-    up_axis: UpAxis = Field(default="auto", description="Up axis of the file.")
+def _form_field(name: str, info: FieldInfo) -> tuple[Any, Any]:
+    if name == "supports":
+        return (
+            str | None,
+            Field(
+                default=None,
+                max_length=100_000,
+                description="Comma-separated ids to mark supports.",
+            ),
+        )
+    return (info.annotation, info)
+
+
+#: The upload's form: the file, a name, and every design parameter under its own name.
+DesignUploadForm = create_model(  # type: ignore[call-overload]
+    "DesignUploadForm",
+    __config__=ConfigDict(extra="forbid"),
+    __doc__="A design upload: the file, a display name and the design parameters.",
+    file=(UploadFile, Field(description="A .zip bundle, .glb/.gltf or .3dm file.")),
+    name=(str | None, Field(default=None, max_length=200, description="Display name.")),
+    **{n: _form_field(n, i) for n, i in DesignParams.model_fields.items()},
+)
+
+
+class AssumedPublic(BaseModel):
+    """A parameter the file left out and the loader chose (set it to change it)."""
+
+    parameter: str = Field(description="The parameter's name, as the upload and the CLI set it.")
+    value: str | float = Field(description="The value taken (kg/m³, m).")
+    why: str = Field(description="What the file lacks, in words.")
 
 
 class DesignFigures(BaseModel):
@@ -50,6 +79,9 @@ class DesignFigures(BaseModel):
     ground_z: float | None
     joint_model: str
     friction: float
+    assumed: list[AssumedPublic] = Field(
+        default_factory=list, description="Parameters the loader chose: set them to change them."
+    )
     warnings: list[str]
 
 

@@ -30,9 +30,7 @@ def load_options(options: DesignOptions, settings: Settings, filename: str) -> d
     """Keyword arguments of ``planner.load_design`` for a stored design and the limits."""
     return {
         "filename": filename,
-        "up_axis": options.up_axis,
-        "overlaps": options.overlaps,
-        "supports": tuple(options.supports),
+        **options.load_options(),
         "max_unpacked_bytes": settings.max_unpacked_bytes,
         "max_files": settings.max_files,
         "max_elements": settings.max_elements,
@@ -102,6 +100,33 @@ class DesignService:
             s.add(DesignFile(design_id=row.id, data=data))
         log.info("design %d stored: %s, %d elements", row.id, row.name, row.elements)
         return _public(row)
+
+    def recheck(self, account_id: int, design_id: int, options: DesignOptions) -> DesignPublic:
+        """Load a stored design's file again with other parameters and keep them with its
+        figures; a design that does not load with them keeps its own (the problem says why).
+        Refused once the design has jobs, whose plans were made with the parameters it has."""
+        filename, data = self.file(account_id, design_id)
+        with self.store.read() as s:
+            jobs = s.scalar(select(func.count()).where(Job.design_id == design_id)) or 0
+        if jobs:
+            raise ConflictError(
+                f"design {design_id} has {jobs} job(s) planned with its parameters; upload the "
+                "file again to plan it with others",
+                code="design-in-use",
+            )
+        with self._validations:
+            try:
+                design = planner.load_design(data, **load_options(options, self.settings, filename))
+            except planner.DesignError as exc:
+                log.info("design %d re-check rejected: %s", design_id, exc)
+                raise DesignRejectedError(exc) from exc
+        with self.store.write() as s:
+            row = owned(s, Design, design_id, account_id)
+            row.options = options.model_dump(mode="json")
+            row.summary = design.summary()
+            row.elements = len(design.elements)
+            s.flush()
+            return _public(row)
 
     def page(self, account_id: int, offset: int = 0, limit: int = 50) -> DesignsPublic:
         """A page of the account's designs, newest first."""

@@ -20,6 +20,7 @@ from planner.contact_config import ContactConfig
 from planner.contacts import Geometry, detect_contacts, ground_contacts
 from planner.design import Box, Design, Element, JointModel, Site, Structure
 from planner.errors import GeometryError, MeshError, SchemaError
+from planner.formats.assumed import assumptions
 from planner.formats.contact_list import reconcile
 from planner.formats.meshes import check_arrays
 from planner.formats.raw import RawDesign, RawElement
@@ -311,4 +312,5 @@ def build(
         metadata=dict(design.metadata),
         contact_config=config,
         contact_list=checked,
+        assumed=assumptions(design, site.ground_z),
     )

@@ -8,6 +8,7 @@ joints for timber), and ``meshes/<id>.obj`` in each element's frame.
 from __future__ import annotations
 
 import json
+import math
 from typing import Any
 
 from pydantic import ValidationError
@@ -110,6 +111,11 @@ def from_design_json(files: dict[str, bytes], content_hash: str) -> RawDesign:
         joints=list(spec.joints),
         metadata=dict(spec.metadata),
         content_hash=content_hash,
+        stated=frozenset(
+            (spec.model_fields_set & {"material", "density", "up_axis"})
+            | (spec.structure.model_fields_set & {"friction"})
+        ),
+        material_reason="design.json names no material",
     )
 
 
@@ -155,7 +161,9 @@ def from_elements_json(files: dict[str, bytes], content_hash: str) -> RawDesign:
                 faces=F,
                 T_file_element=T,
                 field=where,
-                mass=e.get("mass"),
+                mass=_positive(e, "mass", eid, where),
+                density=_positive(e, "density", eid, where),
+                material=_material(e.get("material"), f"{where}.material", eid),
                 support=bool(e.get("is_support", e.get("support", False))),
             )
         )
@@ -166,19 +174,74 @@ def from_elements_json(files: dict[str, bytes], content_hash: str) -> RawDesign:
     ]
     kind = str(doc.get("element_kind", ""))
     timber = "timber" in kind or "beam" in kind
+    material = _material(doc.get("material"), "elements.json.material", None)
+    structure = doc.get("structure") if isinstance(doc.get("structure"), dict) else {}
+    friction = doc.get("friction", structure.get("friction"))
+    joint_model = "connected" if timber else "dry"
+    try:
+        spec = StructureSpec(
+            joint_model=structure.get("joint_model", joint_model),
+            **({} if friction is None else {"friction": friction}),
+        )
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        raise SchemaError(
+            f"{err['msg']}", field=f"elements.json.{_loc(tuple(err['loc']))}", code="structure"
+        ) from exc
+    stated = {"up_axis"} if "up_axis" in doc else set()
+    stated |= {"material"} if material else set()
+    stated |= {"friction"} if friction is not None else set()
+    density = _positive(doc, "density", None, "elements.json")
+    stated |= {"density"} if density is not None else set()
     return RawDesign(
         name=str(doc.get("design", "design")),
         elements=elements,
         source_format="elements-json",
         units=units if units in ("m", "cm", "mm", "in", "ft") else "m",
         up_axis="y" if up == "y" else "z",
-        material="timber" if timber else "stone",
-        structure=StructureSpec(joint_model="connected" if timber else "dry"),
+        material=material or ("timber" if timber else "stone"),
+        density=density,
+        structure=spec,
         joints=joints,
         metadata={k: doc[k] for k in ("source", "origin", "license") if k in doc},
         content_hash=content_hash,
         contact_list=listed,
+        stated=frozenset(stated),
+        material_reason=f"elements.json names no material; its element_kind {kind!r} reads as "
+        + ("timber" if timber else "stone"),
     )
+
+
+def _positive(e: Any, key: str, element: str | None, where: str) -> float | None:
+    """An optional positive finite number of an elements.json entry."""
+    value = e.get(key) if isinstance(e, dict) else None
+    if value is None:
+        return None
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        out = math.nan
+    if not (math.isfinite(out) and out > 0):
+        raise SchemaError(
+            f"{key} must be a positive number, not {value!r}",
+            element=element,
+            field=f"{where}.{key}",
+            code="number-invalid",
+        )
+    return out
+
+
+def _material(value: Any, where: str, element: str | None) -> str | None:
+    if value is None:
+        return None
+    if not isinstance(value, str) or not value.strip():
+        raise SchemaError(
+            f"material must be a name such as 'stone', not {value!r}",
+            element=element,
+            field=where,
+            code="material-invalid",
+        )
+    return value.strip().lower()
 
 
 def _contact_list(doc: dict[str, Any]) -> list[ListedContact] | None:

@@ -150,6 +150,8 @@ def from_gltf(data: bytes, content_hash: str, up_axis: str = "auto") -> RawDesig
         up_axis="y" if up == "y" else "z",
         material=str(extras.get("material", "timber")),
         overlaps=str(extras.get("overlaps", "error")),
+        stated=frozenset(k for k in ("material", "up_axis") if k in extras),
+        material_reason="the glTF file names no material (extras.material)",
         metadata={"generator": doc.get("asset", {}).get("generator", "")},
         warnings=warnings,
         content_hash=content_hash,

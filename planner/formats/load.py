@@ -41,6 +41,9 @@ class LoadOptions:
             interfaces found from the meshes, at looser tolerances when the strict ones find
             none). Either way a file's list is compared with the geometry's.
         tolerances: the contact tolerances.
+        friction: friction coefficient μ of dry joints, overriding the file's.
+        material: material of the elements that name none, overriding the file's default.
+        density: density (kg/m³) of the elements without their own mass or density.
         progress: called as ``progress(stage, done, total)`` during slow stages.
     """
 
@@ -54,6 +57,9 @@ class LoadOptions:
     ground_z: float | None = None
     contacts: Literal["geometry", "file"] = "geometry"
     tolerances: ContactConfig = field(default_factory=ContactConfig)
+    friction: float | None = None
+    material: str | None = None
+    density: float | None = None
     progress: Callable[[str, int, int], None] | None = None
 
     @classmethod
@@ -128,6 +134,36 @@ def read_raw(source: str | Path | bytes, opts: LoadOptions) -> RawDesign:
     )
 
 
+def _with_params(raw: RawDesign, opts: LoadOptions) -> RawDesign:
+    """The design with the parameters the caller gave in place of the file's; what the caller
+    gives is stated, not assumed."""
+    stated = set(raw.stated)
+    if opts.up_axis != "auto":
+        raw = replace(raw, up_axis=opts.up_axis)
+        stated.add("up_axis")
+    if opts.ground_z is not None:
+        scale = K.UNIT_SCALE[raw.units]
+        raw = replace(raw, site=raw.site.model_copy(update={"ground_z": opts.ground_z / scale}))
+    if opts.friction is not None:
+        structure = raw.structure.model_copy(update={"friction": opts.friction})
+        raw = replace(raw, structure=structure)
+        stated.add("friction")
+    if opts.material is not None:
+        if opts.material.lower() not in K.MATERIAL_DENSITY and opts.density is None:
+            raise SchemaError(
+                f"material {opts.material!r} has no known density; give a density too (known: "
+                f"{', '.join(sorted(K.MATERIAL_DENSITY))})",
+                field="material",
+                code="material-unknown",
+            )
+        raw = replace(raw, material=opts.material.lower())
+        stated.add("material")
+    if opts.density is not None:
+        raw = replace(raw, density=opts.density)
+        stated.add("density")
+    return replace(raw, stated=frozenset(stated))
+
+
 def load(source: str | Path | bytes, opts: LoadOptions) -> Design:
     """Read, convert and check a design."""
     raw = read_raw(source, opts)
@@ -138,8 +174,7 @@ def load(source: str | Path | bytes, opts: LoadOptions) -> Design:
             field="elements",
             code="too-many-elements",
         )
-    if opts.up_axis != "auto":
-        raw = replace(raw, up_axis=opts.up_axis)
+    raw = _with_params(raw, opts)
     if opts.overlaps != "file":
         raw = replace(raw, overlaps=opts.overlaps)
     if opts.supports:
@@ -154,9 +189,6 @@ def load(source: str | Path | bytes, opts: LoadOptions) -> Design:
                 )
         for e in raw.elements:
             e.support = e.support or e.id in opts.supports
-    if opts.ground_z is not None:
-        scale = K.UNIT_SCALE[raw.units]
-        raw = replace(raw, site=raw.site.model_copy(update={"ground_z": opts.ground_z / scale}))
     try:
         return build(
             raw, tolerances=opts.tolerances, contacts=opts.contacts, progress=opts.progress

@@ -79,3 +79,9 @@ class RawDesign:
     content_hash: str = ""
     #: The file's own contact list, None when it has none.
     contact_list: list[ListedContact] | None = None
+    #: The parameters the file (or the caller) states, of ``material``, ``density``,
+    #: ``friction``, ``ground_z`` and ``up_axis``; the others are the loader's defaults, and the
+    #: design lists them under ``assumed``.
+    stated: frozenset[str] = frozenset()
+    #: Why the default material is what it is, when the file names none.
+    material_reason: str = ""

@@ -136,5 +136,7 @@ def from_3dm(data: bytes, content_hash: str) -> RawDesign:
         units=units,  # type: ignore[arg-type]
         up_axis="z",
         warnings=warnings,
+        stated=frozenset({"up_axis"}),  # Rhino's world is Z-up by definition
+        material_reason="the 3DM file names no material (user string 'material')",
         content_hash=content_hash,
     )

@@ -3,15 +3,16 @@
 from __future__ import annotations
 
 import re
-from typing import Annotated
+from typing import Annotated, Any
 
-from fastapi import APIRouter, File, Form, Response, UploadFile, status
+from fastapi import APIRouter, Form, Response, UploadFile, status
 from fastapi.responses import Response as RawResponse
+from pydantic import ValidationError
 
 from backend.api.deps import AccountDep, DesignsDep, StateDep
 from backend.errors import InvalidInputError, PayloadTooLargeError
 from backend.schemas.common import IdPath, Limit, Offset, problem_responses
-from backend.schemas.designs import DesignOptions, DesignPublic, DesignsPublic, Overlaps, UpAxis
+from backend.schemas.designs import DesignOptions, DesignPublic, DesignsPublic, DesignUploadForm
 
 router = APIRouter(prefix="/designs", tags=["designs"])
 
@@ -57,23 +58,50 @@ def upload_design(
     designs: DesignsDep,
     state: StateDep,
     response: Response,
-    file: Annotated[UploadFile, File(description="A .zip bundle, .glb/.gltf or .3dm file.")],
-    name: Annotated[str | None, Form(max_length=200)] = None,
-    supports: Annotated[
-        str | None, Form(max_length=100_000, description="Comma-separated ids to mark supports.")
-    ] = None,
-    overlaps: Annotated[Overlaps, Form()] = "file",
-    up_axis: Annotated[UpAxis, Form()] = "auto",
+    form: Annotated[DesignUploadForm, Form()],
 ) -> DesignPublic:
     """Load and validate the upload with the engine's loader and store it.
 
-    A design that does not load comes back as a problem naming the element and field.
+    Every design parameter (friction, material, density, supports, ground_z, up_axis,
+    overlaps, contacts, the contact tolerances) is a form field of its own name. A design that
+    does not load comes back as a problem naming the element and field.
     """
-    data = read_upload(file, state.settings.max_upload_bytes)
-    options = DesignOptions(supports=_supports(supports), overlaps=overlaps, up_axis=up_axis)
-    design = designs.upload(account, data, file.filename, options, name=name)
+    data = read_upload(form.file, state.settings.max_upload_bytes)
+    options = upload_options(form)
+    design = designs.upload(account, data, form.file.filename, options, name=form.name)
     response.headers["Location"] = f"/api/designs/{design.id}"
     return design
+
+
+def upload_options(form: Any) -> DesignOptions:
+    """The design parameters of an upload form (its supports comma-separated)."""
+    values = {k: getattr(form, k) for k in DesignOptions.model_fields if k != "supports"}
+    try:
+        return DesignOptions(supports=_supports(form.supports), **values)
+    except ValidationError as exc:  # a combination the form's own types let through
+        err = exc.errors()[0]
+        where = ".".join(str(p) for p in err["loc"]) or "options"
+        raise InvalidInputError(
+            f"{where}: {err['msg']}", code="options-invalid", field=where
+        ) from exc
+
+
+@router.put(
+    "/{design_id}/options",
+    response_model=DesignPublic,
+    responses=problem_responses(400, 401, 404, 409, 422),
+    summary="Re-check a stored design with other design parameters",
+)
+def set_design_options(
+    design_id: IdPath, options: DesignOptions, account: AccountDep, designs: DesignsDep
+) -> DesignPublic:
+    """Load the stored file again with these parameters and keep them with its new figures.
+
+    The file is not sent again. A design that does not load with them is a problem naming the
+    element and field, and the design keeps its parameters. Refused (409) once the design has
+    jobs: their plans were made with the parameters it has.
+    """
+    return designs.recheck(account, design_id, options)
 
 
 @router.get("", response_model=DesignsPublic, responses=problem_responses(401, 422))
