@@ -22,7 +22,8 @@ def assumptions(raw: RawDesign, ground_z: float) -> tuple[Assumed, ...]:
     by_default = [
         r for r in raw.elements if r.mass is None and r.density is None and raw.density is None
     ]
-    no_material = [r for r in raw.elements if r.material is None and r.mass is None]
+    # The material only picks a density: with a density given, it decides nothing.
+    no_material = [r for r in by_default if r.material is None]
     if "material" not in raw.stated and no_material:
         why = raw.material_reason or "the file names no material"
         out.append(

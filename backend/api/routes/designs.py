@@ -58,7 +58,7 @@ def upload_design(
     designs: DesignsDep,
     state: StateDep,
     response: Response,
-    form: Annotated[DesignUploadForm, Form()],
+    form: Annotated[DesignUploadForm, Form(media_type="multipart/form-data")],
 ) -> DesignPublic:
     """Load and validate the upload with the engine's loader and store it.
 

@@ -52,15 +52,20 @@ for _schema, _state in ((local_schema, _LOCAL), (token_schema, _TOKEN)):
     _schema.app.state.montage = _state  # the lifespan does not run under from_asgi
 
 
-#: Uploads whose bytes are checked beyond what a schema can say.
-UPLOADS = ("/api/designs", "/api/jobs/import")
+#: Uploads whose bytes are checked beyond what a schema can say, and the re-check of a stored
+#: design, whose parameters are checked against its file (supports must be its elements).
+UPLOADS = (
+    ("POST", "/api/designs"),
+    ("POST", "/api/jobs/import"),
+    ("PUT", "/api/designs/{design_id}/options"),
+)
 
 
 def _excluded(case: schemathesis.Case) -> list[Any]:
     # An upload's bytes are checked by the engine's loader (a design) or against the stored
     # design (a plan: its hash and elements), which no schema can say: random "schema-valid"
     # bytes are rightly refused (415/422), so only that check is left out.
-    if case.operation.method.upper() == "POST" and case.operation.path in UPLOADS:
+    if (case.operation.method.upper(), case.operation.path) in UPLOADS:
         return [positive_data_acceptance]
     return []
 
