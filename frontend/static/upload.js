@@ -1,6 +1,6 @@
 // Upload a design: drag and drop, the file's elements listed before upload, the server's
 // validation message placed next to the element it names, then the stored design's preview.
-import { fmtSeconds, h, header, problemText, upload } from "/assets/app.js";
+import { api, fmtSeconds, h, header, problemText, upload } from "/assets/app.js";
 
 header("/upload");
 const main = document.getElementById("app");
@@ -9,13 +9,47 @@ const zone = h("div", { class: "dropzone", id: "dropzone", tabindex: 0 },
   h("strong", {}, "Drop a design here"),
   h("div", { class: "muted" }, "a bundle (.zip), glTF (.glb/.gltf) or Rhino (.3dm) file — or click to choose one"),
   input);
+// The design parameters, one set with the CLI and the API: tests/frontend/test_upload_form.py
+// checks that these names are exactly planner/formats/params.py's DesignParams fields.
+const CHOICES = {
+  overlaps: [["file", "as the file says"], ["error", "refuse"], ["joints", "joints"]],
+  up_axis: [["auto", "auto"], ["z", "z"], ["y", "y"]],
+  contacts: [["geometry", "the meshes"], ["file", "the file's own list"]],
+};
+const PARAMS = [
+  ["supports", "Mark as supports (ids, comma-separated)", "text"],
+  ["friction", "Friction μ", "number"],
+  ["material", "Material", "text"],
+  ["density", "Density (kg/m³)", "number"],
+  ["ground_z", "Ground height (m)", "number"],
+  ["overlaps", "Overlapping elements", "choice"],
+  ["up_axis", "Up axis", "choice"],
+  ["contacts", "Contacts from", "choice"],
+];
+const TOLERANCES = [
+  ["plane_tolerance", "Plane gap (m)"],
+  ["angle_tolerance", "Angle (rad)"],
+  ["min_area", "Smallest area (m²)"],
+  ["min_width", "Smallest width (m)"],
+  ["min_cover", "Smallest cover (share)"],
+  ["overlap_tolerance", "Overlap (m)"],
+  ["patch_distance", "Patch flatness (m)"],
+  ["patch_angle", "Patch angle (rad)"],
+  ["listed_loosening", "Listed-pair loosening (factor)"],
+];
+
+function field([name, label, kind]) {
+  const control = kind === "choice"
+    ? h("select", { name }, CHOICES[name].map(([v, t]) => h("option", { value: v }, t)))
+    : h("input", kind === "number" ? { name, type: "number", step: "any", size: 8 } : { name, size: name === "supports" ? 30 : 12 });
+  return h("label", {}, label, control);
+}
+
 const options = h("form", { class: "inline", id: "options" },
   h("label", {}, "Name", h("input", { name: "name", placeholder: "from the file" })),
-  h("label", {}, "Mark as supports (ids, comma-separated)", h("input", { name: "supports", size: 30 })),
-  h("label", {}, "Overlapping elements", h("select", { name: "overlaps" },
-    h("option", { value: "file" }, "as the file says"), h("option", { value: "error" }, "refuse"), h("option", { value: "joints" }, "joints"))),
-  h("label", {}, "Up axis", h("select", { name: "up_axis" },
-    h("option", { value: "auto" }, "auto"), h("option", { value: "z" }, "z"), h("option", { value: "y" }, "y"))));
+  ...PARAMS.map(field),
+  h("details", { id: "tolerances" }, h("summary", {}, "Contact tolerances"),
+    ...TOLERANCES.map(([n, l]) => field([n, l, "number"]))));
 const status = h("div", { id: "status" });
 const elementsBox = h("div", { id: "elements" });
 const result = h("div", { id: "result" });
@@ -124,17 +158,55 @@ function showElements(list, problem) {
 
 // --- upload -------------------------------------------------------------------------------
 
+/** The parameter fields the user filled in, as the API names them. */
+function formValues() {
+  const out = {};
+  for (const [name] of [...PARAMS, ...TOLERANCES]) {
+    const v = options.elements[name].value.trim();
+    if (v) out[name] = v;
+  }
+  return out;
+}
+
+let shown = null; // the design on show, whose stored file a changed parameter re-checks
+let fileList = null;
+
+/** Re-check the stored design with the parameters as they are now: no new drop. */
+async function recheck() {
+  if (!shown) return;
+  const body = {};
+  for (const [k, v] of Object.entries(formValues())) {
+    body[k] = k === "supports" ? v.split(",").map((x) => x.trim()).filter(Boolean)
+      : options.elements[k].type === "number" ? Number(v) : v;
+  }
+  status.replaceChildren(h("p", {}, "Checking the design again with these parameters…"));
+  try {
+    const design = await api(`/api/designs/${shown}/options`, { method: "PUT", json: body });
+    status.replaceChildren(h("p", {}, "Checked again: the figures below are for these parameters."));
+    showElements(fileList, null);
+    showDesign(design);
+  } catch (err) {
+    const p = err.problem || {};
+    status.replaceChildren(h("div", { class: "problem", id: "problem", "data-code": p.code || "" },
+      h("strong", {}, "These parameters were not accepted; the design keeps its own. "), problemText(err)));
+    showElements(fileList, p);
+  }
+}
+options.addEventListener("change", (e) => { if (e.target.name !== "name") recheck(); });
+options.addEventListener("submit", (e) => { e.preventDefault(); recheck(); });
+
 async function send(file) {
   result.replaceChildren();
+  shown = null;
   status.replaceChildren(h("p", {}, `Reading ${file.name}…`));
   const list = await fileElements(file);
+  fileList = list;
   showElements(list, null);
   const form = new FormData();
   form.append("file", file, file.name);
-  for (const field of ["name", "supports", "overlaps", "up_axis"]) {
-    const v = options.elements[field].value.trim();
-    if (v) form.append(field, v);
-  }
+  for (const [k, v] of Object.entries(formValues())) form.append(k, v);
+  const name = options.elements.name.value.trim();
+  if (name) form.append("name", name);
   const started = performance.now();
   try {
     const design = await upload("/api/designs", form, (f) => {
@@ -153,13 +225,21 @@ async function send(file) {
 }
 
 function showDesign(d) {
+  shown = d.id;
   const s = d.summary || {};
   const warnings = (s.warnings || []).map((w) => h("li", {}, w));
+  const assumed = (s.assumed || []).map((a) => h("li", { "data-parameter": a.parameter },
+    h("strong", {}, `${a.parameter} = ${a.value}`), `: ${a.why}`));
+  for (const a of s.assumed || []) {
+    const el = options.elements[a.parameter];
+    if (el && el.tagName === "INPUT") el.placeholder = `${a.value} (assumed)`;
+  }
   result.replaceChildren(h("div", { class: "card", id: "design", "data-design": d.id },
     h("h2", { style: "margin-top:0" }, d.name),
     h("div", { class: "grid" },
       ...[["Elements", d.elements], ["Supports", s.supports], ["Contacts", s.contacts], ["Mass", s.total_mass_kg !== undefined ? `${Math.round(s.total_mass_kg).toLocaleString()} kg` : "–"],
         ["Components", s.components], ["Format", d.format]].map(([k, v]) => h("div", { class: "stat" }, h("div", { class: "label" }, k), h("div", { class: "value" }, v ?? "–")))),
+    assumed.length ? h("div", { class: "warning", id: "assumed", style: "margin-top:0.8rem" }, h("strong", {}, "Assumed (the file does not say; set them above): "), h("ul", {}, assumed)) : null,
     warnings.length ? h("div", { class: "warning", style: "margin-top:0.8rem" }, h("strong", {}, "The loader assumed or repaired: "), h("ul", {}, warnings)) : null,
     h("h2", {}, "Preview"),
     h("img", { class: "preview", src: `/designs/${d.id}/preview.svg`, alt: `${d.name}: ${d.elements} elements`, id: "preview" }),
