@@ -7,6 +7,7 @@ deleted and uploaded again with other options is loaded again.
 
 from __future__ import annotations
 
+import json
 import logging
 import threading
 from collections import OrderedDict
@@ -15,6 +16,7 @@ from typing import Any
 
 from planner import load_design
 from planner.design import Design
+from planner.formats.params import DesignParams
 
 log = logging.getLogger(__name__)
 
@@ -23,19 +25,15 @@ CACHE_SIZE = 6
 
 
 def load_options(design: dict[str, Any]) -> dict[str, Any]:
-    """Keyword arguments of ``planner.load_design`` for a design as the API describes it."""
-    options = design.get("options") or {}
-    return {
-        "filename": design.get("filename") or "design.zip",
-        "up_axis": options.get("up_axis", "auto"),
-        "overlaps": options.get("overlaps", "file"),
-        "supports": tuple(options.get("supports") or ()),
-    }
+    """Keyword arguments of ``planner.load_design`` for a design as the API describes it: its
+    file name and its design parameters (:class:`planner.formats.params.DesignParams`)."""
+    options = DesignParams.model_validate(design.get("options") or {})
+    return {"filename": design.get("filename") or "design.zip", **options.load_options()}
 
 
 def _key(design: dict[str, Any]) -> str:
     o = load_options(design)
-    return f"{design.get('content_hash')}|{o['up_axis']}|{o['overlaps']}|{','.join(o['supports'])}"
+    return f"{design.get('content_hash')}|{json.dumps(o, sort_keys=True, default=list)}"
 
 
 class DesignCache:
