@@ -363,7 +363,9 @@ def add_commands(sub: Any) -> None:
     from planner.formats.params import add_arguments as add_design_arguments
 
     p = sub.add_parser("validate", help="check a design and print its figures or its errors")
-    p.add_argument("file", help="a bundle (.zip or folder), a .glb/.gltf or a .3dm file")
+    p.add_argument(
+        "file", help="a bundle (.zip or folder), a .glb/.gltf, a .3dm or a COMPAS assembly .json"
+    )
     add_design_arguments(p)
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=cmd_validate)

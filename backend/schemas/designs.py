@@ -38,7 +38,10 @@ DesignUploadForm = create_model(  # type: ignore[call-overload]
     "DesignUploadForm",
     __config__=ConfigDict(extra="forbid"),
     __doc__="A design upload: the file, a display name and the design parameters.",
-    file=(UploadFile, Field(description="A .zip bundle, .glb/.gltf or .3dm file.")),
+    file=(
+        UploadFile,
+        Field(description="A .zip bundle, .glb/.gltf, .3dm or COMPAS assembly .json file."),
+    ),
     name=(str | None, Field(default=None, max_length=200, description="Display name.")),
     **{n: _form_field(n, i) for n, i in DesignParams.model_fields.items()},
 )

@@ -205,7 +205,7 @@ def build(
     if contacts == "file" and design.contact_list is None:
         raise SchemaError(
             'contacts="file" asks for the file\'s own contact list, and this design has none '
-            "(only the elements.json layout carries one, as 'contacts')",
+            "(elements.json carries one as 'contacts', a COMPAS assembly as its graph's edges)",
             field="contacts",
             code="contact-list-missing",
         )

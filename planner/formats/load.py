@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import json
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -15,6 +16,7 @@ from planner.errors import DesignError, SchemaError, UnsupportedFormatError
 from planner.formats.archive import Limits, content_hash, read_folder, read_zip
 from planner.formats.build import build
 from planner.formats.bundle import from_design_json, from_elements_json
+from planner.formats.compas_json import from_compas, is_compas
 from planner.formats.gltf import GLB_MAGIC, from_gltf
 from planner.formats.raw import RawDesign
 from planner.formats.rhino import from_3dm
@@ -87,6 +89,17 @@ class LoadOptions:
         return cls(**options)
 
 
+def _is_compas(data: bytes) -> bool:
+    """Whether JSON bytes are a COMPAS assembly or model (their top-level ``dtype``)."""
+    head = data[:4096]
+    if b'"dtype"' not in head and b"'dtype'" not in head:
+        return False
+    try:
+        return is_compas(json.loads(data))
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        return False
+
+
 def _from_files(files: dict[str, bytes], opts: LoadOptions) -> RawDesign:
     digest = content_hash(files)
     if "design.json" in files:
@@ -96,8 +109,12 @@ def _from_files(files: dict[str, bytes], opts: LoadOptions) -> RawDesign:
     glbs = [n for n in files if n.lower().endswith(".glb") and "/" not in n]
     if len(glbs) == 1:
         return from_gltf(files[glbs[0]], digest, opts.up_axis)
+    compas = [n for n in files if n.lower().endswith(".json") and "/" not in n]
+    if len(compas) == 1 and _is_compas(files[compas[0]]):
+        return from_compas(files[compas[0]], digest)
     raise UnsupportedFormatError(
-        "the bundle has no design.json (nor elements.json, nor a single .glb at its top level)",
+        "the bundle has no design.json (nor elements.json, nor a single .glb or COMPAS "
+        "assembly .json at its top level)",
         field="design.json",
         code="bundle-no-design",
     )
@@ -125,11 +142,13 @@ def read_raw(source: str | Path | bytes, opts: LoadOptions) -> RawDesign:
         return from_gltf(data, digest, opts.up_axis)
     if data[: len(RHINO_MAGIC)] == RHINO_MAGIC or suffix == "3dm":
         return from_3dm(data, digest)
-    if suffix == "json":
+    if suffix == "json" or data.lstrip()[:1] == b"{":
+        if _is_compas(data):
+            return from_compas(data, digest)
         return _from_files({"design.json": data}, opts)
     raise UnsupportedFormatError(
         f"{name or 'the upload'} is not a design we read: send a ZIP bundle (design.json + "
-        "meshes), a GLB/glTF file or a Rhino .3dm file",
+        "meshes), a GLB/glTF file, a Rhino .3dm file or a COMPAS assembly .json",
         field=name or "file",
     )
 

@@ -4,6 +4,7 @@ on the real wall of ``shared/designs``."""
 
 from __future__ import annotations
 
+import json
 from collections.abc import Iterator
 
 import httpx
@@ -90,3 +91,35 @@ def test_bad_form_parameters_are_problems(
     r = upload(client, WALL_GLB.read_bytes(), "wall.glb", **form)
     assert r.status_code == 422, r.text
     assert where in r.json()["detail"]
+
+
+def _compas_wall() -> bytes:
+    """The shared wall as a compas_assembly Assembly's JSON, written by compas_assembly."""
+    compas = pytest.importorskip("compas")
+    ca = pytest.importorskip("compas_assembly.datastructures")
+    import planner
+    from planner.geometry import apply
+
+    d = planner.load_design(SHARED_DESIGNS / "wall_52")
+    a = ca.Assembly(name="wall")
+    for e in d.elements:
+        V = apply(e.T_world_element, e.vertices)
+        a.add_block(
+            ca.Block.from_vertices_and_faces(V.tolist(), e.faces.tolist()),
+            is_support=e.marked_support,
+        )
+    return str(compas.json_dumps(a)).encode()
+
+
+def test_a_compas_assembly_uploads_and_a_dirty_one_names_the_block(client: httpx.Client) -> None:
+    data = _compas_wall()
+    r = upload(client, data, "wall.json", friction="0.7")
+    assert r.status_code == 201, r.text
+    d = r.json()
+    assert d["format"] == "compas" and d["elements"] == 52 and d["summary"]["contacts"] == 80
+    assert d["summary"]["friction"] == 0.7
+    doc = json.loads(data)
+    doc["data"]["graph"]["data"]["node"]["3"]["block"] = None
+    bad = upload(client, json.dumps(doc).encode(), "wall.json")
+    assert bad.status_code == 422, bad.text
+    assert bad.json()["element"] == "3" and "no block" in bad.json()["detail"]
