@@ -364,7 +364,7 @@ def add_commands(sub: Any) -> None:
 
     p = sub.add_parser("validate", help="check a design and print its figures or its errors")
     p.add_argument(
-        "file", help="a bundle (.zip or folder), a .glb/.gltf, a .3dm or a COMPAS assembly .json"
+        "file", help="a bundle (.zip or folder), .glb/.gltf, .3dm, .ifc or COMPAS assembly .json"
     )
     add_design_arguments(p)
     p.add_argument("--json", action="store_true", help="print JSON")

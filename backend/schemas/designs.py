@@ -40,7 +40,7 @@ DesignUploadForm = create_model(  # type: ignore[call-overload]
     __doc__="A design upload: the file, a display name and the design parameters.",
     file=(
         UploadFile,
-        Field(description="A .zip bundle, .glb/.gltf, .3dm or COMPAS assembly .json file."),
+        Field(description="A .zip bundle, .glb/.gltf, .3dm, .ifc or COMPAS assembly .json."),
     ),
     name=(str | None, Field(default=None, max_length=200, description="Display name.")),
     **{n: _form_field(n, i) for n, i in DesignParams.model_fields.items()},

@@ -4,10 +4,10 @@ import { api, fmtSeconds, h, header, problemText, upload } from "/assets/app.js"
 
 header("/upload");
 const main = document.getElementById("app");
-const input = h("input", { type: "file", accept: ".zip,.glb,.gltf,.3dm,.json", class: "hidden", id: "file" });
+const input = h("input", { type: "file", accept: ".zip,.glb,.gltf,.3dm,.ifc,.json", class: "hidden", id: "file" });
 const zone = h("div", { class: "dropzone", id: "dropzone", tabindex: 0 },
   h("strong", {}, "Drop a design here"),
-  h("div", { class: "muted" }, "a bundle (.zip), glTF (.glb/.gltf), Rhino (.3dm) or COMPAS assembly (.json) file — or click to choose one"),
+  h("div", { class: "muted" }, "a bundle (.zip), glTF (.glb/.gltf), Rhino (.3dm), IFC (.ifc) or COMPAS assembly (.json) file — or click to choose one"),
   input);
 // The design parameters, one set with the CLI and the API: tests/frontend/test_upload_form.py
 // checks that these names are exactly planner/formats/params.py's DesignParams fields.

@@ -18,6 +18,7 @@ from planner.formats.build import build
 from planner.formats.bundle import from_design_json, from_elements_json
 from planner.formats.compas_json import from_compas, is_compas
 from planner.formats.gltf import GLB_MAGIC, from_gltf
+from planner.formats.ifc import IFC_MAGIC, from_ifc
 from planner.formats.raw import RawDesign
 from planner.formats.rhino import from_3dm
 
@@ -142,13 +143,15 @@ def read_raw(source: str | Path | bytes, opts: LoadOptions) -> RawDesign:
         return from_gltf(data, digest, opts.up_axis)
     if data[: len(RHINO_MAGIC)] == RHINO_MAGIC or suffix == "3dm":
         return from_3dm(data, digest)
+    if data.lstrip()[: len(IFC_MAGIC)] == IFC_MAGIC or suffix == "ifc":
+        return from_ifc(data, digest)
     if suffix == "json" or data.lstrip()[:1] == b"{":
         if _is_compas(data):
             return from_compas(data, digest)
         return _from_files({"design.json": data}, opts)
     raise UnsupportedFormatError(
         f"{name or 'the upload'} is not a design we read: send a ZIP bundle (design.json + "
-        "meshes), a GLB/glTF file, a Rhino .3dm file or a COMPAS assembly .json",
+        "meshes), a GLB/glTF file, a Rhino .3dm file, an IFC file or a COMPAS assembly .json",
         field=name or "file",
     )
 

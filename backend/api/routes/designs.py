@@ -51,7 +51,7 @@ def _supports(text: str | None) -> list[str]:
     status_code=status.HTTP_201_CREATED,
     response_model=DesignPublic,
     responses=problem_responses(400, 401, 413, 415, 422),
-    summary="Upload a design (bundle ZIP, glTF/GLB, Rhino 3DM or COMPAS assembly JSON)",
+    summary="Upload a design (bundle ZIP, glTF/GLB, Rhino 3DM, IFC or COMPAS assembly JSON)",
 )
 def upload_design(
     account: AccountDep,
