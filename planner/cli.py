@@ -338,7 +338,12 @@ def cmd_verify(args: argparse.Namespace) -> int:
         print("the plan does not name its design file: pass --design FILE", file=sys.stderr)
         return 2
     try:
-        design = load_design(source)
+        options = _design_options(args)
+    except ValueError as exc:
+        print(f"invalid: {exc}", file=sys.stderr)
+        return 2
+    try:
+        design = load_design(source, **options)
     except DesignError as exc:
         print(f"invalid: {exc}", file=sys.stderr)
         return 1
@@ -400,6 +405,7 @@ def add_commands(sub: Any) -> None:
     p.add_argument("--design", help="the design it was made for (default: the plan's own)")
     p.add_argument("--max-step", type=float, default=0.01, help="largest motion between states, m")
     p.add_argument("--json", action="store_true", help="print JSON")
+    add_design_arguments(p)
     p.set_defaults(func=cmd_verify)
 
     p = sub.add_parser("schema", help="print a JSON Schema")

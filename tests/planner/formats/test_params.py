@@ -35,9 +35,10 @@ def _backend_parser() -> argparse.ArgumentParser:
     return backend_parser()
 
 
-@pytest.mark.parametrize("command", ["validate", "plan", "submit"])
+@pytest.mark.parametrize("command", ["validate", "plan", "verify", "submit"])
 def test_every_parameter_is_a_flag_of_the_same_name(command: str) -> None:
-    """validate, plan and submit take every field of DesignParams, spelled as the field."""
+    """validate, plan, verify and submit take every field of DesignParams, spelled as the
+    field (verify loads the design again, and must load it as the plan did)."""
     parser = _backend_parser() if command == "submit" else build_parser()
     flags = _flags(parser, command)
     for name in DesignParams.model_fields:
