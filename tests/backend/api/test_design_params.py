@@ -94,21 +94,13 @@ def test_bad_form_parameters_are_problems(
 
 
 def _compas_wall() -> bytes:
-    """The shared wall as a compas_assembly Assembly's JSON, written by compas_assembly."""
-    compas = pytest.importorskip("compas")
-    ca = pytest.importorskip("compas_assembly.datastructures")
-    import planner
-    from planner.geometry import apply
+    """The shared wall as a compas_assembly Assembly's JSON (no interfaces: found on load)."""
+    pytest.importorskip("compas_assembly")
+    from design_files import compas_assembly_json
 
-    d = planner.load_design(SHARED_DESIGNS / "wall_52")
-    a = ca.Assembly(name="wall")
-    for e in d.elements:
-        V = apply(e.T_world_element, e.vertices)
-        a.add_block(
-            ca.Block.from_vertices_and_faces(V.tolist(), e.faces.tolist()),
-            is_support=e.marked_support,
-        )
-    return str(compas.json_dumps(a)).encode()
+    import planner
+
+    return compas_assembly_json(planner.load_design(SHARED_DESIGNS / "wall_52"), False)
 
 
 def test_a_compas_assembly_uploads_and_a_dirty_one_names_the_block(client: httpx.Client) -> None:
@@ -123,3 +115,17 @@ def test_a_compas_assembly_uploads_and_a_dirty_one_names_the_block(client: httpx
     bad = upload(client, json.dumps(doc).encode(), "wall.json")
     assert bad.status_code == 422, bad.text
     assert bad.json()["element"] == "3" and "no block" in bad.json()["detail"]
+
+
+def test_an_ifc_file_uploads_and_says_what_it_merged(client: httpx.Client) -> None:
+    pytest.importorskip("ifcopenshell")
+    from design_files import ifc_site
+
+    data = ifc_site().m.to_string().encode()
+    r = upload(client, data, "site.ifc", ground_z="0")
+    assert r.status_code == 201, r.text
+    d = r.json()
+    assert d["format"] == "ifc" and d["elements"] == 5
+    assert any("merged IfcElementAssembly" in w for w in d["summary"]["warnings"])
+    bad = upload(client, b"ISO-10303-21;\nnot really", "site.ifc")
+    assert bad.status_code == 422 and "IFC file cannot be read" in bad.json()["detail"]
