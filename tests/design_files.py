@@ -84,23 +84,28 @@ class Ifc:
         return path
 
 
-def ifc_site(schema: str = "IFC4") -> Ifc:
+def ifc_site(schema: str = "IFC4", hollow: bool = True, unit: bool = True) -> Ifc:
     """A slab (support, concrete), a precast unit of two beams and a plate (an
     IfcElementAssembly), a wall of three brick IfcBuildingElementPart blocks, a proxy without
-    geometry."""
+    geometry. ``hollow``: the unit's beams stand apart under its plate (a table); else they
+    fill the plate's footprint (a solid unit). ``unit``: False leaves the precast unit out."""
     f = Ifc(schema)
     slab = f.box("IfcSlab", "Slab", (0, 0, 0), (4.0, 2.0, 0.2), "Concrete C30/37")
     f.props(slab, IsSupport=True)
-    # A precast unit: two beams on the slab and a plate across them, lifted as one.
-    unit_ = root.create_entity(f.m, ifc_class="IfcElementAssembly", name="Unit A")
-    spatial.assign_container(f.m, relating_structure=f.storey, products=[unit_])
-    parts = [
-        f.box("IfcBeam", "Beam 1", (0.2, 0.2, 0.2), (0.2, 1.6, 0.4), "Concrete C30/37", False),
-        f.box("IfcBeam", "Beam 2", (1.4, 0.2, 0.2), (0.2, 1.6, 0.4), "Concrete C30/37", False),
-        f.box("IfcPlate", "Plate", (0.2, 0.2, 0.6), (1.4, 1.6, 0.1), "Steel S355", False),
-    ]
-    aggregate.assign_object(f.m, relating_object=unit_, products=parts)
-    f.props(unit_, Mass=1234.5)
+    if unit:
+        # A precast unit: two beams on the slab and a plate across them, lifted as one.
+        w = 0.2 if hollow else 0.7
+        unit_ = root.create_entity(f.m, ifc_class="IfcElementAssembly", name="Unit A")
+        spatial.assign_container(f.m, relating_structure=f.storey, products=[unit_])
+        parts = [
+            f.box("IfcBeam", "Beam 1", (0.2, 0.2, 0.2), (w, 1.6, 0.4), "Concrete C30/37", False),
+            f.box(
+                "IfcBeam", "Beam 2", (1.6 - w, 0.2, 0.2), (w, 1.6, 0.4), "Concrete C30/37", False
+            ),
+            f.box("IfcPlate", "Plate", (0.2, 0.2, 0.6), (1.4, 1.6, 0.1), "Steel S355", False),
+        ]
+        aggregate.assign_object(f.m, relating_object=unit_, products=parts)
+        f.props(unit_, Mass=1234.5)
     # A wall whose three blocks are its parts.
     wall = root.create_entity(f.m, ifc_class="IfcWall", name="Wall W1")
     spatial.assign_container(f.m, relating_structure=f.storey, products=[wall])

@@ -58,3 +58,53 @@ def test_assumed_parameters_and_a_recheck_without_a_new_drop(server: LiveApp, pa
     assert "density" in page.locator("#problem").inner_text()
     with server.client() as c:
         assert c.get(f"/api/designs/{design}").json()["options"]["material"] == "stone"
+
+
+def _compas_stack() -> bytes:
+    """Four blocks stacked on a support, as compas_assembly writes them."""
+    compas = pytest.importorskip("compas")
+    ca = pytest.importorskip("compas_assembly.datastructures")
+    from compas.geometry import Box, Frame
+
+    a = ca.Assembly(name="compas stack")
+    for k in range(4):
+        frame = Frame([0, 0, 0.2 + 0.4 * k], [1, 0, 0], [0, 1, 0])
+        a.add_block(ca.Block.from_shape(Box(0.8, 0.5, 0.4, frame=frame)), is_support=k == 0)
+    return str(compas.json_dumps(a)).encode()
+
+
+def _ifc_site() -> bytes:
+    pytest.importorskip("ifcopenshell")
+    from design_files import ifc_site
+
+    # Without the precast unit: it loads as one element (tests/planner/formats/test_ifc.py),
+    # but P_seq does not place it yet (clear_element rows; issue 23's item 5, other work).
+    return str(ifc_site(unit=False).m.to_string()).encode()
+
+
+@pytest.mark.slow  # two uploads, two plans without motions and their reviews: about 40 s
+@pytest.mark.parametrize(
+    ("filename", "make", "elements"), [("stack.json", _compas_stack, 4), ("site.ifc", _ifc_site, 4)]
+)
+def test_compas_and_ifc_upload_plan_review(
+    server: LiveApp, page: Any, filename: str, make: Any, elements: int
+) -> None:
+    import re
+
+    from frontend_helpers import wait_job
+
+    page.goto(server.url + "/upload")
+    _drop(page, filename, make())
+    page.locator("#design").wait_for()
+    design = int(page.locator("#design").get_attribute("data-design") or 0)
+    assert f"elements\n{elements}" in page.locator("#design").inner_text().lower()
+    with server.client() as c:
+        r = c.post("/api/jobs", json={"design_id": design, "params": {"paths": False}})
+        assert r.status_code == 201, r.text
+        job = int(r.json()["id"])
+        done = wait_job(c, job)
+        assert done["status"] == "succeeded", done
+        plan = c.get(f"/api/jobs/{job}/plan").json()
+    assert plan["summary"]["parts_placed"] == plan["summary"]["parts_total"]
+    page.goto(f"{server.url}/viser/jobs/{job}/")
+    page.get_by_text(re.compile(rf"{elements} elements · \d+ steps")).wait_for()
