@@ -129,3 +129,27 @@ def test_an_ifc_file_uploads_and_says_what_it_merged(client: httpx.Client) -> No
     assert any("merged IfcElementAssembly" in w for w in d["summary"]["warnings"])
     bad = upload(client, b"ISO-10303-21;\nnot really", "site.ifc")
     assert bad.status_code == 422 and "IFC file cannot be read" in bad.json()["detail"]
+
+
+def test_the_client_sends_the_parameters_by_name(server: LiveServer) -> None:
+    """``montage submit``'s client: DesignParams in, the same parameters on the stored design,
+    and a re-check through the client."""
+    from backend.client import ApiError, MontageClient
+
+    token = server.state.accounts.create_token("client-params")
+    client = MontageClient(server.url, token=token)
+    try:
+        params = DesignParams(
+            material="stone", friction=0.65, supports=["0"], plane_tolerance=0.004
+        )
+        d = client.upload(WALL_GLB, params=params, up_axis="z")
+        assert d["options"]["material"] == "stone" and d["options"]["friction"] == 0.65
+        assert d["options"]["supports"] == ["0"] and d["options"]["up_axis"] == "z"
+        assert d["summary"]["tolerances"]["plane_tolerance_mm"] == 4.0
+        again = client.set_options(d["id"], DesignParams(friction=0.5))
+        assert again["summary"]["friction"] == 0.5 and again["options"]["material"] is None
+        with pytest.raises(ApiError) as err:
+            client.set_options(d["id"], DesignParams(supports=["no-such-block"]))
+        assert err.value.status == 422 and err.value.problem["element"] == "no-such-block"
+    finally:
+        client.close()
