@@ -20,6 +20,7 @@ from planner.contact_config import ContactConfig
 from planner.contacts import Geometry, detect_contacts, ground_contacts
 from planner.design import Box, Design, Element, JointModel, Site, Structure
 from planner.errors import GeometryError, MeshError, SchemaError
+from planner.formats.assumed import assumptions
 from planner.formats.contact_list import reconcile
 from planner.formats.meshes import check_arrays
 from planner.formats.raw import RawDesign, RawElement
@@ -204,7 +205,7 @@ def build(
     if contacts == "file" and design.contact_list is None:
         raise SchemaError(
             'contacts="file" asks for the file\'s own contact list, and this design has none '
-            "(only the elements.json layout carries one, as 'contacts')",
+            "(elements.json carries one as 'contacts', a COMPAS assembly as its graph's edges)",
             field="contacts",
             code="contact-list-missing",
         )
@@ -311,4 +312,5 @@ def build(
         metadata=dict(design.metadata),
         contact_config=config,
         contact_list=checked,
+        assumed=assumptions(design, site.ground_z),
     )

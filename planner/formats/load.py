@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import json
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -15,7 +16,9 @@ from planner.errors import DesignError, SchemaError, UnsupportedFormatError
 from planner.formats.archive import Limits, content_hash, read_folder, read_zip
 from planner.formats.build import build
 from planner.formats.bundle import from_design_json, from_elements_json
+from planner.formats.compas_json import from_compas, is_compas
 from planner.formats.gltf import GLB_MAGIC, from_gltf
+from planner.formats.ifc import IFC_MAGIC, from_ifc
 from planner.formats.raw import RawDesign
 from planner.formats.rhino import from_3dm
 
@@ -41,6 +44,9 @@ class LoadOptions:
             interfaces found from the meshes, at looser tolerances when the strict ones find
             none). Either way a file's list is compared with the geometry's.
         tolerances: the contact tolerances.
+        friction: friction coefficient μ of dry joints, overriding the file's.
+        material: material of the elements that name none, overriding the file's default.
+        density: density (kg/m³) of the elements without their own mass or density.
         progress: called as ``progress(stage, done, total)`` during slow stages.
     """
 
@@ -54,6 +60,9 @@ class LoadOptions:
     ground_z: float | None = None
     contacts: Literal["geometry", "file"] = "geometry"
     tolerances: ContactConfig = field(default_factory=ContactConfig)
+    friction: float | None = None
+    material: str | None = None
+    density: float | None = None
     progress: Callable[[str, int, int], None] | None = None
 
     @classmethod
@@ -81,6 +90,17 @@ class LoadOptions:
         return cls(**options)
 
 
+def _is_compas(data: bytes) -> bool:
+    """Whether JSON bytes are a COMPAS assembly or model (their top-level ``dtype``)."""
+    head = data[:4096]
+    if b'"dtype"' not in head and b"'dtype'" not in head:
+        return False
+    try:
+        return is_compas(json.loads(data))
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        return False
+
+
 def _from_files(files: dict[str, bytes], opts: LoadOptions) -> RawDesign:
     digest = content_hash(files)
     if "design.json" in files:
@@ -90,8 +110,12 @@ def _from_files(files: dict[str, bytes], opts: LoadOptions) -> RawDesign:
     glbs = [n for n in files if n.lower().endswith(".glb") and "/" not in n]
     if len(glbs) == 1:
         return from_gltf(files[glbs[0]], digest, opts.up_axis)
+    compas = [n for n in files if n.lower().endswith(".json") and "/" not in n]
+    if len(compas) == 1 and _is_compas(files[compas[0]]):
+        return from_compas(files[compas[0]], digest)
     raise UnsupportedFormatError(
-        "the bundle has no design.json (nor elements.json, nor a single .glb at its top level)",
+        "the bundle has no design.json (nor elements.json, nor a single .glb or COMPAS "
+        "assembly .json at its top level)",
         field="design.json",
         code="bundle-no-design",
     )
@@ -119,13 +143,47 @@ def read_raw(source: str | Path | bytes, opts: LoadOptions) -> RawDesign:
         return from_gltf(data, digest, opts.up_axis)
     if data[: len(RHINO_MAGIC)] == RHINO_MAGIC or suffix == "3dm":
         return from_3dm(data, digest)
-    if suffix == "json":
+    if data.lstrip()[: len(IFC_MAGIC)] == IFC_MAGIC or suffix == "ifc":
+        return from_ifc(data, digest)
+    if suffix == "json" or data.lstrip()[:1] == b"{":
+        if _is_compas(data):
+            return from_compas(data, digest)
         return _from_files({"design.json": data}, opts)
     raise UnsupportedFormatError(
         f"{name or 'the upload'} is not a design we read: send a ZIP bundle (design.json + "
-        "meshes), a GLB/glTF file or a Rhino .3dm file",
+        "meshes), a GLB/glTF file, a Rhino .3dm file, an IFC file or a COMPAS assembly .json",
         field=name or "file",
     )
+
+
+def _with_params(raw: RawDesign, opts: LoadOptions) -> RawDesign:
+    """The design with the parameters the caller gave in place of the file's; what the caller
+    gives is stated, not assumed."""
+    stated = set(raw.stated)
+    if opts.up_axis != "auto":
+        raw = replace(raw, up_axis=opts.up_axis)
+        stated.add("up_axis")
+    if opts.ground_z is not None:
+        scale = K.UNIT_SCALE[raw.units]
+        raw = replace(raw, site=raw.site.model_copy(update={"ground_z": opts.ground_z / scale}))
+    if opts.friction is not None:
+        structure = raw.structure.model_copy(update={"friction": opts.friction})
+        raw = replace(raw, structure=structure)
+        stated.add("friction")
+    if opts.material is not None:
+        if opts.material.lower() not in K.MATERIAL_DENSITY and opts.density is None:
+            raise SchemaError(
+                f"material {opts.material!r} has no known density; give a density too (known: "
+                f"{', '.join(sorted(K.MATERIAL_DENSITY))})",
+                field="material",
+                code="material-unknown",
+            )
+        raw = replace(raw, material=opts.material.lower())
+        stated.add("material")
+    if opts.density is not None:
+        raw = replace(raw, density=opts.density)
+        stated.add("density")
+    return replace(raw, stated=frozenset(stated))
 
 
 def load(source: str | Path | bytes, opts: LoadOptions) -> Design:
@@ -138,8 +196,7 @@ def load(source: str | Path | bytes, opts: LoadOptions) -> Design:
             field="elements",
             code="too-many-elements",
         )
-    if opts.up_axis != "auto":
-        raw = replace(raw, up_axis=opts.up_axis)
+    raw = _with_params(raw, opts)
     if opts.overlaps != "file":
         raw = replace(raw, overlaps=opts.overlaps)
     if opts.supports:
@@ -154,9 +211,6 @@ def load(source: str | Path | bytes, opts: LoadOptions) -> Design:
                 )
         for e in raw.elements:
             e.support = e.support or e.id in opts.supports
-    if opts.ground_z is not None:
-        scale = K.UNIT_SCALE[raw.units]
-        raw = replace(raw, site=raw.site.model_copy(update={"ground_z": opts.ground_z / scale}))
     try:
         return build(
             raw, tolerances=opts.tolerances, contacts=opts.contacts, progress=opts.progress
