@@ -9,6 +9,20 @@
 #   - the mobile robot's base drives 6 m around that footprint, and its lift rises to the
 #     design's height (+0.5 m), so with the arm pointing up the gripper reaches 3.25 m above
 #     the highest point.
+#
+# Speeds and accelerations (`velocity`, `acceleration`; m/s, rad/s, m/s², rad/s²) are those of
+# real machines, taken at the slow end so that the construction time errs long:
+#   - crane: flat-top tower crane data sheets (Liebherr 172 EC-B 8 Litronic, Potain MDT 219)
+#     give a hoist of about 1 m/s with a few tonnes (faster empty), a trolley of 0-1 m/s
+#     (60 m/min) and slewing of 0-0.8 rpm. The hook's x and y here stand for trolley and
+#     slewing together: 0.8 rpm at 10 m radius is 0.84 m/s, so 0.8 m/s. Accelerations are
+#     small because a crane ramps over 3-5 s to keep the hanging load from swinging.
+#     The hoist's `power` is 22 kW, the smallest hoist gear of those cranes (22-45 kW): it
+#     lifts 2.2 t at 1 m/s and slows heavier loads as power / (m g).
+#   - mobile robot: heavy-payload omnidirectional platforms (KUKA KMP 1500: 1 m/s empty, less
+#     loaded) drive at 0.5 m/s here; the lift is a forklift-style mast (0.2-0.3 m/s loaded);
+#     the arm joints turn at 0.5 rad/s, under a third of a heavy industrial arm's axis speed
+#     (KUKA KR 240 R2900: about 1.7 rad/s), because it carries a part at 2 m reach.
 format: montage.robots/1
 name: crane-and-mobile
 description: >
@@ -25,29 +39,44 @@ robots:
         axis: [1, 0, 0]
         limits: {lower: {ref: x_min, plus: -3.0}, upper: {ref: x_max, plus: 3.0}}
         home: {ref: stock_x}
+        velocity: 0.8
+        acceleration: 0.3
       - name: y
         type: prismatic
         axis: [0, 1, 0]
         limits: {lower: {ref: y_min, plus: -3.0}, upper: {ref: y_max, plus: 3.0}}
         home: {ref: stock_y}
+        velocity: 0.8
+        acceleration: 0.3
       - name: z
         type: prismatic
         axis: [0, 0, 1]
         limits: {lower: {ref: ground_z, plus: 0.05}, upper: {ref: clear_z, plus: 4.0}}
         home: {ref: clear_z, plus: 3.0}
+        velocity: 1.0
+        acceleration: 0.5
+        power: 22000
       - name: yaw
         type: revolute
         axis: [0, 0, 1]
         limits: {lower: -3.1416, upper: 3.1416}
         weight: 0.5
+        # A motorised hook rotator turns at 1-2 rpm.
+        velocity: 0.15
+        acceleration: 0.15
       - name: roll
         type: revolute
         axis: [1, 0, 0]
         limits: {lower: -0.1, upper: 0.1}
+        # The hook's small tilts are slow: a tenth of a radian takes a second.
+        velocity: 0.1
+        acceleration: 0.1
       - name: pitch
         type: revolute
         axis: [0, 1, 0]
         limits: {lower: -0.1, upper: 0.1}
+        velocity: 0.1
+        acceleration: 0.1
     shapes:
       # The hook block; its lowest point is the tool-centre point that touches the element.
       - name: hook
@@ -81,17 +110,23 @@ robots:
         axis: [1, 0, 0]
         limits: {lower: {ref: x_min, plus: -6.0}, upper: {ref: x_max, plus: 6.0}}
         home: {ref: stock_x}
+        velocity: 0.5
+        acceleration: 0.5
       - name: y
         type: prismatic
         axis: [0, 1, 0]
         limits: {lower: {ref: y_min, plus: -6.0}, upper: {ref: y_max, plus: 6.0}}
         home: {ref: y_min, plus: -3.0}
+        velocity: 0.5
+        acceleration: 0.5
       - name: theta
         type: revolute
         axis: [0, 0, 1]
         limits: {lower: -6.2832, upper: 6.2832}
         home: 1.5708
         weight: 0.5
+        velocity: 0.5
+        acceleration: 0.5
       # The carriage runs up a telescopic mast at the front of the chassis.
       - name: lift
         type: prismatic
@@ -103,6 +138,8 @@ robots:
         # down, arm up, gripper folded back over the base; 2.3 m high, 0.9 m from the base
         # centre. A start for the path bounds, which optimise it.
         travel: 0.0
+        velocity: 0.25
+        acceleration: 0.25
       # Positive angles raise the arm; it bends no further than 90° up or down (§V-B).
       - name: shoulder
         type: revolute
@@ -110,12 +147,16 @@ robots:
         origin: {xyz: [0.2, 0, 0]}
         limits: {lower: -1.5708, upper: 1.5708}
         travel: 1.5
+        velocity: 0.5
+        acceleration: 0.5
       - name: wrist
         type: revolute
         axis: [0, -1, 0]
         origin: {xyz: [1.6, 0, 0]}
         limits: {lower: -1.5708, upper: 1.5708}
         travel: 1.5
+        velocity: 0.5
+        acceleration: 0.5
     shapes:
       # The chassis is a rounded slab: two capsules side by side (1.2 m long, 1.0 m wide, 0.5 m
       # high, 2 cm above the ground). Capsules are what the NLP keeps clear exactly.

@@ -27,6 +27,7 @@ from planner.geometry import transform
 from planner.meshes import shape_geometry
 from planner.robots._pinocchio import JointDef, Kinematics, build_model
 from planner.robots.extent import DesignExtent
+from planner.robots.limits import JointLimits, joint_limits
 from planner.robots.schema import DesignRef, FleetSpec, OriginSpec, RobotSpec, Scalar
 from planner.robots.shapes import Shape
 
@@ -72,6 +73,7 @@ class Robot:
         tool_shapes: names of the shapes that belong to the tool (may touch the held element).
         allowed: pairs of shape names (or with ``@ground``) exempt from collision checks.
         model: the pinocchio model (used by the adapters only).
+        limits: each joint's largest speed and acceleration, and lifting power.
         travel: (n_dof,) the posture for driving with empty hands (robot file ``travel``),
             NaN for the joints that have none.
     """
@@ -92,6 +94,7 @@ class Robot:
     tool_shapes: frozenset[str]
     allowed: frozenset[frozenset[str]]
     model: pin.Model
+    limits: JointLimits
     travel: Array | None = None
 
     def travel_posture(self, q: Array) -> Array | None:
@@ -202,6 +205,12 @@ class Fleet:
                 return r
         raise KeyError(name)
 
+    @property
+    def assumed(self) -> tuple[str, ...]:
+        """What was assumed for this fleet (the file's own list, then each joint limit taken
+        from the defaults of its type), in words."""
+        return tuple(self.spec.assumed) + tuple(a for r in self.robots for a in r.limits.assumed)
+
     def home(self) -> dict[str, Array]:
         """Home configuration of every agent, by name."""
         return {r.name: r.home.copy() for r in self.robots}
@@ -301,6 +310,7 @@ def _robot(spec: RobotSpec, extent: DesignExtent) -> Robot:
         tool_shapes=frozenset(spec.tool.shapes),
         allowed=frozenset(frozenset(p) for p in spec.allowed_collisions),
         model=model,
+        limits=joint_limits(spec),
         travel=travel,
     )
 

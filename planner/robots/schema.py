@@ -122,6 +122,24 @@ class JointSpec(_Model):
     weight: float = Field(
         default=1.0, gt=0, description="Weight of this joint's motion in the path cost f_path."
     )
+    velocity: float | None = Field(
+        default=None,
+        gt=0,
+        description="Largest speed of the joint (m/s or rad/s); when absent, the default of "
+        "its type (planner.robots.limits), listed among the fleet's assumptions.",
+    )
+    acceleration: float | None = Field(
+        default=None,
+        gt=0,
+        description="Largest acceleration of the joint (m/s² or rad/s²); when absent, the "
+        "default of its type, listed among the fleet's assumptions.",
+    )
+    power: float | None = Field(
+        default=None,
+        gt=0,
+        description="Lifting power (W) of a hoist or lift: carrying an element of mass m, the "
+        "joint moves no faster than power / (m g). Absent: the load does not slow it.",
+    )
 
     @field_validator("axis")
     @classmethod
@@ -242,6 +260,11 @@ class FleetSpec(_Model):
     name: str = Field(default="fleet", description="Name of the fleet.")
     description: str = Field(default="", description="Free text.")
     robots: list[RobotSpec] = Field(min_length=1, description="The agents.")
+    assumed: list[str] = Field(
+        default_factory=list,
+        description="What Montage assumed for this fleet (joint speeds and accelerations the "
+        "file did not give), in words; written into the fleet a plan embeds.",
+    )
 
     @model_validator(mode="after")
     def _roles(self) -> FleetSpec:

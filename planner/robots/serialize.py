@@ -33,6 +33,13 @@ def fleet_to_dict(fleet: Fleet) -> dict[str, Any]:
         return x
 
     out: dict[str, Any] = resolve(fleet.spec.model_dump(mode="json", exclude_none=True))
+    # Every joint's limits are written out, defaults included, so a replay reads the speeds
+    # the plan was timed with; the words say which of them were assumed.
+    for robot, data in zip(fleet.robots, out["robots"], strict=True):
+        for i, joint in enumerate(data["joints"]):
+            joint["velocity"] = float(robot.limits.velocity[i])
+            joint["acceleration"] = float(robot.limits.acceleration[i])
+    out["assumed"] = list(fleet.assumed)
     return out
 
 
