@@ -450,6 +450,7 @@ def _steps(ctx: SearchContext, run: _Run, result: SubgoalResult, ws: Workspace) 
         first_order=len(run.steps),
         support_parts=support_parts,
         support_notes=notes,
+        masses={e.id: e.mass for e in ws.design.elements},
     )
 
 

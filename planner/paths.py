@@ -18,7 +18,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal, cast
 
 import numpy as np
@@ -46,19 +46,12 @@ from planner.plan import (
 from planner.problem import BoundProblem
 from planner.robots.fleet import Fleet
 from planner.robots.serialize import fleet_to_dict
-from planner.steps import phase_durations
+from planner.timing import distinct_samples, time_path
 
 Array = NDArray[np.float64]
 log = logging.getLogger(__name__)
 
 Branch = Literal["full", "rrt", "none"]
-
-#: Relative joint speeds (m/s for prismatic, rad/s for revolute joints) that share out an RRT
-#: polyline's phase among its segments. A phase lasts what :func:`planner.steps.
-#: phase_durations` gives for its switching configurations — the clock of every plan step,
-#: so the holding windows of :mod:`planner.steps` and these trajectories agree.
-PRISMATIC_SPEED = 0.5
-REVOLUTE_SPEED = 0.5
 
 
 @dataclass(frozen=True)
@@ -255,15 +248,12 @@ def plan_paths(
         return SubgoalPaths(
             paths_problem, status, why, "none", (), tuple(records), seq.restarts, wall
         )
-    durations = phase_durations({a: np.asarray(v) for a, v in (seq.configurations or {}).items()})
     out = []
     t_start = 0.0
-    for ph, duration in zip(phases, durations, strict=True):
+    for ph in phases:
         path, method = chosen[ph.k]
-        assert path.q is not None
-        t = t_start + float(duration) * _time_law(path.q, problem.fleet, method)
-        out.append(PhaseTrajectory(path, t, method))
-        t_start = float(t[-1])
+        out.append(_timed(path, method, ph.holder, problem, t_start))
+        t_start = float(out[-1].t[-1])
     return SubgoalPaths(
         paths_problem,
         BoundStatus.FEASIBLE,
@@ -276,20 +266,17 @@ def plan_paths(
     )
 
 
-def _time_law(q: Mapping[str, Array], fleet: Fleet, method: str) -> Array:
-    """(m,) sample times of a path as fractions 0 … 1 of its phase: NLP waypoints are uniform
-    in time; an RRT polyline's vertices in proportion to each segment's slowest joint."""
-    n = len(next(iter(q.values())))
-    if method in ("line", "detour", "nlp", "smooth") or n < 2:
-        return np.linspace(0.0, 1.0, n)
-    steps = np.zeros(n - 1)
-    for r in fleet.robots:
-        speed = np.where(np.array(r.joint_kinds) == "prismatic", PRISMATIC_SPEED, REVOLUTE_SPEED)
-        steps = np.maximum(steps, (np.abs(np.diff(q[r.name], axis=0)) / speed).max(axis=1))
-    total = float(steps.sum())
-    if total <= 0:
-        return np.linspace(0.0, 1.0, n)
-    return np.concatenate([[0.0], np.cumsum(steps) / total])
+def _timed(
+    path: PhasePath, method: str, holder: str | None, problem: BoundProblem, t_start: float
+) -> PhaseTrajectory:
+    """The phase's path timed under the robots' limits (:mod:`planner.timing`), the holder
+    carrying the element; repeated samples are dropped, the geometry stays as it is."""
+    assert path.q is not None
+    keep = distinct_samples(path.q, problem.fleet)
+    q = {a: np.asarray(v)[keep] for a, v in path.q.items()}
+    carried = {holder: problem.design.element(path.phase.element).mass} if holder else {}
+    t = t_start + time_path(q, problem.fleet, carried)
+    return PhaseTrajectory(replace(path, q=q), t, method)
 
 
 # ---- plans -----------------------------------------------------------------------------------

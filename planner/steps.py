@@ -1,14 +1,15 @@
 """Turning a solved subgoal into the plan's steps: actions, times, trajectories, grasps.
 
-Phase durations come from the motion between two switching configurations at nominal joint
-speeds (:data:`NOMINAL_SPEED`), never shorter than :data:`MIN_PHASE`; the construction-time
-estimate of a plan is their sum. A subgoal's bound timings are recorded on its first step, so
+Times come from :mod:`planner.timing`: with paths, those of the paths; without (switching
+configurations only), each phase is the straight line between two switching configurations,
+timed rest to rest under the robots' limits. The construction-time estimate of a plan is the sum
+of its steps' durations. A subgoal's bound timings are recorded on its first step, so
 that the plan's per-bound totals add up to the run's (Table III).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -16,13 +17,7 @@ import numpy as np
 from planner.geometry import matrix_to_quat
 from planner.plan import ActionRecord, BoundTiming, Holding, PlanStep, Trajectory
 from planner.robots.fleet import Fleet
-
-#: m/s for prismatic joints and rad/s for revolute ones: a crane trolley and hoist, and a
-#: mobile robot's base, move at about half a metre per second when carrying a load.
-NOMINAL_SPEED = 0.5
-
-#: s: the shortest phase (grasping, releasing and settling take time even without motion).
-MIN_PHASE = 2.0
+from planner.timing import time_path
 
 _AGENT: dict[str, str] = {
     "pick": "crane",
@@ -33,11 +28,22 @@ _AGENT: dict[str, str] = {
 _ACTIONS = ("pick", "liftUp", "handover", "place")
 
 
-def phase_durations(configurations: dict[str, np.ndarray]) -> np.ndarray:
-    """(K,) duration of each phase between the K + 1 switching configurations."""
-    moves = [np.abs(np.diff(q, axis=0)).max(axis=1) for q in configurations.values()]
-    longest = np.max(np.stack(moves), axis=0) if moves else np.zeros(0)
-    return np.maximum(MIN_PHASE, longest / NOMINAL_SPEED)
+def phase_durations(
+    configurations: Mapping[str, np.ndarray],
+    fleet: Fleet,
+    order: Sequence[str],
+    masses: Mapping[str, float],
+) -> np.ndarray:
+    """(K,) duration of each straight phase between the K + 1 switching configurations of the
+    elements ``order`` (four phases each), the holder carrying the element's mass (kg)."""
+    holders = (None, fleet.crane.name, fleet.crane.name, fleet.mobile.name)
+    out = []
+    for k in range(len(next(iter(configurations.values()))) - 1):
+        holder = holders[k % 4]
+        carried = {holder: masses.get(order[k // 4], 0.0)} if holder else {}
+        q = {a: np.asarray(v)[k : k + 2] for a, v in configurations.items()}
+        out.append(float(time_path(q, fleet, carried)[-1]))
+    return np.array(out)
 
 
 def _bound_name(bound: str, used_rrt: bool) -> str:
@@ -54,8 +60,10 @@ def steps_of(
     first_order: int,
     support_parts: Sequence[tuple[str, ...]],
     support_notes: Sequence[str | None],
+    masses: Mapping[str, float],
 ) -> list[PlanStep]:
-    """The plan steps of a solved :class:`planner.search.SubgoalResult`."""
+    """The plan steps of a solved :class:`planner.search.SubgoalResult`; ``masses``: element
+    id → kg, the load that slows a hoist."""
     seq = result.seq
     assert seq is not None and seq.configurations is not None
     configurations = {k: np.asarray(v) for k, v in seq.configurations.items()}
@@ -66,7 +74,8 @@ def steps_of(
         # The paths have their own time law: actions and holds follow their switches.
         times = np.asarray(switch_times(), dtype=float)
     else:
-        times = np.concatenate([[0.0], np.cumsum(phase_durations(configurations))])
+        durations = phase_durations(configurations, fleet, result.order, masses)
+        times = np.concatenate([[0.0], np.cumsum(durations)])
     rrt_steps = set(getattr(result.paths, "rrt_steps", ()))
     steps = []
     for i, element in enumerate(result.order):
