@@ -16,7 +16,7 @@ from planner.design import Design
 from planner.paths import SubgoalPaths, make_plan, plan_paths, to_plan_steps
 from planner.plan import Plan
 from planner.problem import make_problem
-from planner.steps import phase_durations
+from planner.timing import limits_of, stretch_needed, time_path
 from planner.verify import verify_plan
 
 WALL = REPO / "samples" / "wall-40.zip"
@@ -99,9 +99,19 @@ def test_paths_join_the_switching_configurations_of_p_seq(subgoals: list[Subgoal
                 np.testing.assert_allclose(q[0], switches[agent][k], atol=1e-9)
                 np.testing.assert_allclose(q[-1], switches[agent][k + 1], atol=1e-9)
             assert np.all(np.diff(p.t) > 0)
-        # The clock is the plan steps' one (planner.steps), so holding windows agree.
-        durations = phase_durations({a: np.asarray(v) for a, v in switches.items()})
-        np.testing.assert_allclose(np.diff(sg.switch_times()), durations)
+        # Each phase's clock is planner.timing's, the holder carrying the element.
+        fleet = sg.problem.bound.fleet
+        for p in sg.phases:
+            assert p.path.q is not None
+            holder = p.path.phase.holder
+            mass = sg.problem.bound.design.element(p.path.phase.element).mass
+            t = time_path(p.path.q, fleet, {holder: mass} if holder else {})
+            np.testing.assert_allclose(p.t - p.t[0], t)
+            # Its samples' finite differences are within the limits, the load's included.
+            agents = [r.name for r in fleet.robots]
+            v, a = limits_of(fleet, agents, {holder: mass} if holder else {})
+            Q = np.concatenate([p.path.q[x] for x in agents], axis=1)
+            assert stretch_needed(p.t, Q, v, a) <= 1 + 1e-6
 
 
 def test_plan_steps_carry_both_agents_in_their_joint_order(
