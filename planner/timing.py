@@ -36,9 +36,6 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 import numpy as np
-import toppra
-import toppra.algorithm
-import toppra.constraint
 from numpy.typing import NDArray
 
 from planner.robots.fleet import Fleet
@@ -141,8 +138,14 @@ def stretch_needed(t: Array, Q: Array, v_max: Array, a_max: Array) -> float:
 
 def _toppra_times(s: Array, Q: Array, v_max: Array, a_max: Array) -> Array:
     """(m,) times at the path parameters ``s`` (m,) of the time-optimal rest-to-rest motion
-    along the spline through ``Q`` (m, D), by toppra; falls back to full speed at a constant
-    acceleration bound when toppra finds no parametrisation."""
+    along the spline through ``Q`` (m, D), by toppra; when toppra finds no parametrisation, each
+    segment's time at full speed (the guard of :func:`time_path` then slows it enough)."""
+    # Imported here: toppra loads matplotlib (1.7 s), which importing the planner (the CLI, the
+    # service's pages) should not pay for.
+    import toppra
+    import toppra.algorithm
+    import toppra.constraint
+
     path = toppra.SplineInterpolator(s, Q)
     grid = np.unique(np.concatenate([s, np.linspace(0.0, s[-1], _GRID + 1)]))
     constraints = [
