@@ -6,6 +6,7 @@ stay within the limits the plan embeds."""
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -196,3 +197,40 @@ def test_the_shared_wall_plan_moves_within_the_limits() -> None:
         pytest.skip(f"{path} is not here")
     design = load_design(path)
     _check(plan_design(design, {"paths": True}), design)
+
+
+@pytest.mark.slow  # plans the 52 blocks of wall_52 without motions: about 25 s
+def test_a_wall_with_its_masses_in_grams_is_lifted_at_the_hoists_power(tmp_path: Path) -> None:
+    source: Path = SHARED_DESIGNS / "wall_52"
+    if not source.exists():
+        pytest.skip(f"{source} is not here")
+    clean = load_design(source)
+    copy = tmp_path / "wall_52"
+    shutil.copytree(source, copy)
+    doc = json.loads((copy / "elements.json").read_text())
+    for e in doc["elements"]:
+        # A dirty file: the masses written in grams, 1000 times the blocks' (100 t and more).
+        e["mass"] = 1000.0 * clean.element(e["id"]).mass
+    (copy / "elements.json").write_text(json.dumps(doc))
+    design = load_design(copy)
+    plan = plan_design(design, {"paths": False})
+    fleet = fleet_from_dict(plan.robots, design)
+    crane = fleet.crane
+    z = crane.joint_names.index("z")
+    slowed = 0
+    for step in plan.steps:
+        v_loaded = crane.limits.power[z] / (design.element(step.element).mass * GRAVITY)
+        assert v_loaded < 0.1 * crane.limits.velocity[z]
+        tr = {t.agent: t for t in step.trajectories}
+        t = np.asarray(tr[crane.name].t)
+        # Without motions the samples are the switching configurations, one per action's end.
+        for k, action in enumerate(step.actions):
+            if action.action not in ("liftUp", "handover"):
+                continue
+            q = {a: np.asarray(x.q)[k : k + 2] for a, x in tr.items()}
+            rise = abs(q[crane.name][1, z] - q[crane.name][0, z])
+            assert rise <= v_loaded * (t[k + 1] - t[k]) + 1e-9
+            empty = time_path(q, fleet)[-1]
+            assert t[k + 1] - t[k] >= empty * (1 - 1e-3)  # toppra solves each to its grid
+            slowed += t[k + 1] - t[k] > 1.5 * empty
+    assert slowed > len(plan.steps) // 2
