@@ -45,9 +45,8 @@ Array = NDArray[np.float64]
 #: s: the shortest phase. Grasping, handing over and releasing take time even without motion.
 MIN_PHASE = 2.0
 
-#: Relative: a segment whose joints move less than this fraction of what they could move in
-#: 1 ms at full speed is standing still.
-_STILL = 1e-3
+#: s: a segment that takes less than this at full speed is standing still (a repeated sample).
+_STILL = 1e-6
 
 #: Grid points of toppra's solve per phase, besides the waypoints themselves.
 _GRID = 100
@@ -71,7 +70,7 @@ def distinct_samples(q: Mapping[str, Array], fleet: Fleet) -> NDArray[np.bool_]:
     keep = np.ones(len(Q), dtype=bool)
     last = 0
     for i in range(1, len(Q)):
-        if np.max(np.abs(Q[i] - Q[last]) / v_max) > _STILL * 1e-3:
+        if np.max(np.abs(Q[i] - Q[last]) / v_max) > _STILL:
             last = i
         else:
             keep[i] = False
@@ -81,7 +80,6 @@ def distinct_samples(q: Mapping[str, Array], fleet: Fleet) -> NDArray[np.bool_]:
         # The phase ends exactly at its switching configuration: keep the last sample instead.
         keep[last] = False
         keep[-1] = True
-        keep[0] = True
     return keep
 
 
@@ -107,7 +105,7 @@ def time_path(
     if m < 2:
         return np.zeros(m)
     ds = np.max(np.abs(np.diff(Q, axis=0)) / v_max, axis=1)
-    moving = ds > _STILL * 1e-3
+    moving = ds > _STILL
     if not moving.any():
         return np.linspace(0.0, min_duration, m)
     if not moving.all():

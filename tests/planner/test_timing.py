@@ -20,7 +20,7 @@ from planner.robots.fleet import Fleet, default_fleet_spec, load_fleet, parse_fl
 from planner.robots.limits import DEFAULTS, GRAVITY
 from planner.robots.serialize import fleet_from_dict, fleet_to_dict
 from planner.run import plan_design
-from planner.timing import MIN_PHASE, stretch_needed, time_path
+from planner.timing import MIN_PHASE, distinct_samples, stretch_needed, time_path
 
 ARCH = REPO / "samples" / "arch-15.zip"
 
@@ -92,6 +92,18 @@ def test_the_hoist_slows_with_a_heavy_load(fleet: Fleet) -> None:
 def test_a_phase_without_motion_lasts_the_shortest_phase(fleet: Fleet) -> None:
     q = {r.name: np.tile(r.home, (5, 1)) for r in fleet.robots}
     np.testing.assert_allclose(time_path(q, fleet), np.linspace(0, MIN_PHASE, 5))
+
+
+def test_repeated_samples_are_dropped_before_timing(fleet: Fleet) -> None:
+    q = _line(fleet, "mobile", "x", 3.0, n=11)
+    # An NLP that sat still for two waypoints mid-way, and at the end.
+    q = {a: np.concatenate([v[:5], v[4:5], v[4:5], v[5:], v[-1:]]) for a, v in q.items()}
+    with pytest.raises(ValueError, match="repeats a sample"):
+        time_path(q, fleet)
+    keep = distinct_samples(q, fleet)
+    assert keep.sum() == 11 and keep[0] and keep[-1]
+    t = time_path({a: v[keep] for a, v in q.items()}, fleet)
+    assert np.all(np.diff(t) > 0)
 
 
 def test_the_guard_finds_uniform_times_too_fast(fleet: Fleet) -> None:
