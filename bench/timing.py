@@ -2,13 +2,17 @@
 robots' speed and acceleration limits (planner.timing):
 
     python bench/timing.py [--before DIR --before-commit SHA] [--save-plans DIR]
+    python bench/timing.py --designs pavilion-376 --t-total 300 --before DIR …
 
-plans arch-15, wall-40 and ../shared/designs/wall_52 with motions (ψ_neighbors, n_max 1) and
-writes ``bench/results/timing.json``: per design the construction time, the planning's wall and
-CPU time, the largest finite-difference joint speed and acceleration as a fraction of the
-default fleet's limits, and the fastest carried element (m/s between two samples). ``--before``
+plans arch-15, wall-40 and ../shared/designs/wall_52 with motions (ψ_neighbors, n_max 1), or
+the pavilion's first parts within ``--t-total`` seconds, and writes ``bench/results/timing.json``
+(``timing-pavilion.json`` for the pavilion): per design the construction time, the planning's
+wall and CPU time, the largest finite-difference joint speed and acceleration as a fraction of
+the default fleet's limits, and the fastest carried element (m/s between two samples). ``--before``
 reads plans of the same designs made by an earlier commit (``DIR/<name>.json``, as
-``montage plan`` writes them) and measures them the same way, against the same limits.
+``montage plan`` writes them) and measures them the same way, against the same limits; where
+the two placed different numbers of parts, ``first_n`` compares the construction time of the
+parts both placed (the same parts in the same order, on the same paths).
 """
 
 from __future__ import annotations
@@ -35,6 +39,7 @@ DESIGNS = {
     "arch-15": ROOT / "samples" / "arch-15.zip",
     "wall-40": ROOT / "samples" / "wall-40.zip",
     "wall_52": ROOT.parents[1] / "shared" / "designs" / "wall_52",
+    "pavilion-376": ROOT / "samples" / "pavilion-376.zip",
 }
 
 
@@ -91,12 +96,16 @@ def main() -> int:
     ap.add_argument("--before", type=Path, help="folder of plans made by an earlier commit")
     ap.add_argument("--before-commit", default=None, help="the commit those plans came from")
     ap.add_argument("--save-plans", type=Path, help="write each new plan to DIR/<name>.json")
+    ap.add_argument("--t-total", type=float, help="planning budget per design (s)")
     args = ap.parse_args()
+    params: dict[str, Any] = {"paths": True}
+    if args.t_total:
+        params["time_limit_s"] = args.t_total
     results: dict[str, Any] = {}
     for name in args.designs.split(","):
         design = load_design(DESIGNS[name])
         fleet = load_fleet(design)
-        plan, figures = run(design, {"paths": True})
+        plan, figures = run(design, params)
         if args.save_plans:
             args.save_plans.mkdir(parents=True, exist_ok=True)
             (args.save_plans / f"{name}.json").write_text(plan.to_json())
@@ -111,6 +120,15 @@ def main() -> int:
         if args.before and (args.before / f"{name}.json").exists():
             before = Plan.from_json((args.before / f"{name}.json").read_text())
             row["before"] = {**measure(before, design, fleet), "code": args.before_commit}
+            n = min(len(plan.steps), len(before.steps))
+            if n < max(len(plan.steps), len(before.steps)):
+                same = [s.element for s in plan.steps[:n]] == [s.element for s in before.steps[:n]]
+                row["first_n"] = {
+                    "parts": n,
+                    "same_order": same,
+                    "before_seconds": sum(s.duration for s in before.steps[:n]),
+                    "after_seconds": sum(s.duration for s in plan.steps[:n]),
+                }
         results[name] = row
         after = row["after"]
         was = row.get("before", {}).get("construction_hours")
@@ -127,7 +145,8 @@ def main() -> int:
         "limits": "the default fleet's (planner/robots/default_fleet.yaml)",
         "results": results,
     }
-    print(f"wrote {write('timing', doc)}")
+    name = "timing-pavilion" if args.designs == "pavilion-376" else "timing"
+    print(f"wrote {write(name, doc)}")
     return 0
 
 
