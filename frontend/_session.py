@@ -31,6 +31,7 @@ from frontend import _text as T
 from frontend._api import ApiProblemError, MontageApi
 from frontend._designs import DesignCache
 from frontend._live import LiveStatus, candidates
+from frontend._markdown import md_text
 from frontend._scene import PlanScene, element_looks, scene_bounds, side_by_side_offset
 from frontend._timeline import Frame, Timeline, shared_length, step_seconds
 from planner.design import Design
@@ -163,10 +164,10 @@ class ReviewSession:
                     self._spawn(self._follow, f"review-live-{plan.job_id}", i)
             self._play_loop()
         except ApiProblemError as exc:
-            status.content = f"**Cannot open the review**: {exc.detail} ({exc.status})"
+            status.content = f"**Cannot open the review**: {md_text(exc.detail)} ({exc.status})"
         except Exception as exc:
             log.exception("review session failed")
-            status.content = f"**The review failed**: {type(exc).__name__}: {exc}"
+            status.content = f"**The review failed**: {type(exc).__name__}: {md_text(exc)}"
         finally:
             api.close()
 
@@ -313,9 +314,9 @@ class ReviewSession:
     def _title(self) -> str:
         if not any(p.job_id for p in self.plans):
             p = self.plans[0]
-            return f"**{p.label}** · {len(p.design.elements)} elements · design only"
+            return f"**{md_text(p.label)}** · {len(p.design.elements)} elements · design only"
         heads = [
-            f"**{p.label}** · {len(p.design.elements)} elements · {p.timeline.n} steps"
+            f"**{md_text(p.label)}** · {len(p.design.elements)} elements · {p.timeline.n} steps"
             for p in self.plans
         ]
         return "  \n".join(heads)
@@ -529,7 +530,7 @@ class ReviewSession:
             total = len(p.design.elements)
             return T.position_text(min(k, p.timeline.n), u, p.timeline.n, total)
         return "  \n".join(
-            f"{p.short}: " + T.position_text(min(k, p.timeline.n), u, p.timeline.n)
+            f"{md_text(p.short)}: " + T.position_text(min(k, p.timeline.n), u, p.timeline.n)
             for p in self.plans
         )
 
@@ -539,7 +540,7 @@ class ReviewSession:
         for p in self.plans:
             n = p.timeline.n
             if n == 0:
-                texts.append(f"{p.label}: no steps yet" if compare else "No steps yet.")
+                texts.append(f"{md_text(p.label)}: no steps yet" if compare else "No steps yet.")
                 continue
             step = p.steps[min(k, n - 1)]
             texts.append(T.step_text(step, p.short if compare else None))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from frontend._live import LiveStatus
+from frontend._markdown import md_code, md_text
 from planner.plan import PlanStep
 
 #: Table III groups P_RRT with P_full; the panel follows it.
@@ -42,27 +43,29 @@ def position_text(k: int, u: float, n: int, total: int | None = None) -> str:
 
 def step_text(step: PlanStep, label: str | None = None) -> str:
     """A step's details: element, subgoal, actions with agents, ψ, support, bound timings."""
-    head = f"**{label + ': ' if label else ''}step {step.order + 1}** · element `{step.element}`"
+    who = md_text(label) + ": " if label else ""
+    head = f"**{who}step {step.order + 1}** · element {md_code(step.element)}"
     lines = [head, f"subgoal {step.subgoal} · motion {seconds_text(step.duration)}"]
     if step.actions:
         lines.append(
             " → ".join(
-                f"{a.action} ({a.agent}, {a.t_start:.1f}–{a.t_end:.1f} s)" for a in step.actions
+                f"{md_text(a.action)} ({md_text(a.agent)}, {a.t_start:.1f}–{a.t_end:.1f} s)"
+                for a in step.actions
             )
         )
     psi = "–" if step.psi is None else f"{step.psi:.3g}"
     stable = {True: "stands", False: "does not stand", None: "not checked"}[step.stable]
     lines.append(f"ψ after the step {psi} · {stable}")
     if step.needs_support:
-        parts = ", ".join(f"`{p}`" for p in step.support_parts) or "this part"
-        note = f": {step.support_note}" if step.support_note else ""
+        parts = ", ".join(md_code(p) for p in step.support_parts) or "this part"
+        note = f": {md_text(step.support_note)}" if step.support_note else ""
         lines.append(f"⚠ **needs support** ({parts}){note}")
     if step.timings:
         lines.append(
             "bounds: "
             + ", ".join(
-                f"{BOUND_NAMES.get(t.bound, t.bound)} {seconds_text(t.seconds)} {t.outcome}"
-                + (f" ({t.restarts} restarts)" if t.restarts else "")
+                f"{md_text(BOUND_NAMES.get(t.bound, t.bound))} {seconds_text(t.seconds)} "
+                f"{md_text(t.outcome)}" + (f" ({t.restarts} restarts)" if t.restarts else "")
                 for t in step.timings
             )
         )
@@ -82,15 +85,19 @@ def element_text(
 ) -> str:
     """What a click on an element tells: its step (and whether it is placed at ``k``)."""
     if step is None:
-        where = f"set aside by the planner: {set_aside}" if set_aside else "not in the plan yet"
-        return f"**{label + ': ' if label else ''}`{element}`** · {where}"
+        where = "not in the plan yet"
+        if set_aside:
+            where = f"set aside by the planner: {md_text(set_aside)}"
+        who = md_text(label) + ": " if label else ""
+        return f"**{who}{md_code(element)}** · {where}"
     state = "placed" if step.order < k else "not placed yet at this point"
     return step_text(step, label) + f"  \n({state})"
 
 
 def live_text(live: LiveStatus, label: str | None = None, candidates: int = 0) -> str:
     """A running job's state: status, parts placed, subgoal, n_h, what is attempted."""
-    head = f"**{label + ': ' if label else ''}{live.status}**"
+    who = md_text(label) + ": " if label else ""
+    head = f"**{who}{md_text(live.status)}**"
     parts = [f"{live.placed} / {live.total} parts placed" if live.total else None]
     if live.subgoal is not None:
         parts.append(f"subgoal {live.subgoal}")
@@ -101,7 +108,7 @@ def live_text(live: LiveStatus, label: str | None = None, candidates: int = 0) -
     text = head + " · " + " · ".join(p for p in parts if p)
     if not live.final and live.status == "running":
         if live.attempting:
-            text += "  \nattempting: " + ", ".join(f"`{e}`" for e in live.attempting[:6])
+            text += "  \nattempting: " + ", ".join(md_code(e) for e in live.attempting[:6])
         elif candidates:
             text += f"  \nattempting one of {candidates} candidate parts (amber)"
     if live.set_aside:
