@@ -14,6 +14,7 @@ Routes:
     ``/viser/?job=ID&compare=ID``  redirects to the review of one job or two side by side
     ``/viser/jobs/{ids}/``      the 3D review (viser's page; its websocket is proxied)
     ``/viser/designs/{id}/``    a design alone in 3D
+    ``/viser-client/{file}``    viser's client, unpacked and served from this origin
 
 The review's websocket carries no ``Authorization`` header; with token authentication the pages
 keep the token in a ``montage_token`` cookie, which the proxy hands to the review session.
@@ -26,16 +27,17 @@ import re
 import threading
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
-from functools import cache
 from pathlib import Path
 from typing import Annotated, Any
+from urllib.parse import urlencode
 
 import anyio
 import httpx
 from fastapi import APIRouter, FastAPI, Request, WebSocket
 from fastapi import Path as PathParam
-from fastapi.responses import FileResponse, HTMLResponse, RedirectResponse, Response
+from fastapi.responses import FileResponse, RedirectResponse, Response
 
+from frontend._client import CLIENT_PREFIX, installed_client
 from frontend._designs import DesignCache
 from frontend._proxy import bridge
 from frontend.preview import preview_svg
@@ -179,7 +181,7 @@ async def design_preview(design_id: IdPath, request: Request) -> Response:
     # The API is asked in process (no socket): same routes, same checks.
     transport = httpx.ASGITransport(app=request.app)
     async with httpx.AsyncClient(
-        transport=transport, base_url="http://montage", headers=headers, timeout=60
+        transport=transport, base_url="http://127.0.0.1", headers=headers, timeout=60
     ) as client:
         r = await client.get(f"/api/designs/{design_id}")
         if r.status_code != 200:
@@ -208,11 +210,31 @@ async def design_preview(design_id: IdPath, request: Request) -> Response:
 # --- the 3D review -----------------------------------------------------------------------------
 
 
-@cache
-def _viser_page() -> str:
-    import viser
+#: Query parameters with which viser's stock client would connect elsewhere or play a file.
+_FOREIGN_PARAMS = ("websocket", "playbackPath")
 
-    return (Path(viser.__file__).parent / "client" / "build" / "index.html").read_text("utf-8")
+
+def _review_html(request: Request) -> Response:
+    """Montage's page around viser's client; it connects only to this page's own websocket.
+
+    viser's client writes its server into the address (``?websocket=``, on a reload too);
+    the patched client no longer reads it, and the page is served from the address without it.
+    """
+    params = request.query_params
+    if any(p in params for p in _FOREIGN_PARAMS):
+        kept = urlencode([(k, v) for k, v in params.multi_items() if k not in _FOREIGN_PARAMS])
+        return RedirectResponse(request.url.path + (f"?{kept}" if kept else ""), status_code=303)
+    return _page("review.html")
+
+
+@router.get(CLIENT_PREFIX + "{name}")
+def viser_client_file(name: str) -> Response:
+    """viser's client, unpacked from its package and served from this origin."""
+    found = installed_client().get(name)
+    if found is None:
+        return Response("not found", status_code=404, media_type="text/plain")
+    text, media = found
+    return Response(text, media_type=media, headers={"Cache-Control": "private, max-age=3600"})
 
 
 def _job_ids(text: str) -> tuple[int, ...] | None:
@@ -240,18 +262,18 @@ def review_redirect(
 
 @router.get("/viser/jobs/{ids}")
 @router.get("/viser/jobs/{ids}/")
-def review_page(ids: str) -> Response:
-    """viser's client page; it opens its websocket at this same path."""
+def review_page(ids: str, request: Request) -> Response:
+    """The review page; its client opens its websocket at this same path."""
     if _job_ids(ids) is None:
         return Response("not a job id (or two, comma-separated)", status_code=404)
-    return HTMLResponse(_viser_page(), headers=_NO_CACHE)
+    return _review_html(request)
 
 
 @router.get("/viser/designs/{design_id}")
 @router.get("/viser/designs/{design_id}/")
-def design_review_page(design_id: IdPath) -> Response:
-    """viser's client page for a design alone."""
-    return HTMLResponse(_viser_page(), headers=_NO_CACHE)
+def design_review_page(design_id: IdPath, request: Request) -> Response:
+    """The review page of a design alone."""
+    return _review_html(request)
 
 
 async def _review_socket(websocket: WebSocket, jobs: tuple[int, ...], design: int | None) -> None:

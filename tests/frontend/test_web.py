@@ -18,7 +18,7 @@ from planner import Design
 @pytest.fixture(scope="module")
 def client(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestClient]:
     app = create_app(settings_for(tmp_path_factory.mktemp("web"), executor="none"))
-    with TestClient(app) as c:
+    with TestClient(app, base_url="http://127.0.0.1") as c:
         yield c
 
 
@@ -67,9 +67,10 @@ def test_review_links_redirect_to_the_review_path(client: TestClient) -> None:
     assert client.get("/viser/", follow_redirects=False).headers["location"] == "/"
 
 
-def test_the_review_page_is_vizers_client(client: TestClient) -> None:
+def test_the_review_page_wraps_vizers_client(client: TestClient) -> None:
     r = client.get("/viser/jobs/5,7/")
-    assert r.status_code == 200 and "<title>Viser</title>" in r.text
+    assert r.status_code == 200 and '<script src="/viser-client/loader.js">' in r.text
+    assert "__viserZstdWasm" in client.get("/viser-client/loader.js").text
     assert client.get("/viser/jobs/5/").status_code == 200
     assert client.get("/viser/jobs/x/").status_code == 404
     assert client.get("/viser/jobs/1,2,3/").status_code == 404
