@@ -46,6 +46,11 @@ class Settings(BaseSettings):
         "token: every request carries `Authorization: Bearer <token>`.",
     )
     local_account: str = Field(default="local", description="Account name of the local mode.")
+    allowed_hosts: tuple[str, ...] = Field(
+        default=(),
+        description="Host names the local mode answers to besides the loopback names and the "
+        "bound address (a browser at another name is refused: DNS rebinding).",
+    )
     data_dir: Path = Field(default=Path("var"), description="Folder of the default SQLite file.")
     database_url: str | None = Field(
         default=None,

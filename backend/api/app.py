@@ -9,25 +9,48 @@ API's wrong-method requests with its own ``Allow``).
 
 from __future__ import annotations
 
+import base64
+import hashlib
 import importlib.util
 import logging
-from collections.abc import AsyncIterator, Awaitable, Callable
+import re
+from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from typing import Any
 
-from fastapi import APIRouter, FastAPI, Request, Response
+from fastapi import APIRouter, FastAPI
+from fastapi.openapi.docs import get_swagger_ui_html
 from fastapi.openapi.utils import get_openapi
+from fastapi.responses import HTMLResponse
 
-from backend.api.problems import http_problem, install_problem_handlers, problem_response
+from backend.api.problems import install_problem_handlers
 from backend.api.routes import designs, jobs, meta, plans, reports
+from backend.api.security import SecurityMiddleware
 from backend.api.state import ServiceState, start_services
 from backend.schemas.common import PROBLEM_MEDIA
 from backend.settings import Settings
 
 log = logging.getLogger(__name__)
 
-#: Multipart framing and form fields on top of the file itself.
-MULTIPART_OVERHEAD = 256 * 1024
+#: The API's browsable docs: Swagger UI from its CDN, started by one inline script that the
+#: page's own CSP admits by its hash (every other page admits no inline script at all).
+SWAGGER_CDN = "https://cdn.jsdelivr.net"
+
+
+def _docs_page() -> HTMLResponse:
+    """Swagger UI for ``/api/openapi.json``."""
+    page = get_swagger_ui_html(openapi_url="/api/openapi.json", title="Montage - Swagger UI")
+    body = bytes(page.body).decode("utf-8")
+    hashes = " ".join(
+        "'sha256-" + base64.b64encode(hashlib.sha256(s.encode()).digest()).decode() + "'"
+        for s in re.findall(r"<script>(.*?)</script>", body, re.S)
+    )
+    csp = (
+        f"default-src 'self'; script-src {SWAGGER_CDN} {hashes}; style-src {SWAGGER_CDN}; "
+        "img-src 'self' data: https://fastapi.tiangolo.com; connect-src 'self'; "
+        "object-src 'none'; base-uri 'none'; frame-ancestors 'none'"
+    )
+    return HTMLResponse(body, headers={"Content-Security-Policy": csp})
 
 
 def api_router() -> APIRouter:
@@ -84,28 +107,13 @@ def create_app(settings: Settings | None = None, state: ServiceState | None = No
         version="1",
         lifespan=lifespan,
         openapi_url="/api/openapi.json",
-        docs_url="/api/docs",
+        docs_url=None,
         redoc_url=None,
     )
     install_problem_handlers(app)
 
-    @app.middleware("http")
-    async def _limit_upload(
-        request: Request, call_next: Callable[[Request], Awaitable[Response]]
-    ) -> Response:
-        # Refuse an announced oversize body before it is read and spooled to disk.
-        length = request.headers.get("content-length", "")
-        if length.isdigit() and int(length) > settings.max_upload_bytes + MULTIPART_OVERHEAD:
-            problem = http_problem(
-                413,
-                f"the request has {length} bytes; uploads are limited to "
-                f"{settings.max_upload_bytes}",
-                "upload-too-large",
-            )
-            problem["limit"] = settings.max_upload_bytes
-            return problem_response(problem)
-        return await call_next(request)
-
+    app.add_middleware(SecurityMiddleware, settings=settings)
+    app.add_api_route("/api/docs", _docs_page, include_in_schema=False)
     app.include_router(api_router(), prefix="/api")
     _include_frontend(app)
 

@@ -28,7 +28,12 @@ def _service(auth: str) -> tuple[ServiceState, str | None]:
     # No workers: jobs stay queued, so their streams end by sse_max_seconds, after 0.1 s.
     state = start_services(
         make_settings(
-            folder, auth=auth, executor="none", sse_max_seconds=0.1, max_active_jobs=10**6
+            folder,
+            auth=auth,
+            executor="none",
+            sse_max_seconds=0.1,
+            max_active_jobs=10**6,
+            allowed_hosts=("testserver",),  # schemathesis's in-process requests name it
         )
     )
     token = state.accounts.create_token("fuzzer") if auth == "token" else None
