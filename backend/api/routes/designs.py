@@ -12,6 +12,7 @@ from backend.api.deps import AccountDep, DesignsDep, StateDep
 from backend.errors import InvalidInputError, PayloadTooLargeError
 from backend.schemas.common import IdPath, Limit, Offset, problem_responses
 from backend.schemas.designs import DesignOptions, DesignPublic, DesignsPublic, Overlaps, UpAxis
+from backend.services.upload_checks import check_text, check_upload
 
 router = APIRouter(prefix="/designs", tags=["designs"])
 
@@ -37,6 +38,8 @@ def read_upload(file: UploadFile, limit: int) -> bytes:
 
 def _supports(text: str | None) -> list[str]:
     ids = [s.strip() for s in (text or "").split(",") if s.strip()]
+    for s in ids:
+        check_text(s, "supports", "the support id", element=s)
     bad = [s for s in ids if not _ID.match(s)]
     if bad:
         raise InvalidInputError(
@@ -70,6 +73,9 @@ def upload_design(
     A design that does not load comes back as a problem naming the element and field.
     """
     data = read_upload(file, state.settings.max_upload_bytes)
+    check_upload(data, file.filename, state.settings)
+    if name is not None:
+        check_text(name, "name", "the design name")
     options = DesignOptions(supports=_supports(supports), overlaps=overlaps, up_axis=up_axis)
     design = designs.upload(account, data, file.filename, options, name=name)
     response.headers["Location"] = f"/api/designs/{design.id}"

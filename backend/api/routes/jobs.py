@@ -15,6 +15,7 @@ from backend.api.deps import AccountDep, DesignsDep, JobsDep, StateDep
 from backend.api.routes.designs import read_upload
 from backend.schemas.common import MAX_ID, IdPath, Limit, Offset, problem_responses
 from backend.schemas.jobs import JobCreate, JobPublic, JobsPublic, JobStatus
+from backend.services.upload_checks import check_json_depth
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
 
@@ -63,6 +64,7 @@ def import_job(
     hash) and its steps name only the design's elements.
     """
     data = read_upload(plan, state.settings.max_upload_bytes)
+    check_json_depth(data, "plan")
     job = jobs.import_plan(account, design_id, data, plan.filename, designs)
     response.headers["Location"] = f"/api/jobs/{job.id}"
     return job
