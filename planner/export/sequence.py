@@ -32,22 +32,34 @@ CSV_COLUMNS = [
 ]
 
 
+#: What a spreadsheet reads as the start of a formula (OWASP's list of CSV injection).
+FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
+
+
+def csv_text(value: str) -> str:
+    """A text cell a spreadsheet shows as text: one that would start a formula gets a ``'``;
+    line breaks become spaces (the writer's ``\\n`` lines leave a ``\\r`` unquoted)."""
+    value = "'" + value if value.startswith(FORMULA_START) else value
+    return value.replace("\r", " ").replace("\n", " ")
+
+
 def sequence_row(step: PlanStep) -> list[object]:
     """The CSV row of one step, in the order of :data:`CSV_COLUMNS`."""
     seconds = dict.fromkeys(BOUNDS, 0.0)
     for t in step.timings:
         seconds[t.bound] += t.seconds
     agents = sorted({a.agent for a in step.actions})
+    # Ids and agent names come from files; numbers stay numbers (ψ is often negative).
     return [
         step.order,
-        step.element,
+        csv_text(step.element),
         step.subgoal,
-        " ".join(agents),
+        csv_text(" ".join(agents)),
         round(step.duration, 6),
         "" if step.psi is None else step.psi,
         "" if step.stable is None else step.stable,
         step.needs_support,
-        " ".join(step.support_parts),
+        csv_text(" ".join(step.support_parts)),
         step.restarts,
         step.used_rrt,
         *(round(v, 6) for v in seconds.values()),
