@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from backend.jobs.executor import Executor, Reaper, make_executor
+from backend.jobs.tempdirs import clean_stale
 from backend.schemas.designs import DesignOptions
 from backend.services.accounts import AccountService
 from backend.services.designs import DesignService
@@ -65,6 +66,7 @@ def preload(state: ServiceState, files: tuple[Path, ...]) -> None:
 
 def start_services(settings: Settings) -> ServiceState:
     """Migrate the store, create the local account, start the executor and the reaper."""
+    clean_stale()
     store = Store(settings.url)
     store.migrate()
     accounts = AccountService(store)

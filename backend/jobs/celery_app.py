@@ -19,6 +19,7 @@ from celery import Celery
 
 from backend.jobs.executor import worker_name
 from backend.jobs.supervisor import Supervisor
+from backend.jobs.tempdirs import clean_stale
 from backend.services.queue import JobQueue
 from backend.settings import Settings
 from backend.store import Store
@@ -51,6 +52,7 @@ def make_celery(settings: Settings) -> Celery:
     def job_queue() -> JobQueue:
         # Built in the pool process on first use: connections must not cross a fork.
         if "queue" not in state:
+            clean_stale()
             state["queue"] = JobQueue(Store(settings.url), settings)
         return state["queue"]
 

@@ -20,7 +20,6 @@ import queue
 import signal
 import subprocess
 import sys
-import tempfile
 import threading
 import time
 from pathlib import Path
@@ -29,6 +28,7 @@ from typing import IO, Any
 from pydantic import ValidationError
 
 from backend.jobs.protocol import ERROR, RESULT, ChildSpec
+from backend.jobs.tempdirs import job_folder
 from backend.schemas.designs import DesignOptions
 from backend.services.designs import load_options
 from backend.services.queue import Claim, JobInput, JobQueue, plan_outcome
@@ -168,8 +168,7 @@ class Supervisor:
     def run(self, claim: Claim) -> str:
         """Run the job to its end; returns what became of it (a job status, or lost/released)."""
         inp = self.queue.job_input(claim)
-        with tempfile.TemporaryDirectory(prefix=f"montage-job{claim.job_id}-") as tmp:
-            folder = Path(tmp)
+        with job_folder(claim.job_id) as folder:
             child = _Child(self._spec(folder, inp), claim.job_id)
             try:
                 return self._follow(claim, child, folder)
