@@ -22,7 +22,7 @@ def test_migrations_create_every_table_and_match_the_models(store: Store) -> Non
 def test_migrating_twice_is_a_no_op(store: Store) -> None:
     store.migrate()
     with store.read() as s:
-        assert s.execute(text("SELECT version_num FROM alembic_version")).scalar_one() == "0001"
+        assert s.execute(text("SELECT version_num FROM alembic_version")).scalar_one() == "0002"
 
 
 def test_sqlite_pragmas(store: Store) -> None:
