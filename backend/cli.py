@@ -96,15 +96,35 @@ def cmd_worker(args: argparse.Namespace) -> int:
 
 
 def cmd_token(args: argparse.Namespace) -> int:
-    """``montage token ACCOUNT``: mint an API token (printed once)."""
+    """``montage token ACCOUNT``: mint an API token (printed once); ``montage token revoke
+    TOKEN``: revoke one."""
+    from datetime import timedelta
+
     from backend.services.accounts import AccountService
     from backend.store import Store
 
+    if args.account == "revoke" and not args.token:
+        print("montage token revoke TOKEN: say which token", file=sys.stderr)
+        return 2
     store = Store(_settings(args).url)
     store.migrate()
-    print(AccountService(store).create_token(args.account, args.label))
-    store.dispose()
-    return 0
+    accounts = AccountService(store)
+    try:
+        if args.account == "revoke":
+            if not accounts.revoke(args.token):
+                print("no such token, or revoked already", file=sys.stderr)
+                return 1
+            print("revoked")
+            return 0
+        days = args.expires_days
+        print(
+            accounts.create_token(
+                args.account, args.label, None if days is None else timedelta(days=days)
+            )
+        )
+        return 0
+    finally:
+        store.dispose()
 
 
 def cmd_submit(args: argparse.Namespace) -> int:
@@ -192,9 +212,13 @@ def add_commands(sub: Any) -> None:
     _store_options(p)
     p.set_defaults(func=cmd_worker)
 
-    p = sub.add_parser("token", help="create an API token for an account")
-    p.add_argument("account", help="account name (created if new)")
+    p = sub.add_parser("token", help="create an API token for an account, or revoke one")
+    p.add_argument("account", help="account name (created if new), or `revoke`")
+    p.add_argument("token", nargs="?", help="with `revoke`: the token to revoke")
     p.add_argument("--label", default="", help="what the token is for")
+    p.add_argument(
+        "--expires-days", type=float, help="days until the token expires (default never)"
+    )
     _store_options(p)
     p.set_defaults(func=cmd_token)
 

@@ -24,7 +24,7 @@ from fastapi.openapi.utils import get_openapi
 from fastapi.responses import HTMLResponse
 
 from backend.api.problems import install_problem_handlers
-from backend.api.routes import designs, jobs, meta, plans, reports
+from backend.api.routes import designs, jobs, meta, plans, reports, session
 from backend.api.security import SecurityMiddleware
 from backend.api.state import ServiceState, start_services
 from backend.schemas.common import PROBLEM_MEDIA
@@ -56,7 +56,7 @@ def _docs_page() -> HTMLResponse:
 def api_router() -> APIRouter:
     """Every API route, to be included under ``/api``."""
     router = APIRouter()
-    for module in (meta, designs, jobs, plans, reports):
+    for module in (meta, designs, jobs, plans, reports, session):
         router.include_router(module.router)
     return router
 

@@ -24,14 +24,25 @@ def get_state(request: Request) -> ServiceState:
 StateDep = Annotated[ServiceState, Depends(get_state)]
 
 
-def current_account(
-    state: StateDep,
+#: The HttpOnly cookie the pages' login exchange (``POST /api/session``) sets in token mode.
+SESSION_COOKIE = "montage_session"
+
+
+def caller_token(
+    request: Request,
     credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
-) -> int:
-    """The calling account: the local one in single-user mode, else the bearer token's."""
+) -> str | None:
+    """The caller's token: a bearer header (scripts), else the session cookie (the pages)."""
+    if credentials is not None:
+        return credentials.credentials
+    return request.cookies.get(SESSION_COOKIE) or None
+
+
+def current_account(state: StateDep, token: Annotated[str | None, Depends(caller_token)]) -> int:
+    """The calling account: the local one in single-user mode, else the token's."""
     if state.local_account_id is not None and state.settings.auth == "local":
         return state.local_account_id
-    return state.accounts.authenticate(credentials.credentials if credentials else None)
+    return state.accounts.authenticate(token)
 
 
 AccountDep = Annotated[int, Depends(current_account)]

@@ -7,9 +7,10 @@ review and its websocket alike:
   no inline script), ``frame-ancestors 'none'`` with ``X-Frame-Options: DENY``, ``nosniff``
   and a ``Referrer-Policy``; a response that sets its own CSP (the API docs) keeps it;
 - in local mode (no credentials, loopback only) a request must name this machine in its
-  ``Host`` header (a DNS-rebinding page names its own domain), and a state-changing request or
-  a websocket from a page of another origin is refused (``Origin`` / ``Sec-Fetch-Site``);
-  token mode refuses cross-site websockets as well, as the review's websocket carries a cookie;
+  ``Host`` header (a DNS-rebinding page names its own domain);
+- a state-changing request or a websocket from a page of another origin is refused
+  (``Origin`` / ``Sec-Fetch-Site``): local mode has no credentials, and token mode's pages and
+  the review's websocket carry the session cookie;
 - a request body is counted while it streams, with or without ``Content-Length``: past the
   limit the request ends with a 413 problem, before any route has done work on it.
 """
@@ -107,7 +108,9 @@ class SecurityMiddleware:
                 "unknown-host",
             )
         websocket = scope["type"] == "websocket"
-        if (local and scope.get("method") not in SAFE_METHODS) or websocket:
+        # Local mode has no credentials, and token mode's pages carry a cookie: a foreign page
+        # may do neither. Scripts send no Origin and are not refused.
+        if scope.get("method") not in SAFE_METHODS or websocket:
             why = foreign_origin(headers, scope.get("scheme", "http"))
             if why is not None:
                 return (

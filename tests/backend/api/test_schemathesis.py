@@ -87,11 +87,14 @@ def test_the_single_user_api_conforms_to_its_schema(case: schemathesis.Case) -> 
     case.call_and_validate(excluded_checks=_excluded(case))
 
 
-@token_schema.auth()
+@token_schema.auth(refresh_interval=None)  # get() per case: revoke takes a fresh token
 class _Bearer:
     """The fuzzer's token, so that schemathesis also checks that requests without it fail."""
 
     def get(self, case: schemathesis.Case, context: Any) -> str | None:
+        if case.operation.path == "/api/tokens/revoke":
+            # It revokes the token it is called with: not the one the other cases use.
+            return _TOKEN.accounts.create_token("fuzzer", "revoked")
         return TOKEN
 
     def set(self, case: schemathesis.Case, data: str, context: Any) -> None:
