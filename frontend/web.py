@@ -16,8 +16,9 @@ Routes:
     ``/viser/designs/{id}/``    a design alone in 3D
     ``/viser-client/{file}``    viser's client, unpacked and served from this origin
 
-The review's websocket carries no ``Authorization`` header; with token authentication the pages
-keep the token in a ``montage_token`` cookie, which the proxy hands to the review session.
+The review's websocket carries no ``Authorization`` header; with token authentication the
+``montage_session`` cookie (HttpOnly, set by the login exchange) carries the token, which the
+proxy hands to the review session.
 """
 
 from __future__ import annotations
@@ -45,8 +46,9 @@ from frontend.preview import preview_svg
 log = logging.getLogger(__name__)
 
 STATIC = Path(__file__).resolve().parent / "static"
-#: The cookie the pages keep an API token in (token mode), for requests that cannot send headers.
-TOKEN_COOKIE = "montage_token"
+#: The HttpOnly session cookie of token mode, set by the API's login exchange (``POST
+#: /api/session``): it carries the token where no header can (3D review, images).
+TOKEN_COOKIE = "montage_session"
 #: Largest id in a path (the API's own limit).
 MAX_ID = 2**31 - 1
 

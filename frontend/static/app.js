@@ -1,20 +1,17 @@
 // Shared helpers of the Montage pages: API calls, event streams, formatting, the header.
 
-const TOKEN_KEY = "montage_token";
+// Token mode: the page sends the token once, to POST /api/session, whose answer sets an
+// HttpOnly, SameSite=Strict cookie that script cannot read; every later request carries it.
+// Nothing is kept in localStorage (an older version kept the token there: it is removed).
+localStorage.removeItem("montage_token");
+document.cookie = "montage_token=; path=/; max-age=0; SameSite=Strict";
 
-/** The API token of token mode (null in the single-user mode). */
-export function token() {
-  return localStorage.getItem(TOKEN_KEY);
-}
-
-/** Keep (or forget) the token; a cookie carries it where no header can (3D review, images). */
-export function setToken(value) {
+/** Exchange a token for the session cookie (or, with null, forget the cookie). */
+export async function setToken(value) {
   if (value) {
-    localStorage.setItem(TOKEN_KEY, value);
-    document.cookie = `${TOKEN_KEY}=${encodeURIComponent(value)}; path=/; SameSite=Strict`;
+    await fetch("/api/session", { method: "POST", headers: { Authorization: `Bearer ${value}` } });
   } else {
-    localStorage.removeItem(TOKEN_KEY);
-    document.cookie = `${TOKEN_KEY}=; path=/; max-age=0; SameSite=Strict`;
+    await fetch("/api/session", { method: "DELETE" });
   }
 }
 
@@ -27,14 +24,10 @@ export class ApiError extends Error {
   }
 }
 
-function authHeaders(extra = {}) {
-  const t = token();
-  return t ? { ...extra, Authorization: `Bearer ${t}` } : extra;
-}
 
 /** Call the API; JSON in and out unless `raw` (then the Response is returned). */
 export async function api(path, { method = "GET", json, form, raw = false, signal } = {}) {
-  const headers = authHeaders(json !== undefined ? { "Content-Type": "application/json" } : {});
+  const headers = json !== undefined ? { "Content-Type": "application/json" } : {};
   const body = json !== undefined ? JSON.stringify(json) : form;
   const r = await fetch(path, { method, headers, body, signal });
   if (!r.ok) {
@@ -53,8 +46,6 @@ export function upload(path, formData, onProgress) {
   return new Promise((resolve, reject) => {
     const xhr = new XMLHttpRequest();
     xhr.open("POST", path);
-    const t = token();
-    if (t) xhr.setRequestHeader("Authorization", `Bearer ${t}`);
     xhr.upload.onprogress = (e) => { if (e.lengthComputable && onProgress) onProgress(e.loaded / e.total); };
     xhr.onload = () => {
       let doc = {};
@@ -68,7 +59,7 @@ export function upload(path, formData, onProgress) {
 }
 
 /**
- * Follow a job's server-sent events (fetch, so that a token header can go along). Reconnects
+ * Follow a job's server-sent events (fetch: the session cookie goes along). Reconnects
  * with the last event id until the job has finished or `stop()` is called.
  * onEvent(seq, type, data) is called for each event; returns {stop}.
  */
@@ -82,7 +73,7 @@ export function streamEvents(jobId, onEvent, { after = 0, onEnd } = {}) {
       let finished = false;
       try {
         const r = await fetch(`/api/jobs/${jobId}/events?after=${last}`, {
-          headers: authHeaders({ Accept: "text/event-stream" }), signal: controller.signal,
+          headers: { Accept: "text/event-stream" }, signal: controller.signal,
         });
         if (!r.ok) { if (r.status === 404 || r.status === 401) break; throw new Error(r.statusText); }
         const reader = r.body.pipeThrough(new TextDecoderStream()).getReader();
@@ -218,11 +209,11 @@ export function header(active) {
     h("span", { class: "spacer" }),
     h("a", { href: "/api/docs", class: "token" }, "API"),
   );
-  const tokenBar = h("div", { id: "token-bar", class: `card ${token() ? "" : "hidden"}` },
-    h("form", { class: "inline", onsubmit: (e) => { e.preventDefault(); setToken(e.target.token.value.trim()); location.reload(); } },
-      h("label", {}, "API token (this server asks for one)", h("input", { name: "token", size: 40, value: token() || "" })),
+  const tokenBar = h("div", { id: "token-bar", class: "card hidden" },
+    h("form", { class: "inline", onsubmit: async (e) => { e.preventDefault(); await setToken(e.target.token.value.trim()); location.reload(); } },
+      h("label", {}, "API token (this server asks for one)", h("input", { name: "token", size: 40, type: "password", autocomplete: "off" })),
       h("button", { type: "submit" }, "Use token"),
-      h("button", { type: "button", class: "secondary", onclick: () => { setToken(null); location.reload(); } }, "Forget"),
+      h("button", { type: "button", class: "secondary", onclick: async () => { await setToken(null); location.reload(); } }, "Forget"),
     ));
   document.body.prepend(el);
   document.querySelector("main").prepend(tokenBar);

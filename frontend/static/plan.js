@@ -1,5 +1,5 @@
 // One plan: the summary as in Table III of the paper, the steps, downloads, comparison.
-import { api, badge, fmtSeconds, h, header, paramsText, pathId, problemText, token } from "/assets/app.js";
+import { api, badge, fmtSeconds, h, header, paramsText, pathId, problemText } from "/assets/app.js";
 
 header("");
 const id = pathId();
@@ -40,18 +40,8 @@ function percent(v) {
 }
 
 function download(href, name) {
-  // With a token the link needs the header: fetch it and save the blob.
-  return h("a", {
-    class: "button secondary", href, download: name,
-    onclick: async (e) => {
-      if (!token()) return;
-      e.preventDefault();
-      const r = await api(href, { raw: true });
-      const url = URL.createObjectURL(await r.blob());
-      const a = h("a", { href: url, download: name });
-      document.body.append(a); a.click(); a.remove(); URL.revokeObjectURL(url);
-    },
-  }, name);
+  // The session cookie (token mode) goes along with a plain link.
+  return h("a", { class: "button secondary", href, download: name }, name);
 }
 
 const stab = boundSeconds("stab"), pose = boundSeconds("pose"), seq = boundSeconds("seq");
