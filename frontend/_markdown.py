@@ -11,8 +11,10 @@ from __future__ import annotations
 
 import re
 
-#: ASCII punctuation CommonMark lets a backslash escape (all of it, so no construct starts).
-_PUNCT = re.compile(r"([!\"#$%'()*+,\-./:;=?@\[\\\]^_`{|}~])")
+#: The punctuation that starts an inline construct (code, emphasis, links and images, strike,
+#: tables, headings) or an escape; ``<``, ``>`` and ``&`` become entities. The rest (``:``,
+#: ``(``, ``,`` …) starts nothing inline and stays readable in the source.
+_PUNCT = re.compile(r"([\\`*_\[\]!~|#])")
 #: Line breaks and other control characters: a blank line would end the paragraph (and a code
 #: span with it), so they become spaces.
 _CONTROL = re.compile(r"[\x00-\x1f\x7f\u2028\u2029]")

@@ -64,7 +64,7 @@ def step_text(step: PlanStep, label: str | None = None) -> str:
         lines.append(
             "bounds: "
             + ", ".join(
-                f"{md_text(BOUND_NAMES.get(t.bound, t.bound))} {seconds_text(t.seconds)} "
+                f"{BOUND_NAMES.get(t.bound) or md_text(t.bound)} {seconds_text(t.seconds)} "
                 f"{md_text(t.outcome)}" + (f" ({t.restarts} restarts)" if t.restarts else "")
                 for t in step.timings
             )
