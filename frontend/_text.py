@@ -6,6 +6,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from frontend._live import LiveStatus
+from frontend._markdown import md_code, md_text
 from planner.diagnosis import diagnose
 from planner.plan import Failure, PlanStep
 
@@ -53,37 +54,39 @@ def failure_text(failure: Mapping[str, Any]) -> str:
             d = diagnose(Failure.model_validate(failure)).as_dict()
         except ValueError:
             d = {"words": str(failure.get("reason", "")), "remedy": "", "detail": ""}
-    lines = [str(d.get("words", ""))]
+    lines = [md_text(str(d.get("words", "")))]
     if d.get("remedy"):
-        lines.append(f"**What you can change:** {d['remedy']}")
+        lines.append(f"**What you can change:** {md_text(str(d['remedy']))}")
     if d.get("detail"):
-        lines.append(f"<sub>technical detail: {d['detail']}</sub>")
+        lines.append(f"<sub>technical detail: {md_text(str(d['detail']))}</sub>")
     return "  \n".join(lines)
 
 
 def step_text(step: PlanStep, label: str | None = None) -> str:
     """A step's details: element, subgoal, actions with agents, ψ, support, bound timings."""
-    head = f"**{label + ': ' if label else ''}step {step.order + 1}** · element `{step.element}`"
+    who = md_text(label) + ": " if label else ""
+    head = f"**{who}step {step.order + 1}** · element {md_code(step.element)}"
     lines = [head, f"subgoal {step.subgoal + 1} · motion {seconds_text(step.duration)}"]
     if step.actions:
         lines.append(
             " → ".join(
-                f"{a.action} ({a.agent}, {a.t_start:.1f}–{a.t_end:.1f} s)" for a in step.actions
+                f"{md_text(a.action)} ({md_text(a.agent)}, {a.t_start:.1f}–{a.t_end:.1f} s)"
+                for a in step.actions
             )
         )
     psi = "–" if step.psi is None else f"{step.psi:.3g}"
     stable = {True: "stands", False: "does not stand", None: "not checked"}[step.stable]
     lines.append(f"ψ after the step {psi} · {stable}")
     if step.needs_support:
-        parts = ", ".join(f"`{p}`" for p in step.support_parts) or "this part"
-        note = f": {step.support_note}" if step.support_note else ""
+        parts = ", ".join(md_code(p) for p in step.support_parts) or "this part"
+        note = f": {md_text(step.support_note)}" if step.support_note else ""
         lines.append(f"⚠ **needs support** ({parts}){note}")
     if step.timings:
         lines.append(
             "bounds: "
             + ", ".join(
-                f"{BOUND_NAMES.get(t.bound, t.bound)} {seconds_text(t.seconds)} {t.outcome}"
-                + (f" ({t.restarts} restarts)" if t.restarts else "")
+                f"{BOUND_NAMES.get(t.bound) or md_text(t.bound)} {seconds_text(t.seconds)} "
+                f"{md_text(t.outcome)}" + (f" ({t.restarts} restarts)" if t.restarts else "")
                 for t in step.timings
             )
         )
@@ -103,9 +106,10 @@ def element_text(
 ) -> str:
     """What a click on an element tells: its step (and whether it is placed at ``k``)."""
     if step is None:
+        who = md_text(label) + ": " if label else ""
         if set_aside:
-            return f"**{label + ': ' if label else ''}`{element}`** · not placed  \n{set_aside}"
-        return f"**{label + ': ' if label else ''}`{element}`** · not in the plan yet"
+            return f"**{who}{md_code(element)}** · not placed  \n{set_aside}"
+        return f"**{who}{md_code(element)}** · not in the plan yet"
     state = "placed" if step.order < k else "not placed yet at this point"
     return step_text(step, label) + f"  \n({state})"
 
@@ -113,7 +117,8 @@ def element_text(
 def live_text(live: LiveStatus, label: str | None = None, candidates: int = 0) -> str:
     """A running job's state: status, parts placed, subgoal, n_h, what is attempted."""
     said = live.outcome if live.final and live.outcome else live.status
-    head = f"**{label + ': ' if label else ''}{said}**"
+    who = md_text(label) + ": " if label else ""
+    head = f"**{who}{md_text(said)}**"
     parts = [f"{live.placed} / {live.total} parts placed" if live.total else None]
     if live.subgoal is not None:
         parts.append(f"subgoal {live.subgoal + 1}")
@@ -124,7 +129,7 @@ def live_text(live: LiveStatus, label: str | None = None, candidates: int = 0) -
     text = head + " · " + " · ".join(p for p in parts if p)
     if not live.final and live.status == "running":
         if live.attempting:
-            text += "  \nattempting: " + ", ".join(f"`{e}`" for e in live.attempting[:6])
+            text += "  \nattempting: " + ", ".join(md_code(e) for e in live.attempting[:6])
         elif candidates:
             text += f"  \nattempting one of {candidates} candidate parts (amber)"
     if live.set_aside:

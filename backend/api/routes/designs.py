@@ -13,6 +13,7 @@ from backend.api.deps import AccountDep, DesignsDep, StateDep
 from backend.errors import InvalidInputError, PayloadTooLargeError
 from backend.schemas.common import IdPath, Limit, Offset, problem_responses
 from backend.schemas.designs import DesignOptions, DesignPublic, DesignsPublic, DesignUploadForm
+from backend.services.upload_checks import check_text, check_upload
 
 router = APIRouter(prefix="/designs", tags=["designs"])
 
@@ -38,6 +39,8 @@ def read_upload(file: UploadFile, limit: int) -> bytes:
 
 def _supports(text: str | None) -> list[str]:
     ids = [s.strip() for s in (text or "").split(",") if s.strip()]
+    for s in ids:
+        check_text(s, "supports", "the support id", element=s)
     bad = [s for s in ids if not _ID.match(s)]
     if bad:
         raise InvalidInputError(
@@ -67,6 +70,9 @@ def upload_design(
     does not load comes back as a problem naming the element and field.
     """
     data = read_upload(form.file, state.settings.max_upload_bytes)
+    check_upload(data, form.file.filename, state.settings)
+    if form.name is not None:
+        check_text(form.name, "name", "the design name")
     options = upload_options(form)
     design = designs.upload(account, data, form.file.filename, options, name=form.name)
     response.headers["Location"] = f"/api/designs/{design.id}"
