@@ -44,3 +44,13 @@ def md_code(value: object) -> str:
 
 
 __all__ = ["md_code", "md_text"]
+
+
+class Markdown(str):
+    """Markdown the review wrote itself from escaped parts (:func:`md_text`, :func:`md_code`):
+    a function that takes either shows it as it is, and escapes a plain ``str``."""
+
+
+def md_or_text(value: str) -> str:
+    """``value`` as it is when it is :class:`Markdown`, else as literal text (:func:`md_text`)."""
+    return value if isinstance(value, Markdown) else md_text(value)

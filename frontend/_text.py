@@ -6,7 +6,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from frontend._live import LiveStatus
-from frontend._markdown import md_code, md_text
+from frontend._markdown import Markdown, md_code, md_or_text, md_text
 from planner.diagnosis import diagnose
 from planner.plan import Failure, PlanStep
 
@@ -45,7 +45,7 @@ def position_text(k: int, u: float, n: int, total: int | None = None) -> str:
     return head + f" · step {k + 1} {'in progress' if u > 0 else 'next'} ({u * 100:.0f} %)"
 
 
-def failure_text(failure: Mapping[str, Any]) -> str:
+def failure_text(failure: Mapping[str, Any]) -> Markdown:
     """Why a part was not placed (a plan's failure object, :mod:`planner.diagnosis`): the
     sentence, what the user can change, and the solver's detail last, in small type."""
     d = failure.get("diagnosis")
@@ -59,7 +59,7 @@ def failure_text(failure: Mapping[str, Any]) -> str:
         lines.append(f"**What you can change:** {md_text(str(d['remedy']))}")
     if d.get("detail"):
         lines.append(f"<sub>technical detail: {md_text(str(d['detail']))}</sub>")
-    return "  \n".join(lines)
+    return Markdown("  \n".join(lines))
 
 
 def step_text(step: PlanStep, label: str | None = None) -> str:
@@ -108,7 +108,7 @@ def element_text(
     if step is None:
         who = md_text(label) + ": " if label else ""
         if set_aside:
-            return f"**{who}{md_code(element)}** · not placed  \n{set_aside}"
+            return f"**{who}{md_code(element)}** · not placed  \n{md_or_text(set_aside)}"
         return f"**{who}{md_code(element)}** · not in the plan yet"
     state = "placed" if step.order < k else "not placed yet at this point"
     return step_text(step, label) + f"  \n({state})"

@@ -241,6 +241,7 @@ def test_a_partial_plan_says_so_and_a_part_not_placed_says_why(app: LiveApp) -> 
         selected = _text(session, "selected")
         assert "z was not placed: the crane's hook cannot take z by one of its faces" in selected
         assert "**What you can change:**" in selected
-        assert "technical detail: P_seq" in selected.split("What you can change")[1]
+        # the detail is escaped like all text from the planner (markdown: P\\_seq)
+        assert "technical detail: P\\_seq" in selected.split("What you can change")[1]
     finally:
         ws.close()

@@ -52,7 +52,7 @@ def test_a_failure_reads_in_words_with_what_to_change_and_the_detail_last() -> N
     words, change, detail = text.split("  \n")
     assert words.startswith("v-09 was not placed: the robots cannot hold v-09 at its pick")
     assert change.startswith("**What you can change:**") and "IPOPT" not in words + change
-    assert "clear_element/1/0 violated by 0.176" in detail
+    assert "clear\\_element/1/0 violated by 0.176" in detail  # escaped: planner text is untrusted
     # A finished job's panel says its outcome, never its state.
     live = LiveStatus(
         status="succeeded", placed=156, total=184, outcome="partial — 156 of 184 placed"

@@ -35,7 +35,7 @@ PAYLOADS = [
     "\\`<b>x</b>",
 ]
 _MD = MarkdownIt("commonmark", {"html": True})
-_TAG = re.compile(r"<(?!/?(p|code|strong|em|br)\b)[a-zA-Z!/]")
+_TAG = re.compile(r"<(?!/?(p|code|strong|em|br|sub)\b)[a-zA-Z!/]")
 
 
 def _render(markdown: str) -> str:
@@ -64,11 +64,14 @@ def test_every_panel_text_escapes_what_users_wrote(payload: str) -> None:
     step = make_step(0, payload, needs_support=True)
     step = step.model_copy(update={"support_note": payload, "support_parts": [payload, "b"]})
     live = LiveStatus(status="running", total=3, attempting=(payload,), set_aside={})
+    failure = {"element": payload, "bound": "seq", "reason": payload}
     texts = {
         "step_text": T.step_text(step, payload),
         "element_text": T.element_text(payload, step, 0, None, payload),
         "element_text (set aside)": T.element_text(payload, None, 0, payload, payload),
         "live_text": T.live_text(live, payload),
+        "failure_text": T.failure_text(failure),
+        "element_text (not placed)": T.element_text(payload, None, 0, T.failure_text(failure)),
     }
     for name, markdown in texts.items():
         out = _render(markdown)
@@ -82,7 +85,7 @@ def test_the_walk_covers_every_builder_of_the_panel() -> None:
         if f.__module__ == T.__name__ and n.endswith("_text")
     }
     # These take no user text (numbers and fixed words only).
-    assert builders - {"step_text", "element_text", "live_text"} == {
+    assert builders - {"step_text", "element_text", "live_text", "failure_text"} == {
         "seconds_text",
         "position_text",
         "legend_text",
