@@ -18,6 +18,7 @@ import math
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import replace
+from functools import partial
 
 import numpy as np
 from numpy.typing import NDArray
@@ -30,6 +31,7 @@ from planner.design import Site
 from planner.logic import ELEMENT_ACTIONS
 from planner.nlp.construction import BoundKind
 from planner.nlp.guess import base_centre, base_joints
+from planner.nlp.instance import stock_pose
 from planner.nlp.solve import AttemptReport, ConstructionAttempt, ConstructionTask
 from planner.problem import BoundProblem
 from planner.robots.fleet import Robot
@@ -98,13 +100,13 @@ def construction_bound(
         n += 1
         iterations += report.iterations
         if report.ok and report.q is not None and sampler.leaves_stock_blocked(report.q):
-            # Not a solution for the next subgoal: reject it and restart from a sampled base,
-            # which the sampler draws outside the stock area.
+            # Not a solution for the next subgoal, whose pick the chassis would stand in: reject
+            # it and restart from a sampled base, which the sampler draws off the stock area.
             report = replace(
                 report,
                 ok=False,
-                reason="the mobile robot would be left standing in the stock area, where the "
-                "next element is delivered",
+                reason="the mobile robot would be left standing where the next element is "
+                "delivered at the stock",
             )
         if report.ok:
             return result(
@@ -160,6 +162,13 @@ def _stock_box(site: Site, ground_z: float) -> Array:
     cx, cy, _ = site.stock_center
     sx, sy = site.stock_size
     return np.array([[cx - sx / 2, cy - sy / 2, ground_z], [cx + sx / 2, cy + sy / 2, ground_z]])
+
+
+def _stock_footprint(problem: BoundProblem, element_id: str) -> Array:
+    """(2, 2) lo, hi: the floor box an element covers when it is delivered at the stock."""
+    T = stock_pose(problem.design, problem.scene, element_id)
+    V = problem.scene.hulls[element_id].vertices @ T[:3, :3].T + T[:3, 3]
+    return np.stack([V[:, :2].min(axis=0), V[:, :2].max(axis=0)])
 
 
 class BaseSampler:
@@ -229,12 +238,18 @@ class BaseSampler:
 
     def leaves_stock_blocked(self, q: Mapping[str, Array]) -> bool:
         """Does a solution (agent → (T + 1, n_dof)) leave the mobile robot's chassis over the
-        stock area at its last waypoint?"""
+        footprint of an element still to be delivered at the stock, at its last waypoint?"""
         mobile = self.problem.fleet.mobile
         xy = base_centre(mobile, np.asarray(q[mobile.name])[-1])
-        lo, hi = _stock_box(self.problem.design.site, self.problem.scene.ground_z)[:, :2]
-        gap = np.maximum(0.0, np.maximum(lo - xy, xy - hi))
-        return bool(np.hypot(gap[0], gap[1]) < self.radius)
+        later = set(self.problem.design.index) - self.problem.placed
+        later -= set(self.problem.skeleton.elements)
+        ws, problem = self.problem.workspace, self.problem
+        for eid in sorted(later):
+            lo, hi = ws.memo((_stock_footprint, eid), partial(_stock_footprint, problem, eid))
+            gap = np.maximum(0.0, np.maximum(lo - xy, xy - hi))
+            if np.hypot(gap[0], gap[1]) < self.radius:
+                return True
+        return False
 
     def _covered(self, xy: Array) -> bool:
         if not len(self.blocked):
