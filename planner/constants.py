@@ -92,3 +92,8 @@ MAX_ARCHIVE_FILES = 20_000
 #: is degenerate: flat sheets and lines cannot be placed or carry load.
 MIN_ELEMENT_VOLUME = 1e-9
 MIN_ELEMENT_THICKNESS = 1e-4
+
+#: The touch rows of P_seq and P_pose keep every tool this far (m) inside the grasp tolerance
+#: (``SceneConfig.grasp_tolerance``): the exact checks hold the paths to that tolerance on
+#: the meshes, and a grasp right at it leaves P_full's linearised rows no room next to it.
+GRASP_MARGIN = 5e-4

@@ -368,9 +368,10 @@ class Scene:
                 if done():
                     break
                 r, s, name, _ = table.rows[j]
-                if holds_with(r, s, m.holders):
-                    continue
-                c = self._collide(name, obj(int(j)), m.name, m.obj, tol)
+                # A tool touches what it takes or holds, it does not go into it (by the grasp
+                # tolerance); nothing else of a robot touches an element in hand.
+                tol_j = self.config.grasp_tolerance if s.name in r.tool_shapes else tol
+                c = self._collide(name, obj(int(j)), m.name, m.obj, tol_j)
                 if c is not None:
                     hits.append(c)
             for o in held[n + 1 :]:
@@ -454,10 +455,9 @@ class Scene:
             )
             tol_e = self.config.element_tolerance
             e_ground = elo[:, 2] <= self.ground_z - tol_e
-            exempt = np.array([holds_with(r, sh, tuple(x for x, _ in holders))
-                               for r, sh, *_ in table.rows], dtype=bool)  # fmt: skip
+            tool = np.array([sh.name in r.tool_shapes for r, sh, *_ in table.rows], dtype=bool)
             e_shape = np.all(lo <= ehi[:, None] + 1e-9, axis=2)
-            e_shape &= np.all(hi >= elo[:, None] - 1e-9, axis=2) & ~exempt  # (M, S)
+            e_shape &= np.all(hi >= elo[:, None] - 1e-9, axis=2)  # (M, S)
             candidates |= e_near.any(axis=1) | e_keep.any(axis=1) | e_ground | e_shape.any(axis=1)
             element = (eid, self._held_objs[eid], min(tol_r, tol_e), tol_e)
         rows = table.rows
@@ -499,8 +499,9 @@ class Scene:
             if e_ground[i] and collides(eobj, self._ground, req_e):
                 return i
             req_s = collision_request(tol_shape)
+            req_g = collision_request(self.config.grasp_tolerance)
             for s in np.flatnonzero(e_shape[i]):
-                if collides(rows[s][3], eobj, req_s):
+                if collides(rows[s][3], eobj, req_g if tool[s] else req_s):
                     return i
         return -1
 

@@ -318,6 +318,7 @@ def build_construction_nlp(fleet: Fleet, shape: NlpShape, cfg: NlpConfig) -> Con
     fk = {name: SymbolicKinematics(r.model) for name, r in robots.items()}
 
     ground = kb.parameter("ground_z", (1, 1))
+    grasp_tol = kb.parameter("grasp_tol", (1, 1))
     E: list[dict[str, Any]] = []
     for j in range(n):
         E.append(
@@ -496,7 +497,13 @@ def build_construction_nlp(fleet: Fleet, shape: NlpShape, cfg: NlpConfig) -> Con
         # Switch constraints of the action at this waypoint (Table II).
         if wp.action is not None:
             j = wp.element
-            _switch_rows(kb, wp, j, t, E[j], poses.get(j), tools, robots, crane, mobile, cfg)
+            face = _switch_rows(kb, wp, j, t, E[j], poses.get(j), tools, robots, crane, mobile, cfg)
+            if face is not None:
+                agent = crane if wp.action == "pick" else mobile
+                pose = poses.get(j)
+                assert pose is not None
+                tool_clear_rows(kb, f"touch/{wp.action}/{j}", face, pose, ends[agent.name],
+                                caps[agent.name], grasp_tol)  # fmt: skip
 
     kb.path_cost(cfg.path_weight, order=1)
     name = f"{shape.kind}_{n}"
@@ -565,19 +572,22 @@ def _switch_rows(
     crane: Robot,
     mobile: Robot,
     cfg: NlpConfig,
-) -> None:
+) -> Any:
+    """The switch rows of the action at ``wp``; the touched plane's parameter when the
+    action is a touch, else None."""
     k = cfg.smooth_k
+    face = None
     if wp.action in ("pick", "handover", "place") and (wp.action != "place" or kb.n_phases == 1):
         agent = crane if wp.action == "pick" else mobile
         # P_seq: the place keeps the handover's grasp; P_pose: the place is a fresh touch.
         assert pose is not None
-        _touch(kb, f"touch/{wp.action}/{j}", tools[agent.name][t], agent, pose, e, k, cfg)
+        face = _touch(kb, f"touch/{wp.action}/{j}", tools[agent.name][t], agent, pose, e, k, cfg)
         if wp.action == "pick":
             tcp = tools[agent.name][t][1]
             com_w = _world_expr(pose, e["com"])
             kb.equal(f"hang/{j}", tcp[:2] - com_w[:2])
     if pose is None:
-        return
+        return face
     verts_w = ft.to_world(pose, e["verts"])
     if wp.action == "liftUp":
         kb.constrain(f"postLift/{j}", verts_w[2, :] - e["stock_z"] - cfg.lift_clearance)
@@ -595,6 +605,33 @@ def _switch_rows(
         vee, trace = ft.rotation_error(pose[0], e["target"][0])
         kb.equal(f"fitPose/{j}", ca.vertcat(pose[1] - e["target"][1], vee))
         kb.constrain(f"fitPose_turn/{j}", trace, 1.0)
+    return face
+
+
+def tool_clear_rows(
+    kb: KomoBuilder,
+    name: str,
+    face: Any,
+    pose: ft.Pose,
+    ends: tuple[Any, Any],
+    caps: list[CapsuleDef],
+    tol: Any,
+) -> None:
+    """A tool touches what it takes, it does not go into it (issue 24): every tool capsule of
+    the touching agent on the outer side of the touched plane (``{name}/face``, the face or
+    the crane's sling plane, :mod:`planner.nlp.grasp`), within ``tol``. The element lies on
+    the inner side of each of its hull's planes, so this bounds the capsules' penetration
+    into it; the grasp is rigid from then on, so it holds for as long as the agent holds it.
+    """
+    rows = []
+    for i, c in enumerate(caps):
+        if not c.tool:
+            continue
+        for end in ends:
+            local = ft.to_local(pose, end[:, i])
+            rows.append(face[:3].T @ local - face[3] - c.radius + tol)
+    if rows:
+        kb.constrain(f"{name}/clear", ca.vertcat(*rows))
 
 
 def _world_expr(pose: ft.Pose, point: Any) -> Any:
@@ -610,14 +647,15 @@ def _touch(
     e: dict[str, Any],
     k: float,
     cfg: NlpConfig,
-) -> None:
+) -> Any:
     """touch (Table I): the tool-centre point on a face of the element, pushing into it.
 
     The face is a parameter chosen by the host from the initial guess (the face the guessed
     tool point is on): the point lies in its plane (one linear equation in the element frame),
     at least an inset (``touch_inset``, less on narrow faces) inside its other planes, and the
     tool's approach axis points into the face within ``approach_angle_crane`` /
-    ``approach_angle_mobile``. All smooth, unlike a touch on a smoothed hull.
+    ``approach_angle_mobile``. All smooth, unlike a touch on a smoothed hull. Returns the
+    face's parameter.
     """
     face = kb.parameter(f"{name}/face", (4, 1))
     mask = kb.parameter(f"{name}/mask", (e["planes"].shape[0], 1))
@@ -631,3 +669,4 @@ def _touch(
     approach = pose[0].T @ (tool[0] @ ca.DM(robot.approach.reshape(3, 1)))
     angle = cfg.approach_angle_crane if robot.role == "crane" else cfg.approach_angle_mobile
     kb.constrain(f"{name}/approach", face[:3].T @ approach, -math.inf, -math.cos(angle))
+    return face

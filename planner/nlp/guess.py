@@ -117,13 +117,16 @@ def construction_guess(
     cfg: NlpConfig,
     valid: Callable[[Array, str], bool] | None = None,
     place_hint: Array | None = None,
+    slings: Sequence[Array | None] | None = None,
 ) -> Guess:
     """The initial joint values of every waypoint (switching configurations) of the NLP.
 
     ``base_xy`` (2,) is the mobile robot's base translation for the placements (a restart
     sample), or None to derive it (the warm start). ``valid(q_mobile, element)`` tells
     whether a placing configuration is collision-free; ``place_hint`` (n_dof,) is a mobile
-    robot configuration that places the last element (a P_pose solution).
+    robot configuration that places the last element (a P_pose solution). ``slings[j]``
+    is the level plane (element frame) the crane's hook hangs element ``j`` from, None where
+    the hook takes it on its top face (:mod:`planner.nlp.grasp`).
     """
     crane, mobile = cnlp.fleet.crane, cnlp.fleet.mobile
     ix, iy = base_joints(mobile)
@@ -166,6 +169,9 @@ def construction_guess(
         # keeping its yaw, roll and pitch so the element arrives in its target orientation.
         com_s = apply(e.T_stock, e.com[None])[0]
         tcp_pick = np.array([com_s[0], com_s[1], top_point(e.T_stock, hull, com_s[:2])])
+        sling = None if slings is None else slings[j]
+        if sling is not None:
+            tcp_pick[2] = e.T_stock[2, 3] + sling[3]  # the plane's height above the origin
         q_pick = ik[crane.name].solve(
             tcp_pick, c_prev, approach=down, approach_weight=1.0, weights=w_crane
         )

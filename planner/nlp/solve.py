@@ -18,6 +18,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from planner import constants as K
 from planner.config import PlannerConfig
 from planner.nlp.construction import (
     PAD,
@@ -30,6 +31,7 @@ from planner.nlp.construction import (
     pair_slots,
     slot_faces,
 )
+from planner.nlp.grasp import CraneHold, crane_hold
 from planner.nlp.guess import construction_guess
 from planner.nlp.instance import (
     ElementData,
@@ -205,7 +207,19 @@ class ConstructionAttempt:
             for eid in task.elements
         ]
         self.crane, self.mobile = ws.fleet.crane.name, ws.fleet.mobile.name
-        base: dict[str, Array] = {"ground_z": np.array([[ws.scene.ground_z]])}
+        base: dict[str, Array] = {
+            "ground_z": np.array([[ws.scene.ground_z]]),
+            "grasp_tol": np.array([[max(0.0, config.scene.grasp_tolerance - K.GRASP_MARGIN)]]),
+        }
+        crane = ws.fleet.crane
+        # How the crane takes each element at the stock: a face its hook meets squarely, or
+        # its sling (planner.nlp.grasp).
+        self.holds: list[CraneHold] = [
+            crane_hold(
+                d, crane, config.scene.grasp_tolerance, cfg.touch_min_width, crane.sling_drop
+            )
+            for d in self.data
+        ]
         for name in (self.crane, self.mobile):
             base[f"q0/{name}"] = np.asarray(task.start[name], dtype=float).reshape(-1, 1)
         for j, d in enumerate(self.data):
@@ -248,6 +262,11 @@ class ConstructionAttempt:
     def run(self, base_xy: Array | None, should_stop: Callable[[], bool]) -> AttemptReport:
         """One attempt: ``base_xy`` (2,) is the restart sample, None for the warm start."""
         cfg = self.config.nlp
+        if self.shape.kind == "seq":
+            for eid, hold in zip(self.task.elements, self.holds, strict=True):
+                if not hold.square:  # no face the hook meets squarely, and no sling
+                    words = f"the crane cannot take {eid!r} at the stock: {hold.why}"
+                    return AttemptReport(False, words, action="pick", element=eid)
         obstacles_final = self._pool(len(self.cnlp.waypoints) + 1)
         hint = self.task.place_hint if base_xy is None else None
         guess = construction_guess(
@@ -262,6 +281,7 @@ class ConstructionAttempt:
             cfg,
             self._placing_valid,
             None if hint is None else hint.get(self.mobile),
+            [h.plane if h.sling else None for h in self.holds],
         )
         self._use(self.shapes[0])
         xv: dict[str, Array] = {}
@@ -418,6 +438,18 @@ class ConstructionAttempt:
             return
         agent = self.crane if wp.action == "pick" else self.mobile
         d = self.data[wp.element]
+        if wp.action == "pick":
+            hold = self.holds[wp.element]
+            self._face_of[name] = hold.face
+            mask = np.ones((len(d.planes), 1))
+            if hold.sling:
+                mask[:] = 0.0  # a level plane above the element: nothing to stay inside of
+            else:
+                mask[hold.face] = 0.0
+            values[f"{name}/face"] = hold.plane.reshape(4, 1)
+            values[f"{name}/mask"] = mask
+            values[f"{name}/inset"] = np.zeros((len(d.planes), 1))
+            return
         T_e = geo[f"element/{wp.element}"][wp.t - 1]
         tcp = geo[f"tool/{agent}"][wp.t - 1][:3, 3]
         if wp.action == "handover":
@@ -515,6 +547,10 @@ class ConstructionAttempt:
                         held[agent] = Held(eid, G)
                         grasps.setdefault(eid, {}).setdefault(agent, G)
                         gap = self.ws.meshes.point_distance(eid, poses[eid][t - 1], T_tool[:3, 3])
+                        slung = agent == self.crane and self.holds[pr.index].sling
+                        drop = self.ws.fleet.crane.sling_drop or 0.0
+                        if slung and gap >= drop - cfg.nlp.touch_tolerance:
+                            continue  # hanging from the sling, the hook above the element
                         if gap > cfg.nlp.touch_tolerance:
                             words = (
                                 f"{agent}'s tool is {gap * 1e3:.1f} mm from the surface of "

@@ -69,6 +69,10 @@ robots:
       origin: {xyz: [0, 0, 0]}
       approach: [0, 0, -1]
       shapes: [hook]
+      # Where the hook meets no face squarely (its ±0.1 rad of tilt; a voussoir stored as it is
+      # built, its top 48° from level), the element hangs from a two-leg sling, the hook 0.4 m
+      # above its top (slings of 1.5-2 m reach round a 0.5 m block at that height).
+      sling: {drop: 0.4}
     allowed_collisions:
       - [hook, rope]
 

@@ -74,6 +74,7 @@ class Robot:
         model: the pinocchio model (used by the adapters only).
         travel: (n_dof,) the posture for driving with empty hands (robot file ``travel``),
             NaN for the joints that have none.
+        sling_drop: the lifting sling's drop (robot file ``tool.sling``, m), None without one.
     """
 
     name: str
@@ -93,6 +94,7 @@ class Robot:
     allowed: frozenset[frozenset[str]]
     model: pin.Model
     travel: Array | None = None
+    sling_drop: float | None = None
 
     def travel_posture(self, q: Array) -> Array | None:
         """``q`` with the joints that have a travel value set to it (within the limits), or
@@ -302,6 +304,7 @@ def _robot(spec: RobotSpec, extent: DesignExtent) -> Robot:
         allowed=frozenset(frozenset(p) for p in spec.allowed_collisions),
         model=model,
         travel=travel,
+        sling_drop=None if spec.tool.sling is None else float(spec.tool.sling.drop),
     )
 
 

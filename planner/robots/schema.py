@@ -169,6 +169,17 @@ class ShapeSpec(_Model):
         return self
 
 
+class SlingSpec(_Model):
+    """A lifting sling the crane hangs an element from when its hook meets none of the
+    element's faces squarely (a voussoir stored tilted as it is built): the hook plumb above
+    the element's centre of mass, ``drop`` above its highest point, the slings' legs wrapped
+    round the element below it."""
+
+    drop: float = Field(
+        gt=0.0, le=10.0, description="Height (m) of the hook's lowest point above the element."
+    )
+
+
 class ToolSpec(_Model):
     """The tool-centre point: the point of the robot that touches the element it grasps."""
 
@@ -181,6 +192,11 @@ class ToolSpec(_Model):
     shapes: list[str] = Field(
         default_factory=list,
         description="Shapes of the tool itself: they may touch the grasped element.",
+    )
+    sling: SlingSpec | None = Field(
+        default=None,
+        description="The crane's lifting sling, for elements none of whose faces the hook meets "
+        "squarely; without one such an element cannot be picked.",
     )
 
 

@@ -109,9 +109,9 @@ def _brute(scene: Scene, state: State, tol: SceneConfig) -> set[frozenset[str]]:
             t = tol.element_tolerance
         else:
             (r, s), holders = (ia, ib) if ka == "robot" else (ib, ia)
-            if r in holders and s.name in r.tool_shapes:
-                continue
-            t = tol.penetration_tolerance
+            # A tool touches the element in hand (its own or the other's, at a handover) but
+            # goes no deeper into it than the grasp tolerance.
+            t = tol.grasp_tolerance if s.name in r.tool_shapes else tol.penetration_tolerance
         if hit(oa, ob, t):
             hits.add(frozenset((na, nb)))
     return hits

@@ -6,8 +6,9 @@ world of :mod:`planner.scene`, held elements against placed ones re-checked with
 at states ``check_step`` apart, skipped by conservative advancement where a clearance bound
 (:meth:`planner.bounds.full.distances._Distances.clearance`) shows them free. A tool may
 overlap what it touches at a phase's end while it stays in contact with it next to that end,
-the replay's rule (:mod:`planner.contact_rules`). P_RRT's state and motion validity are this
-check's.
+the replay's rule (:mod:`planner.contact_rules`); into an element (the one it takes, holds or
+lets go) no deeper than the grasp tolerance (``SceneConfig.grasp_tolerance``), unless it is
+deeper at that end already. P_RRT's state and motion validity are this check's.
 """
 
 from __future__ import annotations
@@ -163,7 +164,9 @@ class PathChecker:
                     continue
                 T = T_link @ s.T_link_shape
                 geom = self._geoms[(r.name, s.name)]
-                d = self.meshes.shape_element(geom, T, phase.element, phase.T_static, tol)
+                # A tool takes the element, it does not go into it (the grasp tolerance).
+                tol_s = self.scene.config.grasp_tolerance if s.name in r.tool_shapes else tol
+                d = self.meshes.shape_element(geom, T, phase.element, phase.T_static, tol_s)
                 if d is not None:
                     out[(f"{r.name}/{s.name}", f"stock:{phase.element}")] = d
         return out
@@ -217,7 +220,9 @@ class PathChecker:
         # A tool may overlap what it touches at an end no deeper than it does there (and
         # CONTACT_SLACK), as in the exact check: not a gripper through the element it takes.
         contacts, depths = self._contacts_and_depths(phase)
-        return all(p in contacts and d <= depths[p] + CONTACT_SLACK for p, d in hits.items())
+        return all(
+            p in contacts and d <= self._allowed(phase, p, depths[p]) for p, d in hits.items()
+        )
 
     def valid_motion(self, phase: Phase, q: Mapping[str, Array]) -> bool:
         """Are all M states ``q`` (agent → (M, n_dof), every agent of the phase) valid, as
@@ -324,9 +329,27 @@ class PathChecker:
 
     def _contact_limit(self, phase: Phase, q: Mapping[str, Array], p: tuple[str, str]) -> float:
         """How deep (m) the tool of pair ``p`` may overlap its element on a contact run from
-        the end state ``q``: as deep as there, and half of ``CONTACT_SLACK`` more."""
+        the end state ``q``: as deep as there and half of ``CONTACT_SLACK`` more; into the
+        element the phase takes or lets go, as deep as there or the grasp tolerance, and no
+        deeper (a tool touches what it holds, it does not go into it)."""
         d0 = self._tool_gap(phase, q, p)
-        return max(0.0, -(d0 if d0 is not None else 0.0)) + CONTACT_SLACK / 2
+        depth = max(0.0, -(d0 if d0 is not None else 0.0))
+        if self._own(phase, p):
+            return max(depth, self.scene.config.grasp_tolerance)
+        return depth + CONTACT_SLACK / 2
+
+    def _allowed(self, phase: Phase, p: tuple[str, str], depth: float) -> float:
+        """How deep (m) pair ``p``, in contact at an end ``depth`` deep, may overlap in the
+        phase (:meth:`_contact_limit`'s rule for a sampler's state)."""
+        if self._own(phase, p):
+            return max(depth, self.scene.config.grasp_tolerance)
+        return depth + CONTACT_SLACK
+
+    @staticmethod
+    def _own(phase: Phase, p: tuple[str, str]) -> bool:
+        """Is ``p`` a tool against an element (what it takes, holds or lets go)? Contact
+        pairs are tool pairs; the rest of their contacts are with keep-outs or the ground."""
+        return p[1].partition(":")[0] in ("held", "stock", "element")
 
     def _tool_gap(self, phase: Phase, q: Mapping[str, Array], p: tuple[str, str]) -> float | None:
         """Signed distance (m) of pair ``p``'s tool from its element's mesh at ``q``; None
