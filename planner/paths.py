@@ -353,6 +353,7 @@ def to_plan_steps(
                 t_end=t_hand,
                 grasp_position=[float(v) for v in G[crane][:3, 3]],
                 grasp_quaternion_wxyz=_quat(G[crane]),
+                by="sling" if eid in paths.problem.seq.slung else "touch",
             ),
             Holding(
                 agent=mobile,

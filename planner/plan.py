@@ -61,6 +61,11 @@ class Holding(_Model):
     t_end: float
     grasp_position: list[float] = Field(description="(3,) element origin in the gripper frame, m.")
     grasp_quaternion_wxyz: list[float] = Field(description="(4,) element orientation in it.")
+    by: Literal["touch", "sling"] = Field(
+        default="touch",
+        description="touch: the tool touches the element; sling: it hangs from the crane's "
+        "sling (robot file tool.sling), the hook that far above its top.",
+    )
 
 
 class BoundTiming(_Model):

@@ -109,6 +109,7 @@ def steps_of(
                     t_end=float(times[k0 + b] - t0),
                     grasp_position=[float(v) for v in T[:3, 3]],
                     grasp_quaternion_wxyz=[float(v) for v in matrix_to_quat(T[:3, :3])],
+                    by="sling" if agent_role == "crane" and element in seq.slung else "touch",
                 )
             )
         used_rrt = i in rrt_steps

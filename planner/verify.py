@@ -166,12 +166,14 @@ class VerifyReport:
 
 @dataclass(frozen=True)
 class _Window:
-    """One holding window of a step: ``agent`` holds the element with grasp ``G`` (4, 4)."""
+    """One holding window of a step: ``agent`` holds the element with grasp ``G`` (4, 4),
+    ``by`` touch or hanging from its sling."""
 
     agent: str
     t0: float
     t1: float
     G: Array
+    by: str = "touch"
 
 
 #: A colliding pair of one state: (body a, body b) → depth (m).
@@ -418,7 +420,7 @@ class _StepReplay:
         out = []
         for h in self.step.holding:
             G = pose_to_matrix(h.grasp_position, h.grasp_quaternion_wxyz)
-            out.append(_Window(h.agent, float(h.t_start), float(h.t_end), G))
+            out.append(_Window(h.agent, float(h.t_start), float(h.t_end), G, h.by))
         return sorted(out, key=lambda w: (w.t0, w.t1))
 
 
@@ -567,6 +569,18 @@ def _replay_motion(
             T_e = _tool(fleet, w.agent, s[w.agent]) @ w.G
             tcp = _tool(fleet, w.agent, s[w.agent])[:3, 3]
             gap = world.meshes.point_distance(eid, T_e, tcp)
+            drop = fleet.robot(w.agent).sling_drop
+            if w.by == "sling" and drop is not None:
+                if gap < drop - cfg.touch_tolerance:
+                    sr.add(
+                        "grasp",
+                        when,
+                        (f"{w.agent}/tool", f"held:{eid}"),
+                        drop - gap,
+                        f"{w.agent}'s hook is {gap * 1e3:.1f} mm above {eid!r}, which hangs "
+                        f"from its sling {drop * 1e3:.0f} mm below it",
+                    )
+                continue
             if gap > cfg.touch_tolerance:
                 sr.add(
                     "grasp",

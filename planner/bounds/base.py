@@ -77,6 +77,7 @@ class BoundResult:
         wall_time: seconds on the wall clock.
         cpu_time: seconds of this process's CPU.
         failure: the data of the last failure, None when feasible.
+        slung: elements the crane hangs from its sling (``planner.nlp.grasp``), not by touch.
     """
 
     bound: str
@@ -93,6 +94,7 @@ class BoundResult:
     wall_time: float = 0.0
     cpu_time: float = 0.0
     failure: BoundFailure | None = None
+    slung: frozenset[str] = frozenset()
 
     @property
     def feasible(self) -> bool:

@@ -103,6 +103,7 @@ def construction_bound(
                 waypoints=_labels(kind, problem),
                 element_poses=report.element_poses,
                 grasps=report.grasps,
+                slung=report.slung,
                 cost=report.cost,
                 restarts=n - 1,
                 attempts=n,

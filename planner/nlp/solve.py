@@ -77,6 +77,7 @@ class AttemptReport:
         solves: IPOPT solves in this attempt.
         iterations: IPOPT iterations in this attempt.
         base_xy: (2,) the mobile robot's base translation the guess used.
+        slung: elements the crane hangs from its sling.
     """
 
     ok: bool
@@ -96,6 +97,7 @@ class AttemptReport:
     solves: int = 0
     iterations: int = 0
     base_xy: Array = field(default_factory=lambda: np.zeros(2))
+    slung: frozenset[str] = frozenset()
 
 
 @dataclass(frozen=True)
@@ -576,7 +578,20 @@ class ConstructionAttempt:
             scene.remove_placed(extra)
         return (
             AttemptReport(
-                True, "", q, poses, grasps, sol.cost, sol.status, sol.violation, sol.worst
+                True,
+                "",
+                q,
+                poses,
+                grasps,
+                sol.cost,
+                sol.status,
+                sol.violation,
+                sol.worst,
+                slung=frozenset(
+                    e for e, h in zip(self.task.elements, self.holds, strict=True) if h.sling
+                )
+                if self.shape.kind == "seq"
+                else frozenset(),
             ),
             {},
             False,
