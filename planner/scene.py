@@ -322,11 +322,15 @@ class Scene:
         def done() -> bool:
             return stop_at_first and bool(hits)
 
-        for i, (_r, _s, name, _) in enumerate(table.rows):
+        tol_g = min(tol_r, self.config.grasp_tolerance)
+        for i, (r_i, s_i, name, _) in enumerate(table.rows):
             if placed_any[i]:
+                # A tool backing off the part it has placed goes no deeper into it than it
+                # may into a part in hand.
+                tol_i = tol_g if s_i.name in r_i.tool_shapes else tol_r
                 for k in idx[near[i]]:
                     c = self._collide(
-                        name, obj(i), self._static_names[k], self._static_obj(k), tol_r
+                        name, obj(i), self._static_names[k], self._static_obj(k), tol_i
                     )
                     if c is not None:
                         hits.append(c)
@@ -458,10 +462,28 @@ class Scene:
             tool = np.array([sh.name in r.tool_shapes for r, sh, *_ in table.rows], dtype=bool)
             e_shape = np.all(lo <= ehi[:, None] + 1e-9, axis=2)
             e_shape &= np.all(hi >= elo[:, None] - 1e-9, axis=2)  # (M, S)
+            # A holder's tool shape on its tool's body keeps its pose to the element it holds
+            # in every state: one query answers for all of them.
+            names = {r.name for r, _ in holders}
+            eobj = self._held_objs[eid]
+            for n_s, (r, sh, _, obj) in enumerate(table.rows):
+                if (
+                    r.name in names
+                    and tool[n_s]
+                    and sh.link == r.tool_link
+                    and e_shape[:, n_s].any()
+                ):
+                    set_pose(obj, poses[0, n_s])
+                    set_pose(eobj, T_e[0])
+                    if collides(obj, eobj, collision_request(self.config.grasp_tolerance)):
+                        return 0
+                    e_shape[:, n_s] = False
             candidates |= e_near.any(axis=1) | e_keep.any(axis=1) | e_ground | e_shape.any(axis=1)
             element = (eid, self._held_objs[eid], min(tol_r, tol_e), tol_e)
         rows = table.rows
         req_r = collision_request(tol_r)
+        req_t = collision_request(min(tol_r, self.config.grasp_tolerance))
+        tool_rows = [sh.name in r.tool_shapes for r, sh, *_ in rows]
         used = near.any(axis=2) | keep.any(axis=2) | ground  # (M, S): shapes with a pair
         ends = np.zeros((len(pa), len(rows)))
         ends[np.arange(len(pa)), pa] = ends[np.arange(len(pa)), pb] = 1.0
@@ -474,7 +496,8 @@ class Scene:
             for s in np.flatnonzero(used[i]):
                 set_pose(rows[s][3], poses[i, s])
             for s, k in zip(*np.nonzero(near[i]), strict=True):
-                if collides(rows[s][3], self._static_obj(int(idx[k])), req_r):
+                req = req_t if tool_rows[s] else req_r
+                if collides(rows[s][3], self._static_obj(int(idx[k])), req):
                     return i
             for s, k in zip(*np.nonzero(keep[i]), strict=True):
                 if collides(rows[s][3], self._static[keep_names[k]], req_r):

@@ -94,7 +94,10 @@ def _brute(scene: Scene, state: State, tol: SceneConfig) -> set[frozenset[str]]:
                 continue
             if name in at_target and sname.startswith("element:"):
                 continue
-            if hit(o, so, tol_of(kind)):
+            t = tol_of(kind)
+            if kind == "robot" and info[1].name in info[0].tool_shapes and sname[:8] == "element:":
+                t = min(t, tol.grasp_tolerance)  # a tool backs off a placed part by the grasp's
+            if hit(o, so, t):
                 hits.add(frozenset((name, sname)))
         ground_ok = kind == "robot" and frozenset((info[1].name, "@ground")) in info[0].allowed
         if not ground_ok and hit(o, ground, tol_of(kind)):
