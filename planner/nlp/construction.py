@@ -13,8 +13,10 @@ the stock area;
 ``handover`` — the mobile robot's tool *touches* it while the crane holds it *preHandover*,
 above its target; the mobile robot holds it from then on; ``place`` — *fitPose*, the element's
 pose equals its target's. P_pose keeps only the final configuration: the mobile robot touching
-the last element at its target, with a free grasp. Collision rows are those of
-:mod:`planner.nlp.features`.
+the last element at its target, with a free grasp. A touch keeps every tool capsule behind the
+touched plane within the grasp tolerance (:func:`tool_clear_rows`); the crane's plane is a face
+its hook meets squarely, or the level plane of its sling above the element
+(:mod:`planner.nlp.grasp`). Collision rows are those of :mod:`planner.nlp.features`.
 """
 
 from __future__ import annotations
