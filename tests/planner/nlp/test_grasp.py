@@ -122,3 +122,22 @@ def test_a_tool_sunk_into_the_element_it_holds_collides_a_touch_does_not(wall: D
             assert -hook[0].distance == pytest.approx(sink, abs=2e-3)
         M = {crane.name: q[None]}
         assert (scene.first_invalid(M, {crane.name: Held(e.id, T)}) == 0) == (not v.valid)
+
+
+def test_p_seq_says_why_a_crane_without_a_sling_cannot_take_a_steep_voussoir(
+    vault: Design,
+) -> None:
+    from planner.bounds import seq_bound
+    from planner.config import PlannerConfig
+    from planner.deadline import Deadline
+    from planner.problem import make_problem
+
+    doc = default_fleet_spec().model_dump(mode="json", exclude_none=True)
+    del doc["robots"][0]["tool"]["sling"]
+    fleet = load_fleet(vault, parse_fleet(doc))
+    eid = next(d.id for d, h in _holds(vault, fleet) if not h.square)
+    problem = make_problem(vault, [eid], fleet=fleet)
+    seq = seq_bound(problem, PlannerConfig(), Deadline.after(60.0))
+    assert not seq.feasible
+    assert f"cannot take {eid!r}" in seq.reason and "squarely" in seq.reason, seq.reason
+    assert "no sling" in seq.reason
