@@ -76,6 +76,7 @@ class Robot:
         limits: each joint's largest speed and acceleration, and lifting power.
         travel: (n_dof,) the posture for driving with empty hands (robot file ``travel``),
             NaN for the joints that have none.
+        sling_drop: the lifting sling's drop (robot file ``tool.sling``, m), None without one.
     """
 
     name: str
@@ -96,6 +97,7 @@ class Robot:
     model: pin.Model
     limits: JointLimits
     travel: Array | None = None
+    sling_drop: float | None = None
 
     def travel_posture(self, q: Array) -> Array | None:
         """``q`` with the joints that have a travel value set to it (within the limits), or
@@ -312,6 +314,7 @@ def _robot(spec: RobotSpec, extent: DesignExtent) -> Robot:
         model=model,
         limits=joint_limits(spec),
         travel=travel,
+        sling_drop=None if spec.tool.sling is None else float(spec.tool.sling.drop),
     )
 
 

@@ -94,7 +94,10 @@ def _brute(scene: Scene, state: State, tol: SceneConfig) -> set[frozenset[str]]:
                 continue
             if name in at_target and sname.startswith("element:"):
                 continue
-            if hit(o, so, tol_of(kind)):
+            t = tol_of(kind)
+            if kind == "robot" and info[1].name in info[0].tool_shapes and sname[:8] == "element:":
+                t = min(t, tol.grasp_tolerance)  # a tool backs off a placed part by the grasp's
+            if hit(o, so, t):
                 hits.add(frozenset((name, sname)))
         ground_ok = kind == "robot" and frozenset((info[1].name, "@ground")) in info[0].allowed
         if not ground_ok and hit(o, ground, tol_of(kind)):
@@ -109,9 +112,9 @@ def _brute(scene: Scene, state: State, tol: SceneConfig) -> set[frozenset[str]]:
             t = tol.element_tolerance
         else:
             (r, s), holders = (ia, ib) if ka == "robot" else (ib, ia)
-            if r in holders and s.name in r.tool_shapes:
-                continue
-            t = tol.penetration_tolerance
+            # A tool touches the element in hand (its own or the other's, at a handover) but
+            # goes no deeper into it than the grasp tolerance.
+            t = tol.grasp_tolerance if s.name in r.tool_shapes else tol.penetration_tolerance
         if hit(oa, ob, t):
             hits.add(frozenset((na, nb)))
     return hits
