@@ -248,6 +248,9 @@ def _because(f: Failure) -> tuple[str, str]:
         return "time", f"the time per subgoal ran out before an order with {part} stood"
     if f.bound == "stab":
         return "unstable", f"no order was found in which {part} stands"
+    if text.rstrip().endswith("last attempt: stopped"):
+        # Its budget ended an attempt midway: nothing is known against the part itself.
+        return "time", f"the search for how to place {part} ran out of its time budget"
     if "deadline passed" in text and "last attempt" not in text:
         return "time", f"the time ran out while looking for how to place {part}"
     if f.bound == "wayin" or "shuts in" in text:

@@ -97,6 +97,15 @@ def test_the_vaults_parts_failing_alike_are_said_once() -> None:
     )
 
 
+def test_a_budget_that_ended_the_last_attempt_asks_for_time() -> None:
+    reason = (
+        "P_seq: placing element '120': no solution within t_max = 5 s (87 attempts); last "
+        "attempt: stopped"
+    )
+    d = diagnose(Failure(element="120", bound="seq", reason=reason))
+    assert d.cause == "time" and "time budget" in d.words and "per subgoal" in d.remedy
+
+
 def test_a_part_named_like_a_word_is_not_replaced_inside_the_sentence() -> None:
     d = diagnose(Failure(element="a", bound="stab", reason="no order stands"))
     assert d.because == "no order was found in which the part stands"
