@@ -259,7 +259,7 @@ def main(argv: list[str] | None = None) -> int:
                 )
                 one = make_plan(design, fleet, new)
                 t_v = time.perf_counter()
-                rep = verify_plan(one, design, fleet, placed=placed, start=start)
+                rep = verify_plan(one, design, placed=placed, start=start)
                 rec["verify"] = {
                     "ok": rep.ok,
                     "violations": len(rep.violations),

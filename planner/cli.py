@@ -328,13 +328,15 @@ def cmd_verify(args: argparse.Namespace) -> int:
         return 1
     if plan.design_hash and plan.design_hash != design.content_hash:
         print(f"warning: {source} is not the design the plan was made for", file=sys.stderr)
-    report = verify_plan(plan, design, config=VerifyConfig(max_step=args.max_step))
+    config = VerifyConfig(max_step=args.max_step)
+    report = verify_plan(plan, design, config=config, gltf=args.gltf)
     if args.json:
         doc = {
             "ok": report.ok,
             "states": report.states,
             "steps": report.steps,
             "violations": [v.__dict__ | {"bodies": list(v.bodies)} for v in report.violations],
+            "notes": list(report.notes),
         }
         print(json.dumps(doc, indent=1))
     else:
@@ -387,6 +389,7 @@ def add_commands(sub: Any) -> None:
     p.add_argument("plan", help="a montage.plan/1 JSON file")
     p.add_argument("--design", help="the design it was made for (default: the plan's own)")
     p.add_argument("--max-step", type=float, default=0.01, help="largest motion between states, m")
+    p.add_argument("--gltf", help="an animated glTF of the plan (montage export) to check too")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=cmd_verify)
 

@@ -1,5 +1,7 @@
-"""The one coal adapter: nothing else in the planner imports coal, no bound imports the replay,
-and the adapter's objects and queries measure what they say (property tests)."""
+"""The one coal adapter of the planner: nothing else in the planner imports coal but the
+independent replay (planner/verify/, which has its own), no bound imports the replay, the
+replay imports nothing of the bounds' libraries, and the adapter's objects and queries measure
+what they say (property tests)."""
 
 from __future__ import annotations
 
@@ -48,8 +50,39 @@ def _importers(prefix: str) -> list[str]:
     )
 
 
-def test_only_the_meshes_module_imports_coal() -> None:
-    assert _importers("coal") == ["planner/meshes.py"]
+def test_only_the_meshes_module_and_the_replay_import_coal() -> None:
+    users = _importers("coal")
+    assert "planner/meshes.py" in users
+    assert [
+        u for u in users if u != "planner/meshes.py" and not u.startswith("planner/verify/")
+    ] == []
+    assert any(u.startswith("planner/verify/") for u in users)
+
+
+#: What the bounds are built of: the replay shares none of it (a second opinion that reused
+#: the first one's geometry, contact rule or kinematics would share its blind spots).
+BOUNDS_LIBRARIES = (
+    "planner.bounds",
+    "planner.nlp",
+    "planner.meshes",
+    "planner.contact_rules",
+    "planner.sampling",
+    "planner.scene",
+    "planner.robots",
+    "planner.stability",
+)
+
+
+def test_the_replay_imports_nothing_the_bounds_are_built_of() -> None:
+    files = sorted((PLANNER / "verify").rglob("*.py"))
+    assert len(files) >= 5
+    for path in files:
+        for module in _imported(path):
+            bad = [p for p in BOUNDS_LIBRARIES if module == p or module.startswith(p + ".")]
+            assert not bad, f"{path.relative_to(REPO)} imports {module}"
+        # Relative imports would hide from the check above: the package uses none.
+        tree = ast.parse(path.read_text())
+        assert not [n for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.level]
 
 
 def test_no_bound_imports_the_replay() -> None:
