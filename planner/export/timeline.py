@@ -16,11 +16,14 @@ grasp, ``T_world_element = T_world_tool(q) @ T_tool_element``.
 from __future__ import annotations
 
 import itertools
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
 
 from planner.design import Design
 from planner.geometry import pose_to_matrix
@@ -35,6 +38,12 @@ Array = NDArray[np.float64]
 MAX_SAMPLE_DT = 1.0
 #: Samples closer in time than this are one sample (steps meet end to start).
 TIME_EPS = 1e-6
+#: An element's keyframes are this close (m, at its box's corners) to the plan's motion: a
+#: viewer interpolates linearly (slerp for rotations) between them, while the plan moves
+#: linearly in joint space — arcs, which keyframes 1 s apart cut by up to 17 mm.
+KEYFRAME_TOLERANCE = 2.5e-4
+#: Halvings of one interval at most (1 s / 2^12 = 0.24 ms).
+MAX_HALVINGS = 12
 
 
 @dataclass(frozen=True, eq=False)
@@ -206,27 +215,86 @@ def element_tracks(
         t_local = _dedupe(np.clip(np.asarray(knots), 0.0, max(step.duration, 0.0)))
         T_stock = _carried(step, fleet, windows[0][0], windows[0][1]) if windows else T_target
         release = windows[-1][2] if windows else 0.0
-        poses = []
-        for x in t_local:
-            if x >= release - TIME_EPS:
-                poses.append(T_target)
-            elif x < windows[0][1]:
-                poses.append(T_stock)
-            else:
-                h = next(h for h, a, b in windows if a - TIME_EPS <= x <= b + TIME_EPS)
-                poses.append(_carried(step, fleet, h, x))
+
+        pose_at = partial(_element_pose, step, fleet, windows, release, T_stock, T_target)
+        V = element.vertices
+        lo, hi = V.min(axis=0), V.max(axis=0)
+        corners = np.array(
+            [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+        )
+        t_local, poses = refine(t_local, pose_at, corners)
         tracks.append(
             BodyTrack(
                 name=f"element {step.element}",
                 kind="element",
                 t=start + t_local,
-                T_world_body=np.stack(poses),
+                T_world_body=poses,
                 t_appear=float(start),
                 element=step.element,
                 order=step.order,
             )
         )
     return tracks
+
+
+def _element_pose(
+    step: PlanStep,
+    fleet: Fleet,
+    windows: list[tuple[Holding, float, float]],
+    release: float,
+    T_stock: Array,
+    T_target: Array,
+    x: float,
+) -> Array:
+    """The step's element at step time ``x``: at the stock, in a holder's gripper, placed."""
+    if x >= release - TIME_EPS:
+        return T_target
+    if x < windows[0][1]:
+        return T_stock
+    h = next(h for h, a, b in windows if a - TIME_EPS <= x <= b + TIME_EPS)
+    return _carried(step, fleet, h, x)
+
+
+def _between(Ta: Array, Tb: Array, s: float) -> Array:
+    """The pose a glTF viewer shows a fraction ``s`` of the way from Ta to Tb: translation
+    linear, rotation by slerp."""
+    T = np.eye(4)
+    T[:3, 3] = (1 - s) * Ta[:3, 3] + s * Tb[:3, 3]
+    turn = Rotation.from_matrix(Ta[:3, :3].T @ Tb[:3, :3]).as_rotvec()
+    T[:3, :3] = Ta[:3, :3] @ Rotation.from_rotvec(s * turn).as_matrix()
+    return T
+
+
+def refine(
+    t: Array, pose_at: Callable[[float], Array], corners: Array, tol: float = KEYFRAME_TOLERANCE
+) -> tuple[Array, Array]:
+    """Keyframe times and poses (n, 4, 4) with keyframes added, by halving, wherever the pose a
+    viewer interpolates between two of them strays more than ``tol`` (m, at the body's box
+    ``corners`` (8, 3)) from the body's true pose at the quarter, half or three-quarter point."""
+    times = [float(t[0])]
+    poses = [pose_at(float(t[0]))]
+
+    def far(Ta: Array, Tb: Array, a: float, b: float) -> bool:
+        for s in (0.25, 0.5, 0.75):
+            T_true, T_view = pose_at(a + s * (b - a)), _between(Ta, Tb, s)
+            err = (corners @ (T_true[:3, :3] - T_view[:3, :3]).T) + (T_true[:3, 3] - T_view[:3, 3])
+            if float(np.linalg.norm(err, axis=1).max()) > tol:
+                return True
+        return False
+
+    for b in t[1:]:
+        todo = [(float(b), pose_at(float(b)), 0)]
+        while todo:
+            x, Tx, depth = todo[-1]
+            a, Ta = times[-1], poses[-1]
+            if depth < MAX_HALVINGS and x - a > 2 * TIME_EPS and far(Ta, Tx, a, x):
+                m = (a + x) / 2
+                todo.append((m, pose_at(m), depth + 1))
+                continue
+            todo.pop()
+            times.append(x)
+            poses.append(Tx)
+    return np.asarray(times), np.stack(poses)
 
 
 def _carried(step: PlanStep, fleet: Fleet, holding: Holding, t: float) -> Array:

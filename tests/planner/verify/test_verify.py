@@ -245,8 +245,8 @@ def _shift_node(path: Path, element: str, dz: float) -> pygltflib.GLTF2:
 def test_a_gltf_node_5_mm_off_is_found(plan: Plan, design: Design, tmp_path: Path) -> None:
     glb = write_gltf(plan, design, tmp_path / "plan.glb")
     exported = verify_plan(plan, design, gltf=glb)
-    loose = [v for v in exported.violations if v.kind == "export"]
-    assert max((v.depth for v in loose), default=0.0) < 0.002, loose
+    # The exporter's keyframes follow the plan's arcs: within the 1 mm of the check.
+    assert not [v for v in exported.violations if v.kind == "export"]
     rep = verify_plan(plan, design, gltf=_shift_node(glb, FIRST, 0.005))
     off = [v for v in rep.violations if v.kind == "export"]
     assert off and max(v.depth for v in off) == pytest.approx(0.005, abs=1e-3)
