@@ -1,13 +1,13 @@
-"""When a tool touching an element is contact, not collision: the one rule of the replay and
-of the path bounds' exact check.
+"""When a tool touching an element is contact, not collision: the rule of the path bounds'
+exact check (the independent replay, ``planner/verify/``, has its own: a tool may touch an
+element and sink into it no more than 2 mm).
 
 A tool overlaps the element it takes or lets go of while it is in contact with it around that
 instant (a hook resting on a sloping face sinks into it): such a run of states
 (:func:`contact_run`) is no collision, as long as the tool sinks no more than
 :data:`CONTACT_SLACK` deeper than at that instant, measured by the exact signed distance of
-:func:`tool_distance`. The replay (:mod:`planner.verify`) and the path bounds
-(:mod:`planner.bounds.full`) both apply it, so a path the bounds accept is one the replay
-accepts.
+:func:`tool_distance`. The path bounds (:mod:`planner.bounds.full`) and P_RRT's sampler
+through them apply it.
 """
 
 from __future__ import annotations
@@ -51,7 +51,7 @@ def contact_run(
     """States ``origin``, ``origin + direction``, … of a tool's contact run: from the state
     of an instant it takes or lets go of something, for as long as it stays in contact.
 
-    The one rule of the replay and of the path bounds' exact check (``planner.bounds.full``):
+    The rule of the path bounds' exact check (``planner.bounds.full``):
     a tool may overlap what it takes or lets go while it is in contact with it around that
     instant. In contact is each caller's ``in_contact(i)``: overlapping, or within the touch
     band — a tool touching a face 2 mm deep is in contact, though it collides with nothing.

@@ -1,17 +1,18 @@
 """The exact geometry and the one coal adapter (paper §V-B, Fig. 2).
 
-This is the only module that imports coal; the rest of the planner calls the small functions
-below and holds coal objects only through the aliases :data:`CollisionObject`,
-:data:`CollisionGeometry`, :data:`CollisionRequest`. It owns:
+This is the planner's only module that imports coal (the independent replay,
+``planner/verify/``, has its own adapter and shares nothing with this one); the rest of the
+planner calls the small functions below and holds coal objects only through the aliases
+:data:`CollisionObject`, :data:`CollisionGeometry`, :data:`CollisionRequest`. It owns:
 
 * the coal geometry of a robot shape: :func:`shape_geometry` for the collision world
   (:mod:`planner.scene`) and the robots' pinocchio models, :func:`primitive_geometry` for the
-  exact replay (:mod:`planner.verify`) and the path bounds' exact check;
+  path bounds' exact check;
 * the objects of the collision world: convex hulls, keep-out boxes, the ground, capsules
   along a segment; their poses and bounding boxes; collision and distance queries; the
   broad phase (:class:`BroadPhase`);
-* the elements' exact triangle meshes (:class:`ElementMeshes`), shared by the replay and the
-  path bounds, which re-check with them where the hulls are too coarse.
+* the elements' exact triangle meshes (:class:`ElementMeshes`), with which the path bounds
+  re-check where the hulls are too coarse.
 
 coal has no qhull here (STACK.md §2): a convex shape's hull comes from trimesh (scipy), then
 becomes a coal Convex.

@@ -1,10 +1,10 @@
 """Sampling a trajectory finely enough to check it: linear interpolation between samples and
 the probe points whose motion bounds the step between two checked states.
 
-The replay (:mod:`planner.verify`) and the path bounds' exact check (:mod:`planner.bounds.full`)
-both check states spaced so that no point of any robot shape or held element moves more than
-a given chord between two of them (:func:`densify`); the points that bound every other point's
-motion are the corners of each shape's box (:func:`robot_points`).
+The path bounds' exact check (:mod:`planner.bounds.full`) checks states spaced so that no point
+of any robot shape or held element moves more than a given chord between two of them
+(:func:`densify`); the points that bound every other point's motion are the corners of each
+shape's box (:func:`robot_points`).
 """
 
 from __future__ import annotations

@@ -1,8 +1,8 @@
 """A fleet as a robot-file mapping with every design reference resolved, and back (§V-B).
 
 A plan embeds its fleet this way (``Plan.robots``, written by :mod:`planner.paths` and
-:mod:`planner.horizon`), so the replay (:mod:`planner.verify`) rebuilds the same robots without
-the robot file, whatever the design.
+:mod:`planner.horizon`), so a plan's readers (the export, the review) rebuild the same robots
+without the robot file, whatever the design.
 """
 
 from __future__ import annotations
