@@ -31,17 +31,23 @@ def winding(V: Array, F: NDArray[np.int64], points: Array) -> Array:
     """(k,) generalised winding number of a closed mesh (V, F) at points (k, 3): about ±1
     inside, 0 outside (Jacobson et al. 2013; the solid angle of each triangle by Van
     Oosterom and Strackee 1983)."""
-    a = V[F[:, 0]][None] - points[:, None]
-    b = V[F[:, 1]][None] - points[:, None]
-    c = V[F[:, 2]][None] - points[:, None]
-    la, lb, lc = (np.linalg.norm(x, axis=2) for x in (a, b, c))
-    det = np.einsum("kij,kij->ki", a, np.cross(b, c))
-    den = (
-        la * lb * lc
-        + np.einsum("kij,kij->ki", a, b) * lc
-        + np.einsum("kij,kij->ki", b, c) * la
-        + np.einsum("kij,kij->ki", c, a) * lb
+    return _winding(V[F[:, 0]], V[F[:, 1]], V[F[:, 2]], points)
+
+
+def _winding(A: Array, B: Array, C: Array, points: Array) -> Array:
+    a, b, c = A[None] - points[:, None], B[None] - points[:, None], C[None] - points[:, None]
+    la, lb, lc = (np.sqrt((x * x).sum(axis=2)) for x in (a, b, c))
+    bc = np.stack(
+        [
+            b[..., 1] * c[..., 2] - b[..., 2] * c[..., 1],
+            b[..., 2] * c[..., 0] - b[..., 0] * c[..., 2],
+            b[..., 0] * c[..., 1] - b[..., 1] * c[..., 0],
+        ],
+        axis=2,
     )
+    det = (a * bc).sum(axis=2)
+    den = la * lb * lc + (a * b).sum(axis=2) * lc + (b * c).sum(axis=2) * la
+    den += (c * a).sum(axis=2) * lb
     out: Array = np.arctan2(det, den).sum(axis=1) / (2 * np.pi)
     return out
 
@@ -77,6 +83,7 @@ class Meshes:
     _objs: dict[str, coal.CollisionObject] = field(default_factory=dict)
     _cores: dict[float, coal.CollisionObject] = field(default_factory=dict)
     _shapes: dict[tuple[int, bool], coal.CollisionObject] = field(default_factory=dict)
+    _tris: dict[str, tuple[Array, Array, Array, Array, Array]] = field(default_factory=dict)
 
     def obj(self, eid: str, T: Array) -> coal.CollisionObject:
         """Element ``eid``'s mesh as a collision object at world pose ``T``."""
@@ -95,9 +102,19 @@ class Meshes:
 
     def inside(self, eid: str, T: Array, points: Array) -> NDArray[np.bool_]:
         """Which world points (k, 3) lie inside element ``eid`` at pose ``T``."""
-        e = self.design.element(eid)
+        tri = self._tris.get(eid)
+        if tri is None:
+            e = self.design.element(eid)
+            V, F = np.asarray(e.vertices, float), e.faces
+            tri = self._tris[eid] = (V[F[:, 0]], V[F[:, 1]], V[F[:, 2]], V.min(0), V.max(0))
+        A, B, C, lo, hi = tri
         local = (np.asarray(points, dtype=float) - T[:3, 3]) @ T[:3, :3]
-        return np.abs(winding(np.asarray(e.vertices, float), e.faces, local)) > 0.5
+        out = np.zeros(len(local), dtype=bool)
+        # Outside its box is outside the solid: no winding number needed.
+        box = np.all((local >= lo) & (local <= hi), axis=1)
+        if box.any():
+            out[box] = np.abs(_winding(A, B, C, local[box])) > 0.5
+        return out
 
     def _core(self, length: float, T: Array) -> coal.CollisionObject:
         o = self._cores.get(length)
