@@ -34,9 +34,23 @@ Hits = dict[tuple[str, str], dict[int, float]]
 POSE_QUANTUM = 1e-5
 
 
-def _boxes_meet(lo: Array, hi: Array, blo: Array, bhi: Array) -> NDArray[np.bool_]:
-    """(N, M) boxes (N, 3)-(N, 3) against boxes (M, 3)-(M, 3)."""
-    return np.all((lo[:, None] <= bhi[None]) & (blo[None] <= hi[:, None]), axis=2)
+def _meeting(
+    lo: Array, hi: Array, plo: Array, phi: Array, chunk: int = 64
+) -> dict[int, NDArray[np.int64]]:
+    """Box ``j`` of (M, 3)-(M, 3) → the states whose box (N, 3)-(N, 3) meets it: the boxes
+    swept by runs of ``chunk`` states first, then state by state against what those meet."""
+    found: dict[int, list[NDArray[np.int64]]] = {}
+    for s in range(0, len(lo), chunk):
+        low, high = lo[s : s + chunk], hi[s : s + chunk]
+        cand = np.flatnonzero(np.all((low.min(0) <= phi) & (plo <= high.max(0)), axis=1))
+        if not len(cand):
+            continue
+        meet = np.all(
+            (low[:, None] <= phi[cand][None]) & (plo[cand][None] <= high[:, None]), axis=2
+        )
+        for jj in np.flatnonzero(meet.any(axis=0)):
+            found.setdefault(int(cand[jj]), []).append(s + np.flatnonzero(meet[:, jj]))
+    return {j: np.concatenate(v) for j, v in found.items()}
 
 
 def _pose_keys(T: Array) -> NDArray[np.int64]:
@@ -174,10 +188,8 @@ class World:
             limit = cfg.grasp_tolerance if tool else cfg.robot_tolerance
             # placed elements
             if placed:
-                sweep = np.all((lo.min(0) <= phi) & (plo <= hi.max(0)), axis=1)
-                for j in np.flatnonzero(sweep):
+                for j, meet in _meeting(lo, hi, plo, phi).items():
                     pid = self.placed[placed[j]]
-                    meet = np.flatnonzero(np.all((lo <= phi[j]) & (plo[j] <= hi), axis=1))
                     Tp = self.design.element(pid).T_world_element
                     self._exact(
                         hits,
@@ -237,11 +249,9 @@ class World:
                 )
         # the step's element against the placed ones, the ground, the keep-outs
         if placed:
-            meets = _boxes_meet(elo, ehi, plo, phi)
-            for j in np.flatnonzero(meets.any(axis=0)):
+            for j, ks in _meeting(elo, ehi, plo, phi).items():
                 pid = self.placed[placed[j]]
                 Tp = self.design.element(pid).T_world_element
-                ks = np.flatnonzero(meets[:, j])
                 limit = cfg.element_tolerance + self.baseline(eid, pid)
                 found = {}
                 self._exact(
