@@ -83,8 +83,8 @@ def _edit(plan: Plan, agent: str, edit: Edit) -> Plan:
 def test_a_real_plan_replays_without_violations(report: VerifyReport) -> None:
     assert report.ok, report.summary()
     assert report.states > 100 and report.steps == 1
-    # The default robot file declares no rates: the report says so rather than pass them.
-    assert any("velocity limits not declared" in n for n in report.notes)
+    # The default robot file declares every joint's rates, and the plan respects them.
+    assert not any("not declared" in n for n in report.notes), report.notes
 
 
 def test_the_states_are_spaced_so_that_nothing_moves_more_than_the_step(
@@ -308,5 +308,6 @@ def test_montage_verify_exits_zero_for_a_sound_plan_and_one_for_violations(
     bad.write_text(_edit(plan, "crane", tilt).to_json())
     assert main(["verify", str(bad), "--design", str(WALL), "--json"]) == 1
     doc = json.loads(capsys.readouterr().out)
-    assert not doc["ok"] and doc["violations"][0]["kind"] == "joint_limit"
-    assert doc["notes"]
+    # the joint past its limit; the jump there breaks the declared rates too
+    assert not doc["ok"] and "joint_limit" in {v["kind"] for v in doc["violations"]}
+    assert "notes" in doc
