@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
+import shutil
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
 import pytest
 import trimesh
+from e2e.browser import CHROMIUM, CHROMIUM_ARGS
 from helpers import box, obj_bytes
 
 BundleMaker = Callable[..., Path]
@@ -52,3 +54,21 @@ def make_bundle(tmp_path: Path) -> BundleMaker:
 def stack() -> dict[str, trimesh.Trimesh]:
     """Two 1 m cubes, one on the other shifted by 0.2 m, standing on z = 0."""
     return {"base": box((1, 1, 1), (0, 0, 0.5)), "top": box((1, 1, 1), (0.2, 0, 1.5))}
+
+
+@pytest.fixture(scope="session")
+def browser() -> Iterator[Any]:
+    """Headless Chromium from Debian, through Playwright: one for the whole run, shared by
+    tests/e2e and tests/security (Playwright's sync API runs one event loop per thread, so a
+    second one while the first is open fails)."""
+    sync_api = pytest.importorskip("playwright.sync_api")
+    if not CHROMIUM.exists() and not shutil.which("chromium"):
+        pytest.skip("needs Debian's chromium (apt-get install chromium)")
+    with sync_api.sync_playwright() as p:
+        b = p.chromium.launch(
+            executable_path=str(CHROMIUM if CHROMIUM.exists() else shutil.which("chromium")),
+            args=CHROMIUM_ARGS,
+            headless=True,
+        )
+        yield b
+        b.close()

@@ -10,7 +10,6 @@ them elsewhere).
 from __future__ import annotations
 
 import os
-import shutil
 import sys
 from collections.abc import Iterator
 from pathlib import Path
@@ -23,7 +22,6 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "frontend"))
 sys.path.insert(0, str(HERE))
 
-from browser import CHROMIUM, CHROMIUM_ARGS  # noqa: E402
 from frontend_helpers import LiveApp, settings_for  # noqa: E402
 
 
@@ -31,22 +29,6 @@ def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line(
         "markers", "e2e: drives a real Chromium against a live server (tests/e2e)"
     )
-
-
-@pytest.fixture(scope="session")
-def browser() -> Iterator[Any]:
-    """Headless Chromium from Debian, through Playwright."""
-    sync_api = pytest.importorskip("playwright.sync_api")
-    if not CHROMIUM.exists() and not shutil.which("chromium"):
-        pytest.skip("needs Debian's chromium (apt-get install chromium)")
-    with sync_api.sync_playwright() as p:
-        b = p.chromium.launch(
-            executable_path=str(CHROMIUM if CHROMIUM.exists() else shutil.which("chromium")),
-            args=CHROMIUM_ARGS,
-            headless=True,
-        )
-        yield b
-        b.close()
 
 
 @pytest.fixture(scope="module")

@@ -48,7 +48,8 @@ def test_assumed_parameters_and_a_recheck_without_a_new_drop(server: LiveApp, pa
 
     page.fill("input[name=material]", "stone")
     page.locator("input[name=material]").dispatch_event("change")
-    page.wait_for_function("!document.querySelector('#assumed li[data-parameter=material]')")
+    # the page's CSP forbids eval, which wait_for_function's string would need
+    page.locator("#assumed li[data-parameter=material]").wait_for(state="detached")
     assert page.locator("#design").get_attribute("data-design") == design  # the same design
     assert _mass(page) != timber and "6,284" in _mass(page).replace(".", ",")
 
