@@ -24,6 +24,12 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from planner.contact_config import CONTACT_OPTIONS
 
 
+def _tolerance(description: str, lt: float | None = None) -> Any:
+    """A contact tolerance of :class:`DesignParams`: unset (the loader's default) or a
+    positive finite number, below ``lt`` where one is given."""
+    return Field(default=None, description=description, gt=0.0, lt=lt, allow_inf_nan=False)
+
+
 class DesignParams(BaseModel):
     """Parameters that override or complete what a design file says."""
 
@@ -75,61 +81,28 @@ class DesignParams(BaseModel):
         default="geometry",
         description="Where the contact graph comes from: the meshes, or the file's own list.",
     )
-    plane_tolerance: float | None = Field(
-        default=None,
-        description="Largest gap (m) between two faces' planes for them to be in contact.",
-        gt=0.0,
-        allow_inf_nan=False,
+    plane_tolerance: float | None = _tolerance(
+        "Largest gap (m) between two faces' planes for them to be in contact."
     )
-    angle_tolerance: float | None = Field(
-        default=None,
-        lt=math.pi / 4,
-        description="Largest angle (rad) by which two contact faces may miss being parallel.",
-        gt=0.0,
-        allow_inf_nan=False,
+    angle_tolerance: float | None = _tolerance(
+        "Largest angle (rad) by which two contact faces may miss being parallel.", lt=math.pi / 4
     )
-    min_area: float | None = Field(
-        default=None,
-        description="Smallest area (m²) of one contact interface.",
-        gt=0.0,
-        allow_inf_nan=False,
+    min_area: float | None = _tolerance("Smallest area (m²) of one contact interface.")
+    min_width: float | None = _tolerance("Smallest width (m) of one contact interface.")
+    min_cover: float | None = _tolerance(
+        "Smallest share of the smaller face that one interface covers."
     )
-    min_width: float | None = Field(
-        default=None,
-        description="Smallest width (m) of one contact interface.",
-        gt=0.0,
-        allow_inf_nan=False,
+    overlap_tolerance: float | None = _tolerance(
+        "Deepest overlap (m) of two elements that is still a contact."
     )
-    min_cover: float | None = Field(
-        default=None,
-        description="Smallest share of the smaller face that one interface covers.",
-        gt=0.0,
-        allow_inf_nan=False,
+    patch_distance: float | None = _tolerance(
+        "Largest distance (m) of a triangle from its planar patch's plane."
     )
-    overlap_tolerance: float | None = Field(
-        default=None,
-        description="Deepest overlap (m) of two elements that is still a contact.",
-        gt=0.0,
-        allow_inf_nan=False,
+    patch_angle: float | None = _tolerance(
+        "Largest angle (rad) between a triangle's normal and its patch's.", lt=math.pi / 4
     )
-    patch_distance: float | None = Field(
-        default=None,
-        description="Largest distance (m) of a triangle from its planar patch's plane.",
-        gt=0.0,
-        allow_inf_nan=False,
-    )
-    patch_angle: float | None = Field(
-        default=None,
-        lt=math.pi / 4,
-        description="Largest angle (rad) between a triangle's normal and its patch's.",
-        gt=0.0,
-        allow_inf_nan=False,
-    )
-    listed_loosening: float | None = Field(
-        default=None,
-        description="Factor on the plane and angle tolerances for a pair the file lists.",
-        gt=0.0,
-        allow_inf_nan=False,
+    listed_loosening: float | None = _tolerance(
+        "Factor on the plane and angle tolerances for a pair the file lists."
     )
 
     @field_validator("supports")
