@@ -30,13 +30,11 @@ class FleetReadError(ValueError):
 
 
 def rpy_matrix(rpy: Sequence[float] | Array) -> Array:
-    """(3, 3) rotation of roll, pitch, yaw about the fixed x, y, z axes (the robot file's)."""
+    """(3, 3) rotation of roll, pitch, yaw about the fixed x, y, z axes (the robot file's),
+    by pinocchio's own conversion: the planner's fleet has its own, and the replay is a
+    second opinion of it."""
     r, p, y = (float(v) for v in rpy)
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    Rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
-    Ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
-    Rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
-    return Rz @ Ry @ Rx
+    return np.asarray(pin.rpy.rpyToMatrix(r, p, y), dtype=float)
 
 
 @dataclass(frozen=True, eq=False)
