@@ -128,21 +128,20 @@ def _gltf_json(data: bytes) -> bytes | None:
     return None
 
 
-def _elements(doc: Any, settings: Settings) -> None:
-    elements = doc.get("elements") if isinstance(doc, dict) else None
-    if not isinstance(elements, list):
-        return
-    if len(elements) > settings.max_elements:
+def _items(items: list[Any], field: str, key: str, what: str, settings: Settings) -> None:
+    """The element count of a design's ``elements`` or a glTF's ``nodes``, and each one's
+    id (its ``key``) checked for bad characters, before any mesh is parsed."""
+    if len(items) > settings.max_elements:
         raise PayloadTooLargeError(
-            f"the design has {len(elements)} elements; the limit is {settings.max_elements}",
+            f"the {what} has {len(items)} {field}; the limit is {settings.max_elements}",
             code="too-many-elements",
-            field="elements",
+            field=field,
             limit=settings.max_elements,
         )
-    for i, element in enumerate(elements):
-        eid = element.get("id") if isinstance(element, dict) else None
+    for i, item in enumerate(items):
+        eid = item.get(key) if isinstance(item, dict) else None
         if isinstance(eid, str):
-            check_text(eid, f"elements[{i}].id", "the element id", element=eid)
+            check_text(eid, f"{field}[{i}].{key}", "the element id", element=eid)
 
 
 def check_upload(data: bytes, filename: str | None, settings: Settings) -> None:
@@ -164,21 +163,12 @@ def check_upload(data: bytes, filename: str | None, settings: Settings) -> None:
         return  # the loader names the position of the error
     if isinstance(doc, dict) and isinstance(doc.get("name"), str):
         check_text(doc["name"], "name", "the design name")
-    if field != "file":
-        _elements(doc, settings)
-    elif isinstance(doc, dict) and isinstance(doc.get("nodes"), list):
-        nodes = doc["nodes"]
-        if len(nodes) > settings.max_elements:
-            raise PayloadTooLargeError(
-                f"the glTF has {len(nodes)} nodes; the limit is {settings.max_elements}",
-                code="too-many-elements",
-                field="nodes",
-                limit=settings.max_elements,
-            )
-        for i, node in enumerate(nodes):
-            name = node.get("name") if isinstance(node, dict) else None
-            if isinstance(name, str):
-                check_text(name, f"nodes[{i}].name", "the element id", element=name)
+    items = doc.get("elements" if field != "file" else "nodes") if isinstance(doc, dict) else None
+    if isinstance(items, list):
+        if field != "file":
+            _items(items, "elements", "id", "design", settings)
+        else:
+            _items(items, "nodes", "name", "glTF", settings)
 
 
 __all__ = [
